@@ -1,0 +1,1 @@
+democap_library(democap_common SOURCES status.cc)

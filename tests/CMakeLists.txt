@@ -1,0 +1,6 @@
+# One folder per module under test; bench/ holds the Google Benchmark programs.
+foreach(dir common storage leap physics core e2e bench)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
