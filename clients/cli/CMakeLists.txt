@@ -1,0 +1,7 @@
+democap_library(democap_cli_lib
+  SOURCES cli_common.cc session_cmd.cc track_cmd.cc view_cmd.cc export_cmd.cc
+  DEPS democap_proto democap_common democap_leap gRPC::grpc++)
+
+add_executable(democap main.cc)
+target_link_libraries(democap PRIVATE democap_cli_lib)
+democap_warnings(democap)

@@ -1,0 +1,73 @@
+#include "clients/cli/cli_common.h"
+
+#include <google/protobuf/util/json_util.h>
+
+#include <cstdio>
+#include <ctime>
+
+namespace democap::cli {
+
+void AddServerFlag(Flags* flags) {
+  flags->Add("server", "ADDR", kDefaultServer, "democap-server address (host:port)");
+  flags->Add("json", "", "", "machine-readable JSON output");
+}
+
+std::shared_ptr<grpc::Channel> Connect(const Flags& flags) {
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);
+  return grpc::CreateCustomChannel(flags.Get("server"), grpc::InsecureChannelCredentials(), args);
+}
+
+int Fail(const std::string& command, const std::string& message) {
+  std::fprintf(stderr, "democap %s: %s\n", command.c_str(), message.c_str());
+  return kExitFailed;
+}
+
+int FailRpc(const std::string& command, const grpc::Status& status, const Flags& flags) {
+  static const char* kNames[] = {"OK", "CANCELLED", "UNKNOWN", "INVALID_ARGUMENT", "DEADLINE_EXCEEDED",
+                                 "NOT_FOUND", "ALREADY_EXISTS", "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
+                                 "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE", "UNIMPLEMENTED",
+                                 "INTERNAL", "UNAVAILABLE", "DATA_LOSS", "UNAUTHENTICATED"};
+  const int code = status.error_code();
+  std::string name = code >= 0 && code <= 16 ? kNames[code] : std::to_string(code);
+  std::string msg = status.error_message();
+  if (status.error_code() == grpc::StatusCode::UNAVAILABLE)
+    msg = "cannot reach democap-server at " + flags.Get("server") + " (" + msg + ")";
+  return Fail(command, name + ": " + msg);
+}
+
+int ParseOrExit(const std::string& command, Flags* flags, int argc, char** argv, int first) {
+  if (auto s = flags->Parse(argc, argv, first); !s.ok()) {
+    std::fprintf(stderr, "democap %s: %s\n", command.c_str(), s.message().c_str());
+    return kExitUsage;
+  }
+  if (flags->help_requested()) {
+    std::fputs(flags->Help().c_str(), stdout);
+    return kExitOk;
+  }
+  return -1;
+}
+
+std::string ToJson(const google::protobuf::Message& m, bool multiline) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions o;
+  o.add_whitespace = multiline;
+  o.preserve_proto_field_names = true;
+  (void)google::protobuf::util::MessageToJsonString(m, &out, o);
+  if (!multiline) {
+    while (!out.empty() && out.back() == '\n') out.pop_back();
+  }
+  return out;
+}
+
+std::string FormatTime(int64_t unix_us) {
+  if (unix_us == 0) return "-";
+  std::time_t t = unix_us / 1'000'000;
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+}  // namespace democap::cli

@@ -1,0 +1,41 @@
+// Shared plumbing of the democap subcommands: the server connection, error
+// reporting (one line on stderr, non-zero exit) and output in text or JSON.
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+
+#include <memory>
+#include <string>
+
+#include <google/protobuf/message.h>
+
+#include "server/common/flags.h"
+
+namespace democap::cli {
+
+inline constexpr char kDefaultServer[] = "127.0.0.1:50551";
+
+// Exit codes: 0 ok, 1 the operation failed, 2 bad usage.
+inline constexpr int kExitOk = 0, kExitFailed = 1, kExitUsage = 2;
+
+void AddServerFlag(Flags* flags);
+std::shared_ptr<grpc::Channel> Connect(const Flags& flags);
+
+// Prints "democap <command>: <message>" on stderr; returns kExitFailed.
+int Fail(const std::string& command, const std::string& message);
+// For a failed RPC: names the status code and the server's message, and says
+// when the server could not be reached at all.
+int FailRpc(const std::string& command, const grpc::Status& status, const Flags& flags);
+
+// Parses argv from `first`, handles --help; returns -1 to continue, else an exit code.
+int ParseOrExit(const std::string& command, Flags* flags, int argc, char** argv, int first);
+
+std::string ToJson(const google::protobuf::Message& m, bool multiline = false);
+std::string FormatTime(int64_t unix_us);
+
+int RunSession(int argc, char** argv);
+int RunTrack(int argc, char** argv);
+int RunView(int argc, char** argv);
+int RunExport(int argc, char** argv);
+
+}  // namespace democap::cli

@@ -1,0 +1,37 @@
+// democap: the one client of democap-server, with subcommands.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "clients/cli/cli_common.h"
+
+namespace {
+
+constexpr char kUsage[] =
+    "usage: democap <command> [options]\n"
+    "\n"
+    "commands:\n"
+    "  session new|list|show|end   create, list, inspect and end capture sessions\n"
+    "  track                       stream a hand source (a Leap JSON recording) into a session\n"
+    "  view                        watch a live session in the terminal\n"
+    "  export csv ID -o FILE       write a stored session as the seed's CSV record\n"
+    "\n"
+    "Every command takes --server ADDR (default 127.0.0.1:50551) and --help.\n"
+    "Exit status: 0 ok, 1 the operation failed (reason on stderr), 2 bad usage.\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
+      !std::strcmp(argv[1], "help")) {
+    std::fputs(kUsage, argc < 2 ? stderr : stdout);
+    return argc < 2 ? democap::cli::kExitUsage : democap::cli::kExitOk;
+  }
+  const std::string cmd = argv[1];
+  if (cmd == "session") return democap::cli::RunSession(argc, argv);
+  if (cmd == "track") return democap::cli::RunTrack(argc, argv);
+  if (cmd == "view") return democap::cli::RunView(argc, argv);
+  if (cmd == "export") return democap::cli::RunExport(argc, argv);
+  std::fprintf(stderr, "democap: unknown command '%s' (see democap --help)\n", cmd.c_str());
+  return democap::cli::kExitUsage;
+}

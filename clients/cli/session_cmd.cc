@@ -1,0 +1,172 @@
+// democap session new|list|show|end
+#include <cstdio>
+#include <ctime>
+
+#include "clients/cli/cli_common.h"
+#include "democap/v1/session.grpc.pb.h"
+
+namespace democap::cli {
+namespace {
+
+using democap::v1::SessionService;
+
+int64_t ToUs(const google::protobuf::Timestamp& t) { return t.seconds() * 1'000'000 + t.nanos() / 1000; }
+
+std::string StatusName(democap::v1::SessionStatus s) {
+  std::string n = democap::v1::SessionStatus_Name(s);
+  n = n.substr(std::string("SESSION_STATUS_").size());
+  for (auto& c : n) c = static_cast<char>(std::tolower(c));
+  return n;
+}
+
+void PrintSession(const democap::v1::Session& s) {
+  std::printf("id:         %s\n", s.id().c_str());
+  std::printf("status:     %s\n", StatusName(s.status()).c_str());
+  std::printf("assembly:   %s\n", s.assembly().c_str());
+  std::printf("name:       %s\n", s.name().c_str());
+  std::printf("operator:   %s\n", s.operator_().c_str());
+  std::printf("created:    %s\n", FormatTime(ToUs(s.created())).c_str());
+  std::printf("ended:      %s\n", s.has_ended() ? FormatTime(ToUs(s.ended())).c_str() : "-");
+  std::printf("frames:     %lld (%.2f s at 50 Hz)\n", static_cast<long long>(s.frame_count()),
+              s.frame_count() * 0.02);
+  if (s.has_tick_stats()) {
+    const auto& t = s.tick_stats();
+    std::printf("ticks:      %lld, late %lld, rebased %lld, lateness mean %.3f p99 %.3f max %.3f ms, "
+                "tick p99 %.3f ms\n",
+                static_cast<long long>(t.ticks()), static_cast<long long>(t.late_ticks()),
+                static_cast<long long>(t.rebased()), t.lateness_mean_ms(), t.lateness_p99_ms(),
+                t.lateness_max_ms(), t.tick_duration_p99_ms());
+  }
+  if (s.status() == democap::v1::SESSION_STATUS_LIVE)
+    std::printf("connected:  %d tracker(s), %d viewer(s)\n", s.trackers(), s.viewers());
+}
+
+Result<int64_t> ParseSince(const std::string& v) {
+  // Accepts YYYY-MM-DD or YYYY-MM-DDTHH:MM:SS (UTC).
+  std::tm tm{};
+  const char* end = strptime(v.c_str(), "%Y-%m-%dT%H:%M:%S", &tm);
+  if (!end || *end) {
+    tm = {};
+    end = strptime(v.c_str(), "%Y-%m-%d", &tm);
+  }
+  if (!end || *end) return InvalidArgument("'" + v + "' is not a date (YYYY-MM-DD[THH:MM:SS], UTC)");
+  return static_cast<int64_t>(timegm(&tm)) * 1'000'000;
+}
+
+int New(int argc, char** argv) {
+  Flags f("democap session new [--assembly NAME] [--name TEXT] [--operator WHO]",
+          "Creates a live session; it ticks at 50 Hz until ended. Prints the new session id.");
+  AddServerFlag(&f);
+  f.Add("assembly", "NAME", "hands-only", "assembly from the server's catalog");
+  f.Add("name", "TEXT", "", "a name for the session");
+  f.Add("operator", "WHO", "", "who demonstrates");
+  if (int rc = ParseOrExit("session new", &f, argc, argv, 3); rc >= 0) return rc;
+  democap::v1::CreateSessionRequest req;
+  req.set_assembly(f.Get("assembly"));
+  req.set_name(f.Get("name"));
+  req.set_operator_(f.Get("operator"));
+  democap::v1::Session s;
+  grpc::ClientContext ctx;
+  auto st = SessionService::NewStub(Connect(f))->CreateSession(&ctx, req, &s);
+  if (!st.ok()) return FailRpc("session new", st, f);
+  std::printf("%s\n", f.GetBool("json") ? ToJson(s).c_str() : s.id().c_str());
+  return kExitOk;
+}
+
+int List(int argc, char** argv) {
+  Flags f("democap session list [--status S] [--assembly NAME] [--operator WHO] [--since DATE]",
+          "Lists stored and live sessions, newest first.");
+  AddServerFlag(&f);
+  f.Add("status", "S", "", "live, ended, interrupted or failed");
+  f.Add("assembly", "NAME", "", "only this assembly");
+  f.Add("operator", "WHO", "", "only this operator");
+  f.Add("since", "DATE", "", "only created after DATE (YYYY-MM-DD[THH:MM:SS], UTC)");
+  f.Add("until", "DATE", "", "only created before DATE");
+  f.Add("limit", "N", "50", "at most N sessions (1..1000)");
+  if (int rc = ParseOrExit("session list", &f, argc, argv, 3); rc >= 0) return rc;
+  democap::v1::ListSessionsRequest req;
+  if (!f.Get("status").empty()) {
+    democap::v1::SessionStatus st;
+    std::string name = "SESSION_STATUS_" + f.Get("status");
+    for (auto& c : name) c = static_cast<char>(std::toupper(c));
+    if (!democap::v1::SessionStatus_Parse(name, &st) || st == 0)
+      return Fail("session list", "--status: '" + f.Get("status") +
+                                      "' is not one of live, ended, interrupted, failed"), kExitUsage;
+    req.set_status(st);
+  }
+  req.set_assembly(f.Get("assembly"));
+  req.set_operator_(f.Get("operator"));
+  for (const char* name : {"since", "until"}) {
+    if (f.Get(name).empty()) continue;
+    auto us = ParseSince(f.Get(name));
+    if (!us.ok()) return Fail("session list", std::string("--") + name + ": " + us.status().message()), kExitUsage;
+    auto* ts = std::string(name) == "since" ? req.mutable_created_after() : req.mutable_created_before();
+    ts->set_seconds(*us / 1'000'000);
+  }
+  auto limit = f.GetInt("limit");
+  if (!limit.ok() || *limit < 1 || *limit > 1000)
+    return Fail("session list", "--limit: must be an integer in 1..1000"), kExitUsage;
+  req.set_page_size(static_cast<int32_t>(*limit));
+  democap::v1::ListSessionsResponse resp;
+  grpc::ClientContext ctx;
+  auto st = SessionService::NewStub(Connect(f))->ListSessions(&ctx, req, &resp);
+  if (!st.ok()) return FailRpc("session list", st, f);
+  if (f.GetBool("json")) {
+    std::printf("%s\n", ToJson(resp).c_str());
+    return kExitOk;
+  }
+  std::printf("%-6s %-12s %-14s %-20s %-16s %8s  %s\n", "ID", "STATUS", "ASSEMBLY", "CREATED", "OPERATOR",
+              "FRAMES", "NAME");
+  for (const auto& s : resp.sessions())
+    std::printf("%-6s %-12s %-14s %-20s %-16s %8lld  %s\n", s.id().c_str(), StatusName(s.status()).c_str(),
+                s.assembly().c_str(), FormatTime(ToUs(s.created())).c_str(), s.operator_().c_str(),
+                static_cast<long long>(s.frame_count()), s.name().c_str());
+  return kExitOk;
+}
+
+int ShowOrEnd(int argc, char** argv, bool end) {
+  const std::string cmd = end ? "session end" : "session show";
+  Flags f(std::string("democap ") + cmd + " ID",
+          end ? "Ends a live session: runs its final tick, stores every frame, prints it."
+              : "Shows one session, live or stored.");
+  AddServerFlag(&f);
+  if (int rc = ParseOrExit(cmd, &f, argc, argv, 3); rc >= 0) return rc;
+  if (f.positionals().size() != 1) return Fail(cmd, "expects one session ID (see --help)"), kExitUsage;
+  democap::v1::Session s;
+  grpc::ClientContext ctx;
+  auto stub = SessionService::NewStub(Connect(f));
+  grpc::Status st;
+  if (end) {
+    democap::v1::EndSessionRequest req;
+    req.set_id(f.positionals()[0]);
+    st = stub->EndSession(&ctx, req, &s);
+  } else {
+    democap::v1::GetSessionRequest req;
+    req.set_id(f.positionals()[0]);
+    st = stub->GetSession(&ctx, req, &s);
+  }
+  if (!st.ok()) return FailRpc(cmd, st, f);
+  if (f.GetBool("json"))
+    std::printf("%s\n", ToJson(s).c_str());
+  else
+    PrintSession(s);
+  return kExitOk;
+}
+
+}  // namespace
+
+int RunSession(int argc, char** argv) {
+  const std::string sub = argc > 2 ? argv[2] : "";
+  if (sub == "new") return New(argc, argv);
+  if (sub == "list") return List(argc, argv);
+  if (sub == "show") return ShowOrEnd(argc, argv, false);
+  if (sub == "end") return ShowOrEnd(argc, argv, true);
+  if (sub == "--help" || sub == "-h") {
+    std::puts("usage: democap session new|list|show|end [options]  (each takes --help)");
+    return kExitOk;
+  }
+  std::fprintf(stderr, "democap session: expected new, list, show or end, got '%s'\n", sub.c_str());
+  return kExitUsage;
+}
+
+}  // namespace democap::cli

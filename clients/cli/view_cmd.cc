@@ -1,0 +1,109 @@
+// democap view: the live state of a session in the terminal.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <deque>
+
+#include "clients/cli/cli_common.h"
+#include "democap/v1/viewer.grpc.pb.h"
+
+namespace democap::cli {
+namespace {
+
+std::string KindName(democap::v1::EventKind k) {
+  std::string n = democap::v1::EventKind_Name(k).substr(std::string("EVENT_KIND_").size());
+  for (auto& c : n) c = static_cast<char>(std::tolower(c));
+  return n;
+}
+
+}  // namespace
+
+int RunView(int argc, char** argv) {
+  Flags f("democap view --session ID [--once] [--json]",
+          "Subscribes to a live session and shows its state: tick, tick rate, hands tracked,\n"
+          "parts, grasps and the last events, refreshed in place (one line a second when\n"
+          "stdout is not a terminal). Ends when the session ends.");
+  AddServerFlag(&f);
+  f.Add("session", "ID", "", "live session to watch (required)");
+  f.Add("once", "", "", "print one state and exit");
+  f.Add("decimation", "N", "1", "ask for every Nth tick only (1..50)");
+  if (int rc = ParseOrExit("view", &f, argc, argv, 2); rc >= 0) return rc;
+  if (f.Get("session").empty()) return Fail("view", "--session: required"), kExitUsage;
+  auto decimation = f.GetInt("decimation");
+  if (!decimation.ok() || *decimation < 1 || *decimation > 50)
+    return Fail("view", "--decimation: must be an integer in 1..50"), kExitUsage;
+  const bool json = f.GetBool("json"), once = f.GetBool("once");
+  const bool tty = isatty(STDOUT_FILENO) && !json;
+
+  auto stub = democap::v1::ViewerService::NewStub(Connect(f));
+  grpc::ClientContext ctx;
+  democap::v1::SubscribeRequest req;
+  req.set_session_id(f.Get("session"));
+  req.set_decimation(static_cast<int32_t>(*decimation));
+  auto reader = stub->Subscribe(&ctx, req);
+
+  using Clock = std::chrono::steady_clock;
+  std::deque<std::string> last_events;
+  std::deque<std::pair<Clock::time_point, int64_t>> rate_window;
+  auto last_print = Clock::time_point{};
+  democap::v1::SceneUpdate u;
+  int64_t updates = 0;
+  while (reader->Read(&u)) {
+    ++updates;
+    const auto& fr = u.frame();
+    for (const auto& e : fr.events()) {
+      last_events.push_back("t" + std::to_string(e.tick()) + " " + KindName(e.kind()) +
+                            (e.detail().empty() ? "" : " " + e.detail()));
+      if (last_events.size() > 5) last_events.pop_front();
+    }
+    const auto now = Clock::now();
+    rate_window.emplace_back(now, fr.tick());
+    while (rate_window.size() > 2 && now - rate_window.front().first > std::chrono::seconds(1))
+      rate_window.pop_front();
+    double rate = 0;
+    if (rate_window.size() > 1) {
+      double dt = std::chrono::duration<double>(rate_window.back().first - rate_window.front().first).count();
+      if (dt > 0) rate = (rate_window.back().second - rate_window.front().second) / dt;
+    }
+    const bool ended = u.session_status() == democap::v1::SESSION_STATUS_ENDED;
+    if (json) {
+      std::printf("%s\n", ToJson(u).c_str());
+      std::fflush(stdout);
+      if (once) break;
+      continue;
+    }
+    if (!once && !ended && now - last_print < (tty ? std::chrono::milliseconds(100) : std::chrono::seconds(1)))
+      continue;
+    last_print = now;
+    std::string hands;
+    for (const auto& h : fr.hands())
+      hands += (hands.empty() ? "" : "+") +
+               std::string(h.hand().side() == democap::v1::HAND_SIDE_LEFT ? "left" : "right");
+    int grasped = 0;
+    for (const auto& p : fr.parts()) grasped += p.grasped_by() != democap::v1::GRASP_HOLDER_NONE;
+    char line[256];
+    std::snprintf(line, sizeof line,
+                  "session %s  tick %lld  t %.2f s  %.1f Hz  hands %s  parts %d (grasped %d)  dropped %lld",
+                  f.Get("session").c_str(), static_cast<long long>(fr.tick()), fr.time_us() / 1e6, rate,
+                  hands.empty() ? "none" : hands.c_str(), fr.parts_size(), grasped,
+                  static_cast<long long>(u.dropped_total()));
+    if (tty) {
+      std::printf("\033[H\033[J%s\n", line);
+      for (const auto& e : last_events) std::printf("  %s\n", e.c_str());
+    } else {
+      std::printf("%s%s\n", line, last_events.empty() ? "" : ("  last: " + last_events.back()).c_str());
+    }
+    std::fflush(stdout);
+    if (once) break;
+  }
+  if (once) ctx.TryCancel();
+  grpc::Status st = reader->Finish();
+  if (!once && !st.ok()) return FailRpc("view", st, f);
+  if (once && updates == 0 && !st.ok()) return FailRpc("view", st, f);
+  if (!json && !once) std::printf("session %s ended after %lld updates\n", f.Get("session").c_str(),
+                                  static_cast<long long>(updates));
+  return kExitOk;
+}
+
+}  // namespace democap::cli

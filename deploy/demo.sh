@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# The main job: a real capture on the embedded SQLite default.
+# Installs the packages, builds, starts democap-server on ./democap.db, creates
+# a session, streams a real Leap Motion recording into it while the terminal
+# viewer watches, ends it, lists the stored sessions and exports the CSV.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash deploy/install-deps.sh
+bash deploy/build.sh
+bin=build
+recording=${DEMOCAP_RECORDING:-../shared/data/leap/confidence2.json}
+[ -f "$recording" ] || { echo "demo: recording '$recording' not found (set DEMOCAP_RECORDING)" >&2; exit 1; }
+
+"$bin/server/rpc/democap-server" --db democap.db &
+server=$!
+trap 'kill $server 2>/dev/null; wait $server 2>/dev/null' EXIT
+for _ in $(seq 50); do "$bin/clients/cli/democap" session list >/dev/null 2>&1 && break; sleep 0.1; done
+
+cli="$bin/clients/cli/democap"
+id=$("$cli" session new --name demo --operator "$(whoami)")
+echo "== session $id created; streaming $recording"
+"$cli" view --session "$id" &
+viewer=$!
+"$cli" track --session "$id" --source "leap-json:$recording"
+sleep 0.3
+"$cli" session end "$id" >/dev/null
+wait $viewer || true
+echo "== stored sessions"
+"$cli" session list --limit 5
+echo "== session $id"
+"$cli" session show "$id"
+"$cli" export csv "$id" -o "session-$id.csv"
+echo "== CSV: $(wc -l < "session-$id.csv") lines (header + one row per frame) in session-$id.csv"

@@ -1,0 +1,44 @@
+// The per-session simulation a tick advances. The skeleton has a hands-only
+// scene; the physical scene (Bullet, parts, contacts, grasps) and the assembly
+// rules implement the same interface.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "democap/v1/hand.pb.h"
+#include "democap/v1/scene.pb.h"
+#include "democap/v1/session.pb.h"
+
+namespace democap::core {
+
+// The hands one tick applies, in the world frame. Absent = not tracked.
+struct TickHands {
+  std::optional<democap::v1::Hand> left;
+  std::optional<democap::v1::Hand> right;
+};
+
+// Advances one session's scene by one fixed tick. Not thread-safe: a session
+// is ticked by one thread at a time. Deterministic: the same sequence of
+// TickHands gives the same frames, bit for bit (this is what re-simulation uses).
+class SceneSimulator {
+ public:
+  virtual ~SceneSimulator() = default;
+  // Steps the scene with `hands` and fills `frame`'s parts, contacts, arrows,
+  // tutorial and appends events. `frame->hands` is already filled with the
+  // applied hands (one HandState per tracked hand, left first).
+  virtual void Step(const TickHands& hands, democap::v1::Frame* frame) = 0;
+};
+
+// An assembly from the catalog: immutable, shared by every session that uses it.
+struct AssemblyModel {
+  std::string name;
+  std::string description;
+  democap::v1::Assembly proto;  // what GetAssembly returns
+  virtual ~AssemblyModel() = default;
+  virtual std::unique_ptr<SceneSimulator> NewScene() const;
+};
+
+}  // namespace democap::core

@@ -1,0 +1,130 @@
+// One live session: one assembly being demonstrated. It owns its scene, its
+// tracker input buffers and its viewer queues; the TickScheduler calls Tick()
+// every 20 ms on one of its threads, never two at once for one session.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "democap/v1/hand.pb.h"
+#include "democap/v1/scene.pb.h"
+#include "democap/v1/session.pb.h"
+#include "server/common/status.h"
+#include "server/core/queues.h"
+#include "server/core/scene.h"
+#include "server/core/tick_stats.h"
+#include "storage/database.h"
+
+namespace democap::core {
+
+struct SessionOptions {
+  // A tracker stream with no sample for this long loses its hands (they come
+  // back with its next sample). 250 ms: 27 missed samples of a 110 Hz Leap.
+  int64_t hand_timeout_us = 250'000;
+  // Samples a stream may queue between two ticks (beyond: RESOURCE_EXHAUSTED
+  // for that sample). 32 per 20 ms is 1600 Hz, 14x a Leap Motion.
+  size_t max_pending_per_stream = 32;
+};
+
+struct SessionInfo {
+  int64_t id = 0;
+  std::string assembly;
+  std::string name;
+  std::string operator_name;
+  int64_t created_us = 0;  // Unix time
+  democap::v1::Pose tracker_to_world;
+  std::string resimulated_from;
+};
+
+class Session {
+ public:
+  // `db` must outlive the session. The model is shared with other sessions.
+  Session(SessionInfo info, std::shared_ptr<const AssemblyModel> model, storage::Database* db,
+          SessionOptions options = {});
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  int64_t id() const { return info_.id; }
+  std::string id_string() const { return std::to_string(info_.id); }
+  const SessionInfo& info() const { return info_; }
+
+  // --- Trackers (gRPC handler threads) ---
+  // Registers a stream; its acks go to `acks`. FAILED_PRECONDITION once ending.
+  Result<int64_t> AttachTracker(std::shared_ptr<AckQueue> acks, const std::string& peer);
+  // Queues a validated sample for the next tick. ALREADY_EXISTS if another
+  // stream of this session owns one of its hand sides (the stream should end);
+  // RESOURCE_EXHAUSTED if the stream sends faster than max_pending_per_stream.
+  Status Submit(int64_t stream, democap::v1::HandFrame sample, int64_t received_steady_us);
+  // The stream closed: its hands go at the next tick, which also sends its
+  // last acks and then closes its AckQueue.
+  void DetachTracker(int64_t stream);
+
+  // --- Viewers (gRPC handler threads) ---
+  std::shared_ptr<FrameQueue> Subscribe(size_t capacity);
+  void Unsubscribe(const std::shared_ptr<FrameQueue>& queue);
+
+  // --- Scheduler thread ---
+  // Runs one tick that was due at `deadline_us` (steady clock) and records it.
+  // Returns false after the final tick (the session asked to end).
+  bool Tick(int64_t deadline_us);
+  void NoteRebased();
+
+  // --- Ending (any thread but the scheduler's) ---
+  // Asks for a final tick; idempotent. `status` is what the session will be
+  // stored with (ended, or interrupted on server shutdown).
+  void RequestEnd(storage::SessionStatus status);
+  // Blocks until the final tick has run and been queued for storage.
+  void WaitFinished();
+  storage::SessionStatus final_status() const;
+  bool finished() const;
+
+  // A snapshot for GetSession (status LIVE).
+  democap::v1::Session Describe() const;
+  democap::v1::TickStats Stats() const;
+
+ private:
+  struct Stream {
+    std::shared_ptr<AckQueue> acks;
+    std::string peer;
+    uint32_t sides = 0;  // bit 1 left, bit 2 right: sides this stream owns
+    std::vector<std::pair<democap::v1::HandFrame, int64_t>> pending;  // sample, received_us
+    democap::v1::HandFrame current;  // last applied sample
+    int64_t current_received_us = 0;
+    bool has_current = false;
+    bool closed = false;
+    bool announced = false;  // TRACKER_CONNECTED emitted
+  };
+
+  void CollectInputs(int64_t tick, int64_t now_us, TickHands* hands, democap::v1::Frame* frame,
+                     std::vector<storage::InputRecord>* inputs);
+
+  const SessionInfo info_;
+  const std::shared_ptr<const AssemblyModel> model_;
+  storage::Database* const db_;
+  const SessionOptions options_;
+  const Eigen::Isometry3d T_world_tracker_;
+
+  // Touched by the tick only (one thread at a time, ordered by the scheduler).
+  std::unique_ptr<SceneSimulator> scene_;
+  int64_t next_tick_ = 0;
+  bool had_left_ = false, had_right_ = false;
+
+  mutable std::mutex mu_;
+  std::map<int64_t, Stream> streams_;                     // guarded by mu_
+  int64_t next_stream_ = 1;                               // guarded by mu_
+  std::vector<std::shared_ptr<FrameQueue>> subscribers_;  // guarded by mu_
+  bool end_requested_ = false;                            // guarded by mu_
+  bool finished_ = false;                                 // guarded by mu_
+  storage::SessionStatus final_status_ = storage::SessionStatus::kEnded;  // guarded by mu_
+  TickStatsAccumulator stats_;                            // guarded by mu_
+  std::condition_variable finished_cv_;
+};
+
+}  // namespace democap::core

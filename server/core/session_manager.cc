@@ -1,0 +1,222 @@
+#include "server/core/session_manager.h"
+
+#include <spdlog/spdlog.h>
+
+#include <charconv>
+#include <cmath>
+
+#include "server/common/clock.h"
+#include "server/core/transforms.h"
+
+namespace democap::core {
+namespace {
+
+google::protobuf::Timestamp ToTimestamp(int64_t us) {
+  google::protobuf::Timestamp t;
+  t.set_seconds(us / 1'000'000);
+  t.set_nanos(static_cast<int32_t>(us % 1'000'000) * 1000);
+  return t;
+}
+
+int64_t FromTimestamp(const google::protobuf::Timestamp& t) {
+  return t.seconds() * 1'000'000 + t.nanos() / 1000;
+}
+
+}  // namespace
+
+SessionManager::SessionManager(storage::Database* db, const Catalog* catalog,
+                               TickScheduler* scheduler, SessionOptions options)
+    : db_(db), catalog_(catalog), scheduler_(scheduler), options_(options) {}
+
+SessionManager::~SessionManager() { Shutdown(); }
+
+Result<int64_t> SessionManager::ParseId(const std::string& id, const char* field) {
+  int64_t v = 0;
+  auto [p, ec] = std::from_chars(id.data(), id.data() + id.size(), v);
+  if (id.empty()) return InvalidArgument(std::string(field) + ": missing session id");
+  if (ec != std::errc() || p != id.data() + id.size() || v <= 0)
+    return InvalidArgument(std::string(field) + ": '" + id + "' is not a session id (a positive integer)");
+  return v;
+}
+
+Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSessionRequest& req) {
+  auto model = catalog_->Find(req.assembly());
+  if (!model.ok()) return model.status();
+  SessionInfo info;
+  info.assembly = (*model)->name;
+  info.name = req.name();
+  info.operator_name = req.operator_();
+  info.created_us = WallNowUs();
+  if (req.has_tracker_to_world()) {
+    const auto& q = req.tracker_to_world().orientation();
+    const double n = std::sqrt(q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z());
+    const auto& p = req.tracker_to_world().position_m();
+    if (!std::isfinite(p.x() + p.y() + p.z()) || std::abs(p.x()) > 100 || std::abs(p.y()) > 100 ||
+        std::abs(p.z()) > 100)
+      return InvalidArgument("tracker_to_world.position_m: not finite or beyond 100 m");
+    if (!std::isfinite(n) || std::abs(n - 1) > 1e-3)
+      return InvalidArgument("tracker_to_world.orientation: not a unit quaternion");
+    info.tracker_to_world = req.tracker_to_world();
+  } else {
+    info.tracker_to_world.mutable_orientation()->set_w(1);
+    info.tracker_to_world.mutable_position_m();
+  }
+  if (req.name().size() > 200 || req.operator_().size() > 200)
+    return InvalidArgument(req.name().size() > 200 ? "name: longer than 200 bytes"
+                                                    : "operator: longer than 200 bytes");
+  storage::NewSession ns;
+  ns.assembly = info.assembly;
+  ns.name = info.name;
+  ns.operator_name = info.operator_name;
+  ns.created_us = info.created_us;
+  democap::v1::CreateSessionRequest settings = req;
+  settings.set_assembly(info.assembly);
+  *settings.mutable_tracker_to_world() = info.tracker_to_world;
+  ns.settings = settings.SerializeAsString();
+  auto id = db_->CreateSession(ns);
+  if (!id.ok()) return id.status();
+  info.id = *id;
+  auto session = std::make_shared<Session>(info, *model, db_, options_);
+  {
+    std::lock_guard lock(mu_);
+    live_[info.id] = session;
+  }
+  scheduler_->Add(session);
+  SPDLOG_INFO("session {} created (assembly {}, operator '{}')", info.id, info.assembly,
+              info.operator_name);
+  return session->Describe();
+}
+
+Result<std::shared_ptr<Session>> SessionManager::FindLive(const std::string& id) {
+  auto n = ParseId(id);
+  if (!n.ok()) return n.status();
+  {
+    std::lock_guard lock(mu_);
+    auto it = live_.find(*n);
+    if (it != live_.end() && !it->second->finished()) return it->second;
+  }
+  auto rec = db_->GetSession(*n);
+  if (!rec.ok()) return NotFound("session " + id + " does not exist");
+  return FailedPrecondition("session " + id + " is not live (status " +
+                            democap::v1::SessionStatus_Name(ToProto(*rec).status()) + ")");
+}
+
+Result<democap::v1::Session> SessionManager::Get(const std::string& id) {
+  auto n = ParseId(id);
+  if (!n.ok()) return n.status();
+  {
+    std::lock_guard lock(mu_);
+    auto it = live_.find(*n);
+    if (it != live_.end()) return it->second->Describe();
+  }
+  auto rec = db_->GetSession(*n);
+  if (!rec.ok()) {
+    if (rec.status().code() == Code::kNotFound) return NotFound("session " + id + " does not exist");
+    return rec.status();
+  }
+  return ToProto(*rec);
+}
+
+Result<democap::v1::ListSessionsResponse> SessionManager::List(
+    const democap::v1::ListSessionsRequest& req) {
+  storage::SessionFilter f;
+  if (req.status() != democap::v1::SESSION_STATUS_UNSPECIFIED) {
+    if (!democap::v1::SessionStatus_IsValid(req.status()))
+      return InvalidArgument("status: unknown value " + std::to_string(req.status()));
+    f.status = static_cast<storage::SessionStatus>(req.status());
+  }
+  f.assembly = req.assembly();
+  f.operator_name = req.operator_();
+  if (req.has_created_after()) f.created_after_us = FromTimestamp(req.created_after());
+  if (req.has_created_before()) f.created_before_us = FromTimestamp(req.created_before());
+  if (req.page_size() < 0 || req.page_size() > 1000)
+    return InvalidArgument("page_size: " + std::to_string(req.page_size()) + " outside [0, 1000]");
+  f.limit = req.page_size() == 0 ? 50 : req.page_size();
+  if (!req.page_token().empty()) {
+    auto before = ParseId(req.page_token(), "page_token");
+    if (!before.ok()) return before.status();
+    f.before_id = *before;
+  }
+  auto rows = db_->ListSessions(f);
+  if (!rows.ok()) return rows.status();
+  democap::v1::ListSessionsResponse resp;
+  for (const auto& r : *rows) {
+    democap::v1::Session s = ToProto(r);
+    {
+      std::lock_guard lock(mu_);
+      auto it = live_.find(r.id);
+      if (it != live_.end()) s = it->second->Describe();
+    }
+    *resp.add_sessions() = std::move(s);
+  }
+  if (static_cast<int>(rows->size()) == f.limit && !rows->empty())
+    resp.set_next_page_token(std::to_string(rows->back().id));
+  return resp;
+}
+
+Result<democap::v1::Session> SessionManager::End(const std::string& id) {
+  auto n = ParseId(id);
+  if (!n.ok()) return n.status();
+  std::shared_ptr<Session> session;
+  {
+    std::lock_guard lock(mu_);
+    auto it = live_.find(*n);
+    if (it != live_.end()) session = it->second;
+  }
+  if (!session) return Get(id);  // already ended (or NOT_FOUND)
+  return Finish(session, storage::SessionStatus::kEnded);
+}
+
+Result<democap::v1::Session> SessionManager::Finish(const std::shared_ptr<Session>& session,
+                                                    storage::SessionStatus status) {
+  session->RequestEnd(status);
+  session->WaitFinished();
+  std::lock_guard finish_lock(finish_mu_);
+  {
+    std::lock_guard lock(mu_);
+    if (!live_.count(session->id())) return Get(session->id_string());  // finished by another caller
+  }
+  DEMOCAP_RETURN_IF_ERROR(db_->Flush());
+  const auto stats = session->Stats();
+  DEMOCAP_RETURN_IF_ERROR(db_->FinishSession(session->id(), session->final_status(), WallNowUs(),
+                                             stats.SerializeAsString()));
+  {
+    std::lock_guard lock(mu_);
+    live_.erase(session->id());
+  }
+  SPDLOG_INFO("session {} finished: {} ticks, {} late, p99 lateness {:.2f} ms", session->id(),
+              stats.ticks(), stats.late_ticks(), stats.lateness_p99_ms());
+  return Get(session->id_string());
+}
+
+void SessionManager::Shutdown() {
+  std::vector<std::shared_ptr<Session>> sessions;
+  {
+    std::lock_guard lock(mu_);
+    for (auto& [id, s] : live_) sessions.push_back(s);
+  }
+  for (auto& s : sessions) s->RequestEnd(storage::SessionStatus::kInterrupted);
+  for (auto& s : sessions) {
+    auto r = Finish(s, storage::SessionStatus::kInterrupted);
+    if (!r.ok()) SPDLOG_ERROR("session {}: could not store its end: {}", s->id(), r.status().ToString());
+  }
+}
+
+democap::v1::Session SessionManager::ToProto(const storage::SessionRecord& r) {
+  democap::v1::Session s;
+  s.set_id(std::to_string(r.id));
+  s.set_assembly(r.assembly);
+  s.set_name(r.name);
+  s.set_operator_(r.operator_name);
+  s.set_status(static_cast<democap::v1::SessionStatus>(r.status));
+  *s.mutable_created() = ToTimestamp(r.created_us);
+  if (r.ended_us) *s.mutable_ended() = ToTimestamp(r.ended_us);
+  s.set_frame_count(r.frame_count);
+  s.set_resimulated_from(r.resimulated_from);
+  democap::v1::CreateSessionRequest settings;
+  if (settings.ParseFromString(r.settings)) *s.mutable_tracker_to_world() = settings.tracker_to_world();
+  if (!r.stats.empty()) s.mutable_tick_stats()->ParseFromString(r.stats);
+  return s;
+}
+
+}  // namespace democap::core

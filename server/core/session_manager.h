@@ -1,0 +1,60 @@
+// The live sessions of a server and the way in and out of them: creation
+// (stored first, then scheduled), lookup, ending (final tick, flush, stored
+// status) and the read side of sessions kept in the database.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <mutex>
+
+#include "democap/v1/session.pb.h"
+#include "server/common/status.h"
+#include "server/core/catalog.h"
+#include "server/core/session.h"
+#include "server/core/tick_scheduler.h"
+#include "storage/database.h"
+
+namespace democap::core {
+
+class SessionManager {
+ public:
+  // All three must outlive the manager.
+  SessionManager(storage::Database* db, const Catalog* catalog, TickScheduler* scheduler,
+                 SessionOptions options = {});
+  ~SessionManager();  // Shutdown()s
+
+  // NOT_FOUND for an unknown assembly; INVALID_ARGUMENT for a bad tracker pose.
+  Result<democap::v1::Session> Create(const democap::v1::CreateSessionRequest& request);
+  // A live session, or NOT_FOUND (unknown) / FAILED_PRECONDITION (no longer live).
+  Result<std::shared_ptr<Session>> FindLive(const std::string& id);
+  // Live or stored. NOT_FOUND / INVALID_ARGUMENT for a malformed id.
+  Result<democap::v1::Session> Get(const std::string& id);
+  Result<democap::v1::ListSessionsResponse> List(const democap::v1::ListSessionsRequest& request);
+  // Runs the final tick, flushes storage and stores the status ENDED.
+  // Ending an ended session returns it unchanged (idempotent).
+  Result<democap::v1::Session> End(const std::string& id);
+  // Ends every live session as INTERRUPTED, all frames flushed. Idempotent.
+  void Shutdown();
+
+  const Catalog& catalog() const { return *catalog_; }
+  storage::Database& db() { return *db_; }
+
+  // "42" -> 42; INVALID_ARGUMENT naming the field otherwise.
+  static Result<int64_t> ParseId(const std::string& id, const char* field = "session_id");
+
+ private:
+  Result<democap::v1::Session> Finish(const std::shared_ptr<Session>& session,
+                                      storage::SessionStatus status);
+  static democap::v1::Session ToProto(const storage::SessionRecord& r);
+
+  storage::Database* const db_;
+  const Catalog* const catalog_;
+  TickScheduler* const scheduler_;
+  const SessionOptions options_;
+
+  std::mutex mu_;
+  std::map<int64_t, std::shared_ptr<Session>> live_;  // guarded by mu_
+  std::mutex finish_mu_;  // serialises Finish() so a session is stored as finished once
+};
+
+}  // namespace democap::core

@@ -1,0 +1,55 @@
+// Runs every live session's tick at a fixed 50 Hz on a small pool of threads,
+// on absolute deadlines (tick n of a session is due at start + n * 20 ms).
+// A late tick runs at once and is counted; a session that falls a whole tick
+// behind has its schedule moved on (counted as "rebased") instead of running
+// a burst of catch-up ticks — no tick is ever skipped, the session's time is
+// tick * 20 ms whatever the wall clock did.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <queue>
+#include <thread>
+#include <vector>
+
+#include "server/core/session.h"
+
+namespace democap::core {
+
+class TickScheduler {
+ public:
+  // Starts `threads` named worker threads ("democap-tick-N").
+  explicit TickScheduler(int threads);
+  ~TickScheduler();  // Stop()s
+  TickScheduler(const TickScheduler&) = delete;
+  TickScheduler& operator=(const TickScheduler&) = delete;
+
+  // Schedules `session`'s first tick now. The scheduler keeps it until its
+  // Tick() returns false (its final tick). Thread-safe.
+  void Add(std::shared_ptr<Session> session);
+  // Stops the workers; sessions still scheduled are not ticked again.
+  void Stop();
+  size_t scheduled() const;
+
+ private:
+  struct Entry {
+    int64_t deadline_us;
+    uint64_t order;  // FIFO among equal deadlines
+    std::shared_ptr<Session> session;
+    bool operator>(const Entry& o) const {
+      return deadline_us != o.deadline_us ? deadline_us > o.deadline_us : order > o.order;
+    }
+  };
+  void Run();
+
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap_;  // guarded by mu_
+  uint64_t order_ = 0;                                                  // guarded by mu_
+  bool stop_ = false;                                                   // guarded by mu_
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace democap::core

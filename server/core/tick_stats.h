@@ -1,0 +1,29 @@
+// Lateness and duration figures of a session's ticks.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "democap/v1/session.pb.h"
+
+namespace democap::core {
+
+class TickStatsAccumulator {
+ public:
+  // A tick is "late" when it starts more than this after its deadline.
+  static constexpr int64_t kLateUs = 2'000;
+
+  void Add(int64_t lateness_us, int64_t duration_us);
+  void AddRebase() { ++rebased_; }
+  void AddFrameDropped() { ++frames_dropped_; }
+  // Percentiles over the last kWindow ticks; counts and mean over all.
+  democap::v1::TickStats ToProto() const;
+
+ private:
+  static constexpr size_t kWindow = 4096;
+  int64_t ticks_ = 0, late_ = 0, rebased_ = 0, frames_dropped_ = 0;
+  double lateness_sum_us_ = 0, lateness_max_us_ = 0;
+  std::vector<int64_t> lateness_window_, duration_window_;  // rings of kWindow
+};
+
+}  // namespace democap::core

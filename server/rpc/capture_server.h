@@ -1,0 +1,69 @@
+// democap-server as a library: the gRPC services over a SessionManager, the
+// tick scheduler and the database. main() and the end-to-end tests both run
+// this, so tests exercise the real server on loopback.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "server/common/status.h"
+#include "server/core/catalog.h"
+#include "server/core/session_manager.h"
+#include "server/core/tick_scheduler.h"
+#include "storage/database.h"
+
+namespace democap::rpc {
+
+inline constexpr char kDefaultListen[] = "127.0.0.1:50551";
+
+struct ServerConfig {
+  std::string listen = kDefaultListen;  // "host:port"; port 0 picks a free one
+  std::string db_path = "democap.db";
+  std::string catalog_dir;              // assembly folders; empty: built-ins only
+  int tick_threads = 2;
+  // Listening off loopback needs TLS and tokens, which this build does not
+  // have yet: it is refused unless this is set.
+  bool insecure_remote = false;
+  core::SessionOptions session;
+  storage::DatabaseOptions storage;
+};
+
+// The one place a democap::Status becomes a grpc::Status.
+grpc::Status ToGrpc(const Status& status);
+
+class CaptureServer {
+ public:
+  // Opens the database (marking sessions left live as interrupted), loads the
+  // catalog, starts the tick threads and the gRPC server. Errors name the
+  // cause (bad address, port in use, database).
+  static Result<std::unique_ptr<CaptureServer>> Start(const ServerConfig& config);
+  ~CaptureServer();  // Shutdown()s
+
+  int port() const { return port_; }
+  std::string address() const;
+  // Ends live sessions as INTERRUPTED with every frame flushed, stops serving.
+  // Idempotent; any thread.
+  void Shutdown();
+  void Wait();
+  core::SessionManager& sessions() { return *manager_; }
+  storage::Database& db() { return *db_; }
+
+ private:
+  CaptureServer() = default;
+  struct Services;
+
+  ServerConfig config_;
+  std::unique_ptr<storage::Database> db_;
+  std::unique_ptr<core::Catalog> catalog_;
+  std::unique_ptr<core::TickScheduler> scheduler_;
+  std::unique_ptr<core::SessionManager> manager_;
+  std::unique_ptr<Services> services_;
+  std::unique_ptr<grpc::Server> server_;
+  int port_ = 0;
+  std::mutex shutdown_mu_;
+  bool shut_down_ = false;  // guarded by shutdown_mu_
+};
+
+}  // namespace democap::rpc

@@ -1,0 +1,92 @@
+// democap-server: the capture server. Flags (or a config file of the same
+// names) choose where it listens, its database and its catalog.
+#include <signal.h>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <thread>
+
+#include "server/common/flags.h"
+#include "server/rpc/capture_server.h"
+
+int main(int argc, char** argv) {
+  democap::Flags flags("democap-server [options]",
+                       "The democap capture server: ticks sessions at 50 Hz, takes hand streams\n"
+                       "from trackers, serves live state to viewers and stores every frame in SQLite.");
+  flags.Add("listen", "ADDR", democap::rpc::kDefaultListen, "gRPC address to listen on (host:port)");
+  flags.Add("db", "PATH", "democap.db", "SQLite database file (created if missing)");
+  flags.Add("catalog", "DIR", "", "folder of assembly folders (empty: built-in assemblies only)");
+  flags.Add("log-level", "LEVEL", "info", "trace, debug, info, warn, error or off");
+  flags.Add("tick-threads", "N", "2", "threads that run the sessions' ticks");
+  flags.Add("hand-timeout-ms", "MS", "250", "a tracker silent this long loses its hands");
+  flags.Add("insecure-remote", "", "", "allow listening off loopback without TLS or tokens");
+  flags.Add("config", "FILE", "", "read options from FILE ('name = value' lines); flags win");
+  if (auto s = flags.Parse(argc, argv); !s.ok()) {
+    std::fprintf(stderr, "democap-server: %s\n", s.message().c_str());
+    return 2;
+  }
+  if (flags.help_requested()) {
+    std::fputs(flags.Help().c_str(), stdout);
+    return 0;
+  }
+  if (!flags.positionals().empty()) {
+    std::fprintf(stderr, "democap-server: unexpected argument '%s' (see --help)\n",
+                 flags.positionals()[0].c_str());
+    return 2;
+  }
+  if (!flags.Get("config").empty()) {
+    if (auto s = flags.LoadConfigFile(flags.Get("config")); !s.ok()) {
+      std::fprintf(stderr, "democap-server: %s\n", s.message().c_str());
+      return 2;
+    }
+  }
+  auto level = spdlog::level::from_str(flags.Get("log-level"));
+  if (level == spdlog::level::off && flags.Get("log-level") != "off") {
+    std::fprintf(stderr, "democap-server: --log-level: unknown level '%s'\n", flags.Get("log-level").c_str());
+    return 2;
+  }
+  spdlog::set_level(level);
+
+  democap::rpc::ServerConfig config;
+  config.listen = flags.Get("listen");
+  config.db_path = flags.Get("db");
+  config.catalog_dir = flags.Get("catalog");
+  config.insecure_remote = flags.GetBool("insecure-remote");
+  auto threads = flags.GetInt("tick-threads");
+  auto timeout = flags.GetInt("hand-timeout-ms");
+  for (const auto* r : {&threads, &timeout})
+    if (!r->ok()) {
+      std::fprintf(stderr, "democap-server: %s\n", r->status().message().c_str());
+      return 2;
+    }
+  if (*threads < 1 || *threads > 64 || *timeout < 20 || *timeout > 60000) {
+    std::fprintf(stderr, "democap-server: %s\n",
+                 *threads < 1 || *threads > 64 ? "--tick-threads: must be 1..64"
+                                               : "--hand-timeout-ms: must be 20..60000");
+    return 2;
+  }
+  config.tick_threads = static_cast<int>(*threads);
+  config.session.hand_timeout_us = *timeout * 1000;
+
+  // Signals go to one thread that shuts the server down cleanly.
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+
+  auto server = democap::rpc::CaptureServer::Start(config);
+  if (!server.ok()) {
+    std::fprintf(stderr, "democap-server: %s\n", server.status().message().c_str());
+    return 1;
+  }
+  std::thread signals([&] {
+    int sig = 0;
+    sigwait(&set, &sig);
+    SPDLOG_INFO("signal {}: shutting down", sig);
+    (*server)->Shutdown();
+  });
+  (*server)->Wait();
+  signals.join();
+  return 0;
+}

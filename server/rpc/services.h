@@ -1,0 +1,73 @@
+// The gRPC service implementations (internal to server/rpc). Each handler
+// validates its request, calls into core/ or storage/, and converts the
+// resulting democap::Status with ToGrpc(); nothing throws across a handler.
+#pragma once
+
+#include "democap/v1/archive.grpc.pb.h"
+#include "democap/v1/session.grpc.pb.h"
+#include "democap/v1/tracker.grpc.pb.h"
+#include "democap/v1/viewer.grpc.pb.h"
+#include "server/core/session_manager.h"
+
+namespace democap::rpc {
+
+class SessionServiceImpl final : public democap::v1::SessionService::Service {
+ public:
+  explicit SessionServiceImpl(core::SessionManager* m) : m_(m) {}
+  grpc::Status CreateSession(grpc::ServerContext*, const democap::v1::CreateSessionRequest*,
+                             democap::v1::Session*) override;
+  grpc::Status GetSession(grpc::ServerContext*, const democap::v1::GetSessionRequest*,
+                          democap::v1::Session*) override;
+  grpc::Status ListSessions(grpc::ServerContext*, const democap::v1::ListSessionsRequest*,
+                            democap::v1::ListSessionsResponse*) override;
+  grpc::Status EndSession(grpc::ServerContext*, const democap::v1::EndSessionRequest*,
+                          democap::v1::Session*) override;
+  grpc::Status ListAssemblies(grpc::ServerContext*, const democap::v1::ListAssembliesRequest*,
+                              democap::v1::ListAssembliesResponse*) override;
+  grpc::Status GetAssembly(grpc::ServerContext*, const democap::v1::GetAssemblyRequest*,
+                           democap::v1::Assembly*) override;
+
+ private:
+  core::SessionManager* m_;
+};
+
+class TrackerServiceImpl final : public democap::v1::TrackerService::Service {
+ public:
+  explicit TrackerServiceImpl(core::SessionManager* m) : m_(m) {}
+  grpc::Status StreamHands(
+      grpc::ServerContext*,
+      grpc::ServerReaderWriter<democap::v1::HandAck, democap::v1::HandFrame>*) override;
+
+ private:
+  core::SessionManager* m_;
+};
+
+class ViewerServiceImpl final : public democap::v1::ViewerService::Service {
+ public:
+  explicit ViewerServiceImpl(core::SessionManager* m) : m_(m) {}
+  grpc::Status Subscribe(grpc::ServerContext*, const democap::v1::SubscribeRequest*,
+                         grpc::ServerWriter<democap::v1::SceneUpdate>*) override;
+
+ private:
+  core::SessionManager* m_;
+};
+
+class ArchiveServiceImpl final : public democap::v1::ArchiveService::Service {
+ public:
+  explicit ArchiveServiceImpl(core::SessionManager* m) : m_(m) {}
+  grpc::Status GetFrames(grpc::ServerContext*, const democap::v1::GetFramesRequest*,
+                         grpc::ServerWriter<democap::v1::Frame>*) override;
+  grpc::Status GetEvents(grpc::ServerContext*, const democap::v1::GetEventsRequest*,
+                         democap::v1::GetEventsResponse*) override;
+  grpc::Status ExportCsv(grpc::ServerContext*, const democap::v1::ExportCsvRequest*,
+                         grpc::ServerWriter<democap::v1::CsvChunk>*) override;
+  grpc::Status ExtractPlan(grpc::ServerContext*, const democap::v1::ExtractPlanRequest*,
+                           democap::v1::AssemblyPlan*) override;
+  grpc::Status Resimulate(grpc::ServerContext*, const democap::v1::ResimulateRequest*,
+                          democap::v1::ResimulateResponse*) override;
+
+ private:
+  core::SessionManager* m_;
+};
+
+}  // namespace democap::rpc

@@ -1,0 +1,62 @@
+#include "server/rpc/capture_server.h"
+#include "server/rpc/services.h"
+
+namespace democap::rpc {
+
+using grpc::ServerContext;
+
+grpc::Status SessionServiceImpl::CreateSession(ServerContext*, const democap::v1::CreateSessionRequest* req,
+                                               democap::v1::Session* out) {
+  auto r = m_->Create(*req);
+  if (!r.ok()) return ToGrpc(r.status());
+  *out = std::move(r).value();
+  return grpc::Status::OK;
+}
+
+grpc::Status SessionServiceImpl::GetSession(ServerContext*, const democap::v1::GetSessionRequest* req,
+                                            democap::v1::Session* out) {
+  auto r = m_->Get(req->id());
+  if (!r.ok()) return ToGrpc(r.status());
+  *out = std::move(r).value();
+  return grpc::Status::OK;
+}
+
+grpc::Status SessionServiceImpl::ListSessions(ServerContext*, const democap::v1::ListSessionsRequest* req,
+                                              democap::v1::ListSessionsResponse* out) {
+  auto r = m_->List(*req);
+  if (!r.ok()) return ToGrpc(r.status());
+  *out = std::move(r).value();
+  return grpc::Status::OK;
+}
+
+grpc::Status SessionServiceImpl::EndSession(ServerContext*, const democap::v1::EndSessionRequest* req,
+                                            democap::v1::Session* out) {
+  auto r = m_->End(req->id());
+  if (!r.ok()) return ToGrpc(r.status());
+  *out = std::move(r).value();
+  return grpc::Status::OK;
+}
+
+grpc::Status SessionServiceImpl::ListAssemblies(ServerContext*, const democap::v1::ListAssembliesRequest*,
+                                                democap::v1::ListAssembliesResponse* out) {
+  for (const auto& model : m_->catalog().All()) {
+    auto* a = out->add_assemblies();
+    *a = model->proto;
+    for (auto& c : *a->mutable_classes()) {
+      c.clear_vertices_m();
+      c.clear_indices();
+    }
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status SessionServiceImpl::GetAssembly(ServerContext*, const democap::v1::GetAssemblyRequest* req,
+                                             democap::v1::Assembly* out) {
+  if (req->name().empty()) return ToGrpc(InvalidArgument("name: missing assembly name"));
+  auto model = m_->catalog().Find(req->name());
+  if (!model.ok()) return ToGrpc(model.status());
+  *out = (*model)->proto;
+  return grpc::Status::OK;
+}
+
+}  // namespace democap::rpc

@@ -1,0 +1,72 @@
+#include <thread>
+
+#include "server/common/clock.h"
+#include "server/core/hand_validation.h"
+#include "server/rpc/capture_server.h"
+#include "server/rpc/services.h"
+
+namespace democap::rpc {
+
+// One handler thread reads samples; a second one writes the acks the ticks
+// produce, so a tracker never waits for an ack to send its next sample.
+grpc::Status TrackerServiceImpl::StreamHands(
+    grpc::ServerContext* ctx,
+    grpc::ServerReaderWriter<democap::v1::HandAck, democap::v1::HandFrame>* stream) {
+  std::string session_id;
+  const auto& md = ctx->client_metadata();
+  if (auto it = md.find("democap-session"); it != md.end())
+    session_id.assign(it->second.data(), it->second.size());
+  democap::v1::HandFrame msg;
+  if (!stream->Read(&msg)) return grpc::Status::OK;  // empty stream
+  if (session_id.empty()) session_id = msg.session_id();
+  if (session_id.empty())
+    return ToGrpc(InvalidArgument(
+        "session_id: required on the first HandFrame (or as call metadata 'democap-session')"));
+  auto session = m_->FindLive(session_id);
+  if (!session.ok()) return ToGrpc(session.status());
+  auto acks = std::make_shared<core::AckQueue>();
+  auto stream_id = (*session)->AttachTracker(acks, ctx->peer());
+  if (!stream_id.ok()) return ToGrpc(stream_id.status());
+
+  std::thread writer([&] {
+    bool client_gone = false;
+    while (!acks->closed_and_empty()) {
+      auto ack = acks->Pop(std::chrono::milliseconds(100));
+      if (ack && !client_gone) client_gone = !stream->Write(*ack);
+    }
+  });
+
+  Status end;
+  do {
+    const int64_t received = SteadyNowUs();
+    const uint64_t sequence = msg.sequence();
+    const std::string where = " (HandFrame sequence " + std::to_string(msg.sequence()) + ")";
+    if (!msg.session_id().empty() && msg.session_id() != session_id) {
+      end = InvalidArgument("session_id: '" + msg.session_id() + "' differs from the stream's session '" +
+                            session_id + "'" + where);
+      break;
+    }
+    if (Status v = core::ValidateHandFrame(msg); !v.ok()) {
+      end = Status(v.code(), v.message() + where);
+      break;
+    }
+    Status s = (*session)->Submit(*stream_id, std::move(msg), received);
+    if (s.code() == Code::kResourceExhausted) {
+      democap::v1::HandAck ack;
+      ack.set_sequence(sequence);
+      ack.set_result(democap::v1::HandAck::RESULT_REJECTED);
+      ack.set_reason(s.message());
+      acks->Push(std::move(ack));
+    } else if (!s.ok()) {
+      end = s;
+      break;
+    }
+    msg.Clear();
+  } while (stream->Read(&msg));
+
+  (*session)->DetachTracker(*stream_id);
+  writer.join();
+  return ToGrpc(end);
+}
+
+}  // namespace democap::rpc

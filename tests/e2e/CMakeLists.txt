@@ -1,0 +1,5 @@
+set(e2e_deps democap_rpc democap_leap SQLite::SQLite3)
+democap_test(capture_path_test SOURCES capture_path_test.cc DEPS ${e2e_deps} LABELS e2e)
+democap_test(bad_input_test SOURCES bad_input_test.cc DEPS ${e2e_deps} LABELS e2e)
+democap_test(crash_test SOURCES crash_test.cc DEPS ${e2e_deps} LABELS e2e)
+add_dependencies(crash_test democap-server)

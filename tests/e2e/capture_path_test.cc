@@ -1,0 +1,235 @@
+// The whole capture path through a real server on loopback and a real
+// SQLite file: tracker stream -> 50 Hz ticks -> viewers -> storage -> export.
+#include <cmath>
+#include <set>
+
+#include "e2e_util.h"
+
+namespace democap::e2e {
+namespace {
+
+using democap::v1::HAND_SIDE_LEFT;
+using democap::v1::HAND_SIDE_RIGHT;
+
+class CapturePath : public ServerFixture {};
+
+const democap::v1::HandState* HandOf(const democap::v1::Frame& f, democap::v1::HandSide side) {
+  for (const auto& h : f.hands())
+    if (h.hand().side() == side) return &h;
+  return nullptr;
+}
+
+TEST_F(CapturePath, PinchAtSpeedOneStoresEveryTickWithTheRightHand) {
+  auto rec = leap::LoadLeapJson(LeapFile("pinch.json"));
+  ASSERT_TRUE(rec.ok()) << rec.status().ToString();
+  auto s = NewSession();
+  ASSERT_TRUE(Stream(s.id(), *rec).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  auto ended = EndSession(s.id());
+  EXPECT_EQ(ended.status(), democap::v1::SESSION_STATUS_ENDED);
+
+  auto frames = Frames(s.id());
+  ASSERT_FALSE(frames.empty());
+  for (size_t i = 0; i < frames.size(); ++i) ASSERT_EQ(frames[i].tick(), static_cast<int64_t>(i));
+  EXPECT_EQ(ended.frame_count(), static_cast<int64_t>(frames.size()));
+
+  int with_right = 0;
+  int64_t first = -1, last = -1;
+  for (const auto& f : frames) {
+    const auto* h = HandOf(f, HAND_SIDE_RIGHT);
+    if (!h) continue;
+    ++with_right;
+    if (first < 0) first = f.tick();
+    last = f.tick();
+    // The palm is the applied sample's, converted to metres, to 1 mm (identity tracker pose).
+    ASSERT_LT(h->input_sequence(), rec->frames.size());
+    const auto& src = rec->frames[h->input_sequence()].frame;
+    const democap::v1::Hand* sh = nullptr;
+    for (const auto& x : src.hands())
+      if (x.side() == HAND_SIDE_RIGHT) sh = &x;
+    ASSERT_NE(sh, nullptr);
+    const auto& a = h->hand().palm_position_m();
+    const auto& b = sh->palm_position_m();
+    EXPECT_LT(std::hypot(a.x() - b.x(), a.y() - b.y(), a.z() - b.z()), 1e-3);
+    // Aligned to ticks: the applied sample is younger than two ticks.
+    EXPECT_LT(h->input_age_us(), 40'000) << "tick " << f.tick();
+  }
+  EXPECT_GE(with_right, 134);
+  EXPECT_LE(with_right, 137);
+  EXPECT_EQ(last - first + 1, with_right) << "the right hand's frames are consecutive";
+  EXPECT_EQ(HandOf(frames.back(), HAND_SIDE_RIGHT), nullptr) << "closed stream removes the hand";
+
+  int applied = 0;
+  for (const auto& a : acks_) applied += a.result() == democap::v1::HandAck::RESULT_APPLIED;
+  EXPECT_EQ(static_cast<size_t>(acks_.size()), rec->frames.size()) << "one ack per sample";
+  EXPECT_EQ(applied, with_right);
+}
+
+TEST_F(CapturePath, Confidence2GivesLeftAndRightInEveryFrame) {
+  auto rec = leap::LoadLeapJson(LeapFile("confidence2.json"));
+  ASSERT_TRUE(rec.ok()) << rec.status().ToString();
+  auto s = NewSession();
+  ASSERT_TRUE(Stream(s.id(), *rec, 2.0).ok());
+  EndSession(s.id());
+  auto frames = Frames(s.id());
+  int tracked = 0;
+  for (const auto& f : frames) {
+    if (f.hands_size() == 0) continue;
+    ++tracked;
+    ASSERT_EQ(f.hands_size(), 2) << "tick " << f.tick();
+    EXPECT_EQ(f.hands(0).hand().side(), HAND_SIDE_LEFT);
+    EXPECT_EQ(f.hands(1).hand().side(), HAND_SIDE_RIGHT);
+  }
+  // 3.92 s at speed 2 is 98 ticks.
+  EXPECT_GE(tracked, 95);
+  EXPECT_LE(tracked, 100);
+}
+
+TEST_F(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
+  auto s = NewSession();
+  auto watch = [&](int delay_ms, int queue, std::vector<democap::v1::SceneUpdate>* out) {
+    grpc::ClientContext ctx;
+    democap::v1::SubscribeRequest req;
+    req.set_session_id(s.id());
+    req.set_queue_size(queue);
+    auto reader = viewer_->Subscribe(&ctx, req);
+    democap::v1::SceneUpdate u;
+    while (reader->Read(&u)) {
+      out->push_back(u);
+      if (delay_ms) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    }
+    EXPECT_TRUE(reader->Finish().ok());
+  };
+  std::vector<democap::v1::SceneUpdate> fast, slow;
+  std::thread a(watch, 0, 16, &fast), b(watch, 100, 4, &slow);
+  auto rec = leap::LoadLeapJson(LeapFile("wave.json"));
+  ASSERT_TRUE(rec.ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_TRUE(Stream(s.id(), *rec).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(400));
+  auto ended = EndSession(s.id());
+  a.join();
+  b.join();
+  ASSERT_GT(fast.size(), 50u);
+  for (size_t i = 1; i < fast.size(); ++i)
+    ASSERT_EQ(fast[i].frame().tick(), fast[i - 1].frame().tick() + 1) << "fast viewer missed a tick";
+  EXPECT_EQ(fast.back().dropped_total(), 0);
+  EXPECT_EQ(fast.back().session_status(), democap::v1::SESSION_STATUS_ENDED);
+  EXPECT_EQ(fast.back().frame().tick() + 1, ended.frame_count());
+  ASSERT_FALSE(slow.empty());
+  const int64_t dropped = slow.back().dropped_total();
+  EXPECT_GT(dropped, 0);
+  int64_t since_sum = 0;
+  for (const auto& u : slow) since_sum += u.dropped_since_last();
+  EXPECT_EQ(since_sum, dropped);
+  // Every tick the slow viewer saw was delivered or counted as dropped.
+  const int64_t span = slow.back().frame().tick() - slow.front().frame().tick() + 1;
+  EXPECT_EQ(static_cast<int64_t>(slow.size()) + dropped - slow.front().dropped_since_last(), span);
+}
+
+TEST_F(CapturePath, CsvHasOneRowPerFrameAndAHeaderNamingEveryColumn) {
+  auto rec = leap::LoadLeapJson(LeapFile("wave.json"));
+  ASSERT_TRUE(rec.ok());
+  auto s = NewSession();
+  ASSERT_TRUE(Stream(s.id(), *rec, 2.0).ok());
+  auto ended = EndSession(s.id());
+  grpc::ClientContext ctx;
+  democap::v1::ExportCsvRequest req;
+  req.set_session_id(s.id());
+  auto reader = archive_->ExportCsv(&ctx, req);
+  std::string csv;
+  democap::v1::CsvChunk c;
+  int64_t rows = 0;
+  while (reader->Read(&c)) {
+    csv += c.data();
+    rows += c.rows();
+  }
+  ASSERT_TRUE(reader->Finish().ok());
+  std::vector<std::string> lines;
+  size_t pos = 0;
+  while (pos < csv.size()) {
+    size_t nl = csv.find('\n', pos);
+    ASSERT_NE(nl, std::string::npos) << "every row ends with a newline";
+    lines.push_back(csv.substr(pos, nl - pos));
+    pos = nl + 1;
+  }
+  ASSERT_EQ(static_cast<int64_t>(lines.size()), ended.frame_count() + 1);
+  EXPECT_EQ(rows, ended.frame_count());
+  auto count = [](const std::string& l) { return std::count(l.begin(), l.end(), ',') + 1; };
+  const auto columns = count(lines[0]);
+  std::set<std::string> names;
+  std::string name;
+  for (char ch : lines[0] + ",") {
+    if (ch == ',') {
+      EXPECT_FALSE(name.empty());
+      EXPECT_TRUE(names.insert(name).second) << "duplicate column " << name;
+      name.clear();
+    } else {
+      name += ch;
+    }
+  }
+  for (const char* col : {"time_s", "right_palm_x", "right_palm_qw", "left_index_distal_x",
+                          "right_contact_thumb", "right_contact_palm"})
+    EXPECT_TRUE(names.count(col)) << col;
+  int right_rows = 0;
+  for (size_t i = 1; i < lines.size(); ++i) {
+    ASSERT_EQ(count(lines[i]), columns) << "row " << i;
+    right_rows += lines[i].find(",1,", lines[i].find(',', lines[i].find(',') + 1)) != std::string::npos;
+  }
+  EXPECT_GT(right_rows, 0);
+}
+
+TEST_F(CapturePath, SilentTrackerLosesItsHandsAfterTheTimeout) {
+  auto rec = leap::LoadLeapJson(LeapFile("pinch.json"));
+  ASSERT_TRUE(rec.ok());
+  auto s = NewSession();
+  grpc::ClientContext ctx;
+  auto stream = tracker_->StreamHands(&ctx);
+  auto msg = rec->frames[0].frame;
+  msg.set_session_id(s.id());
+  ASSERT_TRUE(stream->Write(msg));
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));  // stream open, silent
+  auto ended = EndSession(s.id());
+  stream->WritesDone();
+  democap::v1::HandAck ack;
+  while (stream->Read(&ack)) {
+  }
+  stream->Finish();
+  auto frames = Frames(s.id());
+  int with_hand = 0;
+  for (const auto& f : frames) with_hand += f.hands_size() > 0;
+  // 250 ms timeout = 12 or 13 ticks with the hand, then none while still connected.
+  EXPECT_GE(with_hand, 11);
+  EXPECT_LE(with_hand, 14);
+  EXPECT_GT(frames.size(), 25u);
+  bool lost_event = false;
+  for (const auto& f : frames)
+    for (const auto& e : f.events()) lost_event |= e.kind() == democap::v1::EVENT_KIND_HAND_LOST;
+  EXPECT_TRUE(lost_event);
+}
+
+TEST_F(CapturePath, SessionsAreListedFilteredAndEndingTwiceIsHarmless) {
+  auto a = NewSession();
+  auto b = NewSession();
+  auto ended = EndSession(a.id());
+  auto again = EndSession(a.id());
+  EXPECT_EQ(again.status(), democap::v1::SESSION_STATUS_ENDED);
+  EXPECT_EQ(again.frame_count(), ended.frame_count());
+  democap::v1::ListSessionsRequest req;
+  req.set_status(democap::v1::SESSION_STATUS_LIVE);
+  democap::v1::ListSessionsResponse resp;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(sessions_->ListSessions(&ctx, req, &resp).ok());
+  ASSERT_EQ(resp.sessions_size(), 1);
+  EXPECT_EQ(resp.sessions(0).id(), b.id());
+  democap::v1::GetSessionRequest g;
+  g.set_id(b.id());
+  democap::v1::Session live;
+  grpc::ClientContext ctx2;
+  ASSERT_TRUE(sessions_->GetSession(&ctx2, g, &live).ok());
+  EXPECT_EQ(live.status(), democap::v1::SESSION_STATUS_LIVE);
+  EXPECT_GT(live.tick_stats().ticks(), 0);
+}
+
+}  // namespace
+}  // namespace democap::e2e

@@ -1,0 +1,172 @@
+// The server process killed with SIGKILL mid-session loses at most the last
+// ~100 ms batch; on restart the session is interrupted and the file intact.
+#include <netinet/in.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "e2e_util.h"
+
+namespace democap::e2e {
+namespace {
+
+int FreePort() {
+  int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+class ServerProcess {
+ public:
+  ServerProcess(const std::string& db, int port) : address_("127.0.0.1:" + std::to_string(port)) {
+    const std::string bin = std::string(DEMOCAP_BINARY_DIR) + "/server/rpc/democap-server";
+    pid_ = fork();
+    if (pid_ == 0) {
+      execl(bin.c_str(), bin.c_str(), "--listen", address_.c_str(), "--db", db.c_str(), "--log-level",
+            "warn", static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    channel_ = grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
+  }
+  ~ServerProcess() { Kill(SIGKILL); }
+  bool WaitReady() {
+    return channel_->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  }
+  int Kill(int sig) {
+    if (pid_ <= 0) return -1;
+    kill(pid_, sig);
+    int status = 0;
+    waitpid(pid_, &status, 0);
+    pid_ = -1;
+    return status;
+  }
+  std::shared_ptr<grpc::Channel> channel() { return channel_; }
+
+ private:
+  std::string address_;
+  pid_t pid_ = -1;
+  std::shared_ptr<grpc::Channel> channel_;
+};
+
+std::vector<int64_t> StoredTicks(const std::string& db, int64_t session, std::string* integrity) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  sqlite3_prepare_v2(h, "PRAGMA integrity_check", -1, &st, nullptr);
+  if (sqlite3_step(st) == SQLITE_ROW) *integrity = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+  sqlite3_finalize(st);
+  std::vector<int64_t> ticks;
+  sqlite3_prepare_v2(h, "SELECT tick FROM frames WHERE session = ? ORDER BY tick", -1, &st, nullptr);
+  sqlite3_bind_int64(st, 1, session);
+  while (sqlite3_step(st) == SQLITE_ROW) ticks.push_back(sqlite3_column_int64(st, 0));
+  sqlite3_finalize(st);
+  sqlite3_close(h);
+  return ticks;
+}
+
+democap::v1::Session GetSession(const std::shared_ptr<grpc::Channel>& ch, const std::string& id) {
+  democap::v1::GetSessionRequest req;
+  req.set_id(id);
+  democap::v1::Session s;
+  grpc::ClientContext ctx;
+  auto st = democap::v1::SessionService::NewStub(ch)->GetSession(&ctx, req, &s);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  return s;
+}
+
+class Crash : public ::testing::Test {
+ protected:
+  void SetUp() override { dir_ = MakeTempDir("crash"); }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+};
+
+TEST_F(Crash, SigkillLosesAtMostTheLastBatch) {
+  const std::string db = (dir_ / "democap.db").string();
+  auto rec = leap::LoadLeapJson(LeapFile("pinch.json"));
+  ASSERT_TRUE(rec.ok());
+  ServerProcess server(db, FreePort());
+  ASSERT_TRUE(server.WaitReady());
+  democap::v1::CreateSessionRequest req;
+  democap::v1::Session s;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(democap::v1::SessionService::NewStub(server.channel())->CreateSession(&ctx, req, &s).ok());
+  }
+  const auto created = std::chrono::steady_clock::now();
+  {
+    grpc::ClientContext ctx;
+    auto stream = democap::v1::TrackerService::NewStub(server.channel())->StreamHands(&ctx);
+    std::thread reader([&] {
+      democap::v1::HandAck ack;
+      while (stream->Read(&ack)) {
+      }
+    });
+    for (size_t i = 0; i < 150; ++i) {  // ~1.3 s of samples
+      auto f = rec->frames[i].frame;
+      f.set_session_id(s.id());
+      stream->Write(f);
+      std::this_thread::sleep_until(created + std::chrono::microseconds(rec->frames[i].t_us));
+    }
+    const auto killed = std::chrono::steady_clock::now();
+    const int status = server.Kill(SIGKILL);
+    EXPECT_TRUE(WIFSIGNALED(status));
+    ctx.TryCancel();
+    reader.join();
+    const int64_t expected_ticks =
+        std::chrono::duration_cast<std::chrono::milliseconds>(killed - created).count() / 20;
+
+    std::string integrity;
+    auto ticks = StoredTicks(db, std::stoll(s.id()), &integrity);
+    EXPECT_EQ(integrity, "ok");
+    ASSERT_FALSE(ticks.empty());
+    for (size_t i = 0; i < ticks.size(); ++i) ASSERT_EQ(ticks[i], static_cast<int64_t>(i));
+    // At most the last ~100 ms batch (5 ticks) missing, plus scheduling slack.
+    EXPECT_GE(static_cast<int64_t>(ticks.size()), expected_ticks - 8) << "expected ~" << expected_ticks;
+  }
+  ServerProcess again(db, FreePort());
+  ASSERT_TRUE(again.WaitReady());
+  auto after = GetSession(again.channel(), s.id());
+  EXPECT_EQ(after.status(), democap::v1::SESSION_STATUS_INTERRUPTED);
+  std::string integrity;
+  EXPECT_EQ(after.frame_count(), static_cast<int64_t>(StoredTicks(db, std::stoll(s.id()), &integrity).size()));
+  EXPECT_EQ(integrity, "ok");
+}
+
+TEST_F(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
+  const std::string db = (dir_ / "democap.db").string();
+  ServerProcess server(db, FreePort());
+  ASSERT_TRUE(server.WaitReady());
+  democap::v1::Session s;
+  {
+    grpc::ClientContext ctx;
+    democap::v1::CreateSessionRequest req;
+    ASSERT_TRUE(democap::v1::SessionService::NewStub(server.channel())->CreateSession(&ctx, req, &s).ok());
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const int status = server.Kill(SIGTERM);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  std::string integrity;
+  auto ticks = StoredTicks(db, std::stoll(s.id()), &integrity);
+  EXPECT_EQ(integrity, "ok");
+  ASSERT_GE(ticks.size(), 20u);
+  for (size_t i = 0; i < ticks.size(); ++i) ASSERT_EQ(ticks[i], static_cast<int64_t>(i));
+  ServerProcess again(db, FreePort());
+  ASSERT_TRUE(again.WaitReady());
+  auto after = GetSession(again.channel(), s.id());
+  EXPECT_EQ(after.status(), democap::v1::SESSION_STATUS_INTERRUPTED);
+  EXPECT_EQ(after.frame_count(), static_cast<int64_t>(ticks.size()));
+  EXPECT_TRUE(after.has_tick_stats()) << "a clean shutdown stores the tick figures";
+}
+
+}  // namespace
+}  // namespace democap::e2e
