@@ -79,6 +79,10 @@ Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSes
   auto session = std::make_shared<Session>(info, *model, db_, options_);
   {
     std::lock_guard lock(mu_);
+    if (stopping_) {
+      (void)db_->FinishSession(info.id, storage::SessionStatus::kFailed, WallNowUs(), "");
+      return Unavailable("the server is shutting down");
+    }
     live_[info.id] = session;
   }
   scheduler_->Add(session);
@@ -193,6 +197,7 @@ void SessionManager::Shutdown() {
   std::vector<std::shared_ptr<Session>> sessions;
   {
     std::lock_guard lock(mu_);
+    stopping_ = true;
     for (auto& [id, s] : live_) sessions.push_back(s);
   }
   for (auto& s : sessions) s->RequestEnd(storage::SessionStatus::kInterrupted);

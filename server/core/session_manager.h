@@ -23,7 +23,8 @@ class SessionManager {
                  SessionOptions options = {});
   ~SessionManager();  // Shutdown()s
 
-  // NOT_FOUND for an unknown assembly; INVALID_ARGUMENT for a bad tracker pose.
+  // NOT_FOUND for an unknown assembly; INVALID_ARGUMENT for a bad tracker pose;
+  // UNAVAILABLE once Shutdown() has begun.
   Result<democap::v1::Session> Create(const democap::v1::CreateSessionRequest& request);
   // A live session, or NOT_FOUND (unknown) / FAILED_PRECONDITION (no longer live).
   Result<std::shared_ptr<Session>> FindLive(const std::string& id);
@@ -54,6 +55,7 @@ class SessionManager {
 
   std::mutex mu_;
   std::map<int64_t, std::shared_ptr<Session>> live_;  // guarded by mu_
+  bool stopping_ = false;                             // guarded by mu_; set by Shutdown()
   std::mutex finish_mu_;  // serialises Finish() so a session is stored as finished once
 };
 

@@ -88,11 +88,20 @@ TEST_F(CapturePath, Confidence2GivesLeftAndRightInEveryFrame) {
 TEST_F(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
   auto s = NewSession();
   auto watch = [&](int delay_ms, int queue, std::vector<democap::v1::SceneUpdate>* out) {
+    // The slow viewer gets a small HTTP/2 window, so that gRPC's own buffers
+    // fill as they would over a slow link and the server's queue overflows.
+    grpc::ChannelArguments args;
+    if (delay_ms) {
+      args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
+      args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 8192);
+    }
+    auto channel = grpc::CreateCustomChannel(server_->address(), grpc::InsecureChannelCredentials(), args);
+    auto stub = democap::v1::ViewerService::NewStub(channel);
     grpc::ClientContext ctx;
     democap::v1::SubscribeRequest req;
     req.set_session_id(s.id());
     req.set_queue_size(queue);
-    auto reader = viewer_->Subscribe(&ctx, req);
+    auto reader = stub->Subscribe(&ctx, req);
     democap::v1::SceneUpdate u;
     while (reader->Read(&u)) {
       out->push_back(u);
