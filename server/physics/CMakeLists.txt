@@ -1,0 +1,12 @@
+democap_library(democap_physics
+  SOURCES
+    mesh.cc
+    mass_properties.cc
+    mesh_bvh.cc
+    sample_elimination.cc
+    point_collider.cc
+    point_collider_cache.cc
+  DEPS democap_common Eigen3::Eigen assimp::assimp PkgConfig::BULLET Threads::Threads)
+# Bit-identical colliders on every platform: no fused multiply-add contraction
+# (aarch64 would otherwise fuse where x86-64 does not).
+target_compile_options(democap_physics PRIVATE -ffp-contract=off)
