@@ -1,6 +1,7 @@
 # Generated protobuf and gRPC code, as its own library target.
 set(DEMOCAP_PROTOS
   democap/v1/geometry.proto
+  democap/v1/assembly_spec.proto
   democap/v1/hand.proto
   democap/v1/scene.proto
   democap/v1/session.proto

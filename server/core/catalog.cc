@@ -1,23 +1,20 @@
 #include "server/core/catalog.h"
 
-#include <filesystem>
-
 namespace democap::core {
 
-Result<std::unique_ptr<Catalog>> Catalog::Load(const std::string& dir) {
-  auto catalog = std::make_unique<Catalog>();
+Catalog::Catalog() {
   auto hands = std::make_shared<AssemblyModel>();
   hands->name = kHandsOnlyAssembly;
   hands->description = "No parts: hands only";
   hands->proto.set_name(hands->name);
   hands->proto.set_description(hands->description);
-  catalog->models_[hands->name] = hands;
-  if (!dir.empty()) {
-    std::error_code ec;
-    if (!std::filesystem::is_directory(dir, ec))
-      return NotFound("catalog folder '" + dir + "' does not exist or is not a folder");
-  }
-  return catalog;
+  models_[hands->name] = hands;
+}
+
+Status Catalog::Add(std::shared_ptr<const AssemblyModel> model) {
+  if (models_.count(model->name)) return AlreadyExists("assembly '" + model->name + "' is defined twice");
+  models_[model->name] = std::move(model);
+  return Status::Ok();
 }
 
 Result<std::shared_ptr<const AssemblyModel>> Catalog::Find(const std::string& name) const {

@@ -1,5 +1,5 @@
 // The assemblies a server offers: the built-in hands-only scene plus the
-// assembly folders of --catalog DIR.
+// models added by the loader of --catalog DIR (server/scene/assembly_loader.h).
 #pragma once
 
 #include <map>
@@ -16,9 +16,10 @@ inline constexpr char kHandsOnlyAssembly[] = "hands-only";
 
 class Catalog {
  public:
-  // Loads every assembly folder under `dir` (empty: none). Errors name the folder.
-  static Result<std::unique_ptr<Catalog>> Load(const std::string& dir);
+  Catalog();  // holds hands-only
 
+  // ALREADY_EXISTS when the name is taken. Not thread-safe: fill it before serving.
+  Status Add(std::shared_ptr<const AssemblyModel> model);
   // NOT_FOUND naming the assembly and the ones that exist. "" means hands-only.
   Result<std::shared_ptr<const AssemblyModel>> Find(const std::string& name) const;
   std::vector<std::shared_ptr<const AssemblyModel>> All() const;

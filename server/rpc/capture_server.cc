@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "server/rpc/services.h"
+#include "server/scene/assembly_model.h"
 
 namespace democap::rpc {
 namespace {
@@ -58,7 +59,7 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   s->db_ = std::move(db).value();
   if (int n = s->db_->interrupted_on_open())
     SPDLOG_WARN("{} session(s) left live by an earlier run are now 'interrupted'", n);
-  auto catalog = core::Catalog::Load(config.catalog_dir);
+  auto catalog = scene::LoadCatalog(config.catalog_dir);
   if (!catalog.ok()) return catalog.status();
   s->catalog_ = std::move(catalog).value();
   s->scheduler_ = std::make_unique<core::TickScheduler>(config.tick_threads);

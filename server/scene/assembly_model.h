@@ -1,0 +1,66 @@
+// An assembly loaded from its folder: part classes with mesh, mass
+// properties and both point-collider levels, and the instances placed in the
+// scene. Immutable once loaded and shared by every session of the assembly
+// (the model of the model/state split); NewScene() makes a session's world.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "democap/v1/assembly_spec.pb.h"
+#include "server/common/status.h"
+#include "server/core/catalog.h"
+#include "server/core/scene.h"
+#include "server/physics/mass_properties.h"
+#include "server/physics/mesh.h"
+#include "server/physics/point_collider.h"
+
+namespace democap::scene {
+
+struct PartClassModel {
+  democap::v1::PartClassSpec spec;
+  physics::TriangleMesh mesh;             // class frame, metres
+  physics::MassProperties mass;
+  Eigen::Isometry3d T_class_body;          // principal frame at the centre of mass
+  Eigen::Vector3d inertia_kg_m2;           // principal moments
+  const physics::PointCollider* accurate;  // owned by the loader's cache
+  const physics::PointCollider* fast;
+};
+
+struct PartInstanceModel {
+  std::string name;
+  int part_class = 0;  // index into classes
+  Eigen::Isometry3d T_world_initial;
+};
+
+class PhysicsAssemblyModel final : public core::AssemblyModel {
+ public:
+  std::unique_ptr<core::SceneSimulator> NewScene() const override;
+
+  democap::v1::AssemblySpec spec;
+  std::string folder;
+  std::vector<PartClassModel> classes;
+  std::vector<PartInstanceModel> instances;
+  std::shared_ptr<physics::PointColliderCache> cache;  // keeps the colliders alive
+};
+
+// Reads `folder`/assembly.textproto and its meshes. Errors name the file, the
+// field and the cause (e.g. "cube/assembly.textproto: instances[0].part_class:
+// unknown class 'cub'"). Meshes are files relative to the folder, or the
+// primitives "box:HX,HY,HZ" and "cylinder:R,HALF_HEIGHT" (metres).
+Result<std::shared_ptr<PhysicsAssemblyModel>> LoadAssemblyFolder(
+    const std::string& folder, std::shared_ptr<physics::PointColliderCache> cache);
+
+// From a spec already in memory; mesh files are looked up relative to `folder`.
+Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
+    const democap::v1::AssemblySpec& spec, const std::string& folder, const std::string& spec_name,
+    std::shared_ptr<physics::PointColliderCache> cache);
+
+// Every sub-folder of `dir` holding an assembly.textproto, added to a new
+// catalog beside hands-only. An empty `dir`: hands-only alone.
+Result<std::unique_ptr<core::Catalog>> LoadCatalog(const std::string& dir);
+
+}  // namespace democap::scene

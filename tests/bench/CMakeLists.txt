@@ -1,0 +1,3 @@
+include(${CMAKE_CURRENT_SOURCE_DIR}/storage.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/core.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/physics.cmake OPTIONAL)
