@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <thread>
 
 #include "server/common/flags.h"
@@ -15,7 +16,8 @@ int main(int argc, char** argv) {
                        "from trackers, serves live state to viewers and stores every frame in SQLite.");
   flags.Add("listen", "ADDR", democap::rpc::kDefaultListen, "gRPC address to listen on (host:port)");
   flags.Add("db", "PATH", "democap.db", "SQLite database file (created if missing)");
-  flags.Add("catalog", "DIR", "", "folder of assembly folders (empty: built-in assemblies only)");
+  flags.Add("catalog", "DIR", "server/catalog",
+            "folder of assembly folders; the default is used only if it exists ('' for none)");
   flags.Add("log-level", "LEVEL", "info", "trace, debug, info, warn, error or off");
   flags.Add("tick-threads", "N", "2", "threads that run the sessions' ticks");
   flags.Add("hand-timeout-ms", "MS", "250", "a tracker silent this long loses its hands");
@@ -51,6 +53,10 @@ int main(int argc, char** argv) {
   config.listen = flags.Get("listen");
   config.db_path = flags.Get("db");
   config.catalog_dir = flags.Get("catalog");
+  if (!flags.IsSet("catalog") && !std::filesystem::is_directory(config.catalog_dir)) {
+    SPDLOG_INFO("no catalog folder '{}' here: built-in assemblies only", config.catalog_dir);
+    config.catalog_dir.clear();
+  }
   config.insecure_remote = flags.GetBool("insecure-remote");
   auto threads = flags.GetInt("tick-threads");
   auto timeout = flags.GetInt("hand-timeout-ms");
