@@ -37,5 +37,6 @@ int RunSession(int argc, char** argv);
 int RunTrack(int argc, char** argv);
 int RunView(int argc, char** argv);
 int RunExport(int argc, char** argv);
+int RunResim(int argc, char** argv);
 
 }  // namespace democap::cli

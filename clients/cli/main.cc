@@ -15,6 +15,7 @@ constexpr char kUsage[] =
     "  track                       stream a hand source (a Leap JSON recording) into a session\n"
     "  view                        watch a live session in the terminal\n"
     "  export csv ID -o FILE       write a stored session as the seed's CSV record\n"
+    "  resim ID                    re-simulate a stored session into a new one\n"
     "\n"
     "Every command takes --server ADDR (default 127.0.0.1:50551) and --help.\n"
     "Exit status: 0 ok, 1 the operation failed (reason on stderr), 2 bad usage.\n";
@@ -32,6 +33,7 @@ int main(int argc, char** argv) {
   if (cmd == "track") return democap::cli::RunTrack(argc, argv);
   if (cmd == "view") return democap::cli::RunView(argc, argv);
   if (cmd == "export") return democap::cli::RunExport(argc, argv);
+  if (cmd == "resim") return democap::cli::RunResim(argc, argv);
   std::fprintf(stderr, "democap: unknown command '%s' (see democap --help)\n", cmd.c_str());
   return democap::cli::kExitUsage;
 }

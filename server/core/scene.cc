@@ -11,8 +11,24 @@ class HandsOnlyScene final : public SceneSimulator {
 
 }  // namespace
 
-std::unique_ptr<SceneSimulator> AssemblyModel::NewScene() const {
+std::unique_ptr<SceneSimulator> AssemblyModel::NewScene(const SceneOverrides&) const {
   return std::make_unique<HandsOnlyScene>();
+}
+
+bool IsSceneEvent(democap::v1::EventKind kind) {
+  switch (kind) {
+    case democap::v1::EVENT_KIND_GRASP:
+    case democap::v1::EVENT_KIND_RELEASE:
+    case democap::v1::EVENT_KIND_ASSEMBLED:
+    case democap::v1::EVENT_KIND_SCREW_PROGRESS:
+    case democap::v1::EVENT_KIND_SCREW_DONE:
+    case democap::v1::EVENT_KIND_GUIDANCE:
+    case democap::v1::EVENT_KIND_TUTORIAL:
+    case democap::v1::EVENT_KIND_REFUSED:
+      return true;
+    default:
+      return false;
+  }
 }
 
 }  // namespace democap::core

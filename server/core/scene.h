@@ -32,13 +32,25 @@ class SceneSimulator {
   virtual void Step(const TickHands& hands, democap::v1::Frame* frame) = 0;
 };
 
+// Events a SceneSimulator raises (as opposed to the session's own:
+// session, tracker and hand events). Re-simulation recomputes exactly these.
+bool IsSceneEvent(democap::v1::EventKind kind);
+
+// Settings a session (or a re-simulation) may change against the assembly
+// file's. Zero keeps the file's value.
+struct SceneOverrides {
+  double theta1_deg = 0;
+  double theta2_deg = 0;
+  double radius_m = 0;
+};
+
 // An assembly from the catalog: immutable, shared by every session that uses it.
 struct AssemblyModel {
   std::string name;
   std::string description;
   democap::v1::Assembly proto;  // what GetAssembly returns
   virtual ~AssemblyModel() = default;
-  virtual std::unique_ptr<SceneSimulator> NewScene() const;
+  virtual std::unique_ptr<SceneSimulator> NewScene(const SceneOverrides& overrides = {}) const;
 };
 
 }  // namespace democap::core

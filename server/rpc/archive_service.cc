@@ -1,4 +1,5 @@
 #include "server/core/csv_export.h"
+#include "server/core/resimulate.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
 
@@ -96,10 +97,12 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*, const democap
                       "ExtractPlan: demonstration analysis is not built yet (issue 6)");
 }
 
-grpc::Status ArchiveServiceImpl::Resimulate(grpc::ServerContext*, const democap::v1::ResimulateRequest*,
-                                            democap::v1::ResimulateResponse*) {
-  return grpc::Status(grpc::StatusCode::UNIMPLEMENTED,
-                      "Resimulate: re-simulation is not built yet (issue 4)");
+grpc::Status ArchiveServiceImpl::Resimulate(grpc::ServerContext*, const democap::v1::ResimulateRequest* req,
+                                            democap::v1::ResimulateResponse* out) {
+  auto r = core::Resimulate(*m_, *req);
+  if (!r.ok()) return ToGrpc(r.status());
+  *out = std::move(r).value();
+  return grpc::Status::OK;
 }
 
 }  // namespace democap::rpc

@@ -38,7 +38,7 @@ struct PartInstanceModel {
 
 class PhysicsAssemblyModel final : public core::AssemblyModel {
  public:
-  std::unique_ptr<core::SceneSimulator> NewScene() const override;
+  std::unique_ptr<core::SceneSimulator> NewScene(const core::SceneOverrides& overrides = {}) const override;
 
   democap::v1::AssemblySpec spec;
   std::string folder;

@@ -425,7 +425,7 @@ void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame)
   }
 }
 
-std::unique_ptr<core::SceneSimulator> PhysicsAssemblyModel::NewScene() const {
+std::unique_ptr<core::SceneSimulator> PhysicsAssemblyModel::NewScene(const core::SceneOverrides&) const {
   return std::make_unique<PhysicsScene>(*this);
 }
 

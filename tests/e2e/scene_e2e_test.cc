@@ -113,6 +113,27 @@ TEST_F(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
   EXPECT_NE(csv.find(",right\n"), std::string::npos);
   EXPECT_NE(csv.find(",none\n"), std::string::npos);
   EXPECT_NE(csv.find(",right_contact_thumb"), std::string::npos);
+
+  // Re-simulating the stored session gives the same frames, byte for byte.
+  democap::v1::ResimulateRequest rr;
+  rr.set_session_id(s.id());
+  democap::v1::ResimulateResponse resim;
+  grpc::ClientContext c4;
+  auto st = archive_->Resimulate(&c4, rr, &resim);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  EXPECT_TRUE(resim.identical());
+  EXPECT_EQ(resim.frames(), static_cast<int64_t>(frames.size()));
+  auto again = Frames(resim.new_session_id());
+  ASSERT_EQ(again.size(), frames.size());
+  for (size_t i = 0; i < frames.size(); ++i)
+    ASSERT_EQ(again[i].SerializeAsString(), frames[i].SerializeAsString()) << "tick " << i;
+  democap::v1::Session resimulated;
+  democap::v1::GetSessionRequest g;
+  g.set_id(resim.new_session_id());
+  grpc::ClientContext c5;
+  ASSERT_TRUE(sessions_->GetSession(&c5, g, &resimulated).ok());
+  EXPECT_EQ(resimulated.resimulated_from(), s.id());
+  EXPECT_EQ(resimulated.status(), democap::v1::SESSION_STATUS_ENDED);
 }
 
 }  // namespace

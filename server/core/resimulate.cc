@@ -1,0 +1,118 @@
+#include "server/core/resimulate.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "server/common/clock.h"
+
+namespace democap::core {
+namespace {
+
+// Waits (off the tick threads) while the storage queue is full.
+template <typename Fn>
+Status EnqueueWithRetry(Fn&& enqueue) {
+  for (int i = 0; i < 10'000; ++i) {
+    if (enqueue()) return Status::Ok();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return ResourceExhausted("storage queue stayed full for 10 s");
+}
+
+}  // namespace
+
+Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
+                                                   const democap::v1::ResimulateRequest& req) {
+  auto original = m.Get(req.session_id());
+  if (!original.ok()) return original.status();
+  if (original->status() == democap::v1::SESSION_STATUS_LIVE)
+    return FailedPrecondition("session " + req.session_id() + " is live; end it before re-simulating it");
+  for (auto [v, name, hi] : {std::tuple{req.theta1_deg(), "theta1_deg", 180.0},
+                             std::tuple{req.theta2_deg(), "theta2_deg", 180.0},
+                             std::tuple{req.radius_m(), "radius_m", 1.0}})
+    if (!std::isfinite(v) || v < 0 || v > hi)
+      return InvalidArgument(std::string(name) + ": " + std::to_string(v) + " outside [0, " +
+                             std::to_string(hi) + "] (0 keeps the assembly file's value)");
+  auto model = m.catalog().Find(original->assembly());
+  if (!model.ok())
+    return FailedPrecondition("session " + req.session_id() + "'s assembly is not in the catalog: " +
+                              model.status().message());
+  SceneOverrides overrides{req.theta1_deg(), req.theta2_deg(), req.radius_m()};
+  auto scene = (*model)->NewScene(overrides);
+
+  storage::NewSession ns;
+  ns.assembly = original->assembly();
+  ns.name = "resim of " + original->id() + (original->name().empty() ? "" : " (" + original->name() + ")");
+  ns.operator_name = original->operator_();
+  ns.created_us = WallNowUs();
+  ns.resimulated_from = original->id();
+  democap::v1::CreateSessionRequest settings;
+  settings.set_assembly(original->assembly());
+  *settings.mutable_tracker_to_world() = original->tracker_to_world();
+  ns.settings = settings.SerializeAsString();
+  auto new_id = m.db().CreateSession(ns);
+  if (!new_id.ok()) return new_id.status();
+
+  const int64_t source = std::stoll(original->id());
+  democap::v1::ResimulateResponse resp;
+  resp.set_new_session_id(std::to_string(*new_id));
+  bool identical = true;
+  Status failure;
+  Status read = m.db().ReadFrames(source, 0, -1, [&](const storage::FrameRecord& rec) {
+    democap::v1::Frame frame;
+    if (!frame.ParseFromString(rec.data)) {
+      failure = Internal("stored frame of tick " + std::to_string(rec.tick) + " does not parse");
+      return false;
+    }
+    TickHands hands;
+    for (auto& hs : *frame.mutable_hands()) {
+      hs.clear_contacts();
+      (hs.hand().side() == democap::v1::HAND_SIDE_LEFT ? hands.left : hands.right) = hs.hand();
+    }
+    bool ended = false;
+    google::protobuf::RepeatedPtrField<democap::v1::Event> kept;
+    for (const auto& e : frame.events()) {
+      if (e.kind() == democap::v1::EVENT_KIND_SESSION_ENDED)
+        ended = true;
+      else if (!IsSceneEvent(e.kind()))
+        *kept.Add() = e;
+    }
+    frame.mutable_events()->Swap(&kept);
+    frame.clear_parts();
+    frame.clear_arrows();
+    frame.clear_tutorial();
+    scene->Step(hands, &frame);
+    if (ended) {
+      auto* e = frame.add_events();
+      e->set_tick(frame.tick());
+      e->set_kind(democap::v1::EVENT_KIND_SESSION_ENDED);
+    }
+    std::string data = frame.SerializeAsString();
+    identical = identical && data == rec.data;
+    failure = EnqueueWithRetry([&] {
+      return m.db().EnqueueFrame(storage::FrameRecord{*new_id, frame.tick(), frame.time_us(), data});
+    });
+    for (const auto& e : frame.events()) {
+      if (!failure.ok()) break;
+      failure = EnqueueWithRetry([&] {
+        return m.db().EnqueueEvent(
+            storage::EventRecord{*new_id, frame.tick(), static_cast<int32_t>(e.kind()), e.SerializeAsString()});
+      });
+    }
+    resp.set_frames(resp.frames() + 1);
+    return failure.ok();
+  });
+  if (read.ok()) read = failure;
+  DEMOCAP_RETURN_IF_ERROR(m.db().Flush());
+  DEMOCAP_RETURN_IF_ERROR(m.db().FinishSession(
+      *new_id, read.ok() ? storage::SessionStatus::kEnded : storage::SessionStatus::kFailed, WallNowUs(), ""));
+  if (!read.ok()) return read;
+  resp.set_identical(identical);
+  SPDLOG_INFO("session {} re-simulated into {}: {} frames, {}", original->id(), *new_id, resp.frames(),
+              identical ? "identical" : "different");
+  return resp;
+}
+
+}  // namespace democap::core
