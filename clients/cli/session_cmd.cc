@@ -60,8 +60,21 @@ int New(int argc, char** argv) {
   f.Add("assembly", "NAME", "hands-only", "assembly from the server's catalog");
   f.Add("name", "TEXT", "", "a name for the session");
   f.Add("operator", "WHO", "", "who demonstrates");
+  f.Add("tracker-offset", "X,Y,Z", "0,0,0", "a fixed tracker's position in the world, metres");
   if (int rc = ParseOrExit("session new", &f, argc, argv, 3); rc >= 0) return rc;
   democap::v1::CreateSessionRequest req;
+  {
+    double x, y, z;
+    char tail;
+    if (std::sscanf(f.Get("tracker-offset").c_str(), "%lf,%lf,%lf%c", &x, &y, &z, &tail) != 3)
+      return Fail("session new", "--tracker-offset: expected X,Y,Z in metres, got '" +
+                                     f.Get("tracker-offset") + "'"), kExitUsage;
+    auto* pose = req.mutable_tracker_to_world();
+    pose->mutable_position_m()->set_x(x);
+    pose->mutable_position_m()->set_y(y);
+    pose->mutable_position_m()->set_z(z);
+    pose->mutable_orientation()->set_w(1);
+  }
   req.set_assembly(f.Get("assembly"));
   req.set_name(f.Get("name"));
   req.set_operator_(f.Get("operator"));
