@@ -180,7 +180,10 @@ Result<democap::v1::Session> SessionManager::Finish(const std::shared_ptr<Sessio
     std::lock_guard lock(mu_);
     if (!live_.count(session->id())) return Get(session->id_string());  // finished by another caller
   }
-  DEMOCAP_RETURN_IF_ERROR(db_->Flush());
+  // Flush reports the first write error of any session since the last flush;
+  // it is logged, and this session's end is stored all the same.
+  if (Status flushed = db_->Flush(); !flushed.ok())
+    SPDLOG_ERROR("session {}: storage reported: {}", session->id(), flushed.ToString());
   const auto stats = session->Stats();
   DEMOCAP_RETURN_IF_ERROR(db_->FinishSession(session->id(), session->final_status(), WallNowUs(),
                                              stats.SerializeAsString()));

@@ -1,0 +1,214 @@
+// Storage budgets (DESIGN.md "Budgets"): frame ingest >= 50,000 frames/s sustained, and a
+// 10-minute session (30,000 frames) read back in <= 0.5 s. 2 KB frames, as the server's are
+// 1-3 KB. Files go to a fresh directory under $TMPDIR (default /tmp).
+#include <stdlib.h>
+#include <time.h>
+
+#include <filesystem>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+#include <sqlite3.h>
+
+#include "storage/database.h"
+
+namespace democap::storage {
+namespace {
+
+constexpr size_t kFrameBytes = 2048;
+constexpr int64_t kTickUs = 20'000;
+
+class BenchDir {
+ public:
+  BenchDir() {
+    const char* tmp = getenv("TMPDIR");
+    std::string pattern = std::string(tmp && *tmp ? tmp : "/tmp") + "/democap_bench_XXXXXX";
+    if (!mkdtemp(pattern.data())) abort();
+    path_ = pattern;
+  }
+  ~BenchDir() { std::filesystem::remove_all(path_); }
+  std::string File(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// Distinct incompressible payloads, so that no two consecutive frames are equal.
+const std::vector<std::string>& Payloads() {
+  static const std::vector<std::string> payloads = [] {
+    std::mt19937_64 rng(42);
+    std::vector<std::string> out(64, std::string(kFrameBytes, '\0'));
+    for (auto& p : out) {
+      for (char& c : p) c = static_cast<char>(rng());
+    }
+    return out;
+  }();
+  return payloads;
+}
+
+std::unique_ptr<Database> OpenOrDie(const std::string& path) {
+  auto db = Database::Open(path);
+  if (!db.ok()) {
+    fprintf(stderr, "%s\n", db.status().ToString().c_str());
+    abort();
+  }
+  return std::move(db).value();
+}
+
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// Enqueues `count` frames round-robin over `sessions`, retrying while the queue is full.
+int64_t EnqueueFrames(Database& db, const std::vector<int64_t>& sessions,
+                      std::vector<int64_t>& next_tick, int count) {
+  int64_t retries = 0;
+  const auto& payloads = Payloads();
+  for (int i = 0; i < count; ++i) {
+    const size_t s = i % sessions.size();
+    const int64_t tick = next_tick[s]++;
+    while (
+        !db.EnqueueFrame({sessions[s], tick, tick * kTickUs, payloads[tick % payloads.size()]})) {
+      ++retries;
+      std::this_thread::yield();
+    }
+  }
+  return retries;
+}
+
+// Frames/s through EnqueueFrame + Flush (one Flush per 10,000 frames: commit included), with
+// state.range(0) sessions recording at once.
+void BM_FrameIngest(benchmark::State& state) {
+  constexpr int kFramesPerIteration = 10'000;
+  BenchDir dir;
+  auto db = OpenOrDie(dir.File("ingest.db"));
+  std::vector<int64_t> sessions;
+  for (int i = 0; i < state.range(0); ++i) sessions.push_back(*db->CreateSession({.name = "b"}));
+  std::vector<int64_t> next_tick(sessions.size(), 0);
+  int64_t retries = 0;
+  const double cpu_start = ProcessCpuSeconds();
+  for (auto _ : state) {
+    retries += EnqueueFrames(*db, sessions, next_tick, kFramesPerIteration);
+    if (!db->Flush().ok()) state.SkipWithError("flush failed");
+  }
+  const double cpu_s = ProcessCpuSeconds() - cpu_start;
+  const WriterStats stats = db->writer_stats();
+  // CPU of all threads per frame: steadier than wall time when other work shares the cores.
+  state.counters["cpu_us_per_frame"] =
+      1e6 * cpu_s / static_cast<double>(state.iterations() * kFramesPerIteration);
+  state.SetItemsProcessed(state.iterations() * kFramesPerIteration);
+  state.SetBytesProcessed(state.iterations() * kFramesPerIteration * kFrameBytes);
+  state.counters["batches"] = static_cast<double>(stats.batches);
+  state.counters["queue_full_retries"] = static_cast<double>(retries);
+  state.counters["write_errors"] = static_cast<double>(stats.write_errors);
+}
+BENCHMARK(BM_FrameIngest)
+    ->Arg(1)
+    ->Arg(16)
+    ->UseRealTime()
+    ->MinTime(3.0)
+    ->Unit(benchmark::kMillisecond);
+
+// What a tick thread pays per frame: one EnqueueFrame of a ready 2 KB record, with the writer
+// committing in the background (its Flush is not timed).
+void BM_EnqueueFrameCall(benchmark::State& state) {
+  constexpr int kBatch = 1000;
+  BenchDir dir;
+  auto db = OpenOrDie(dir.File("enqueue.db"));
+  const int64_t id = *db->CreateSession({.name = "e"});
+  std::vector<FrameRecord> frames(kBatch);
+  int64_t tick = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    if (!db->Flush().ok()) state.SkipWithError("flush failed");
+    for (auto& f : frames) {
+      f = FrameRecord{id, tick, tick * kTickUs, Payloads()[tick % Payloads().size()]};
+      ++tick;
+    }
+    state.ResumeTiming();
+    for (auto& f : frames) {
+      if (!db->EnqueueFrame(std::move(f))) state.SkipWithError("queue full");
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * kBatch);
+}
+// Fixed iterations: the untimed Flush dominates the wall time.
+BENCHMARK(BM_EnqueueFrameCall)->Iterations(200)->Unit(benchmark::kMicrosecond);
+
+// A stored 30,000-frame session (10 minutes at 50 Hz), recorded interleaved with 3 others.
+struct StoredSession {
+  static constexpr int kFrames = 30'000;
+  static constexpr int kSessions = 4;
+  StoredSession() : db(OpenOrDie(dir.File("read.db"))) {
+    std::vector<int64_t> sessions;
+    for (int i = 0; i < kSessions; ++i) sessions.push_back(*db->CreateSession({.name = "r"}));
+    std::vector<int64_t> next_tick(sessions.size(), 0);
+    EnqueueFrames(*db, sessions, next_tick, kFrames * kSessions);
+    if (!db->Flush().ok()) abort();
+    id = sessions[1];
+  }
+  BenchDir dir;
+  std::unique_ptr<Database> db;
+  int64_t id = 0;
+};
+
+StoredSession& Stored() {
+  static StoredSession stored;  // built on first use, removed at exit
+  return stored;
+}
+
+void BM_ReadSession30k(benchmark::State& state) {
+  StoredSession& s = Stored();
+  int64_t frames = 0, bytes = 0;
+  for (auto _ : state) {
+    frames = bytes = 0;
+    Status status = s.db->ReadFrames(s.id, 0, -1, [&](const FrameRecord& f) {
+      ++frames;
+      bytes += static_cast<int64_t>(f.data.size());
+      return true;
+    });
+    if (!status.ok() || frames != StoredSession::kFrames) state.SkipWithError("bad read");
+    benchmark::DoNotOptimize(bytes);
+  }
+  state.SetItemsProcessed(state.iterations() * frames);
+  state.SetBytesProcessed(state.iterations() * bytes);
+}
+BENCHMARK(BM_ReadSession30k)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+// frame_count/last_tick as the writer maintains them (one row read) ...
+void BM_SessionCountsMaintained(benchmark::State& state) {
+  StoredSession& s = Stored();
+  for (auto _ : state) benchmark::DoNotOptimize(s.db->GetSession(s.id)->frame_count);
+}
+BENCHMARK(BM_SessionCountsMaintained)->Unit(benchmark::kMicrosecond);
+
+// ... against computing them on read from the covering (session, tick) index.
+void BM_SessionCountsComputed(benchmark::State& state) {
+  StoredSession& s = Stored();
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(s.db->path().c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  sqlite3_stmt* stmt = nullptr;
+  sqlite3_prepare_v2(db, "SELECT count(*), max(tick) FROM frames WHERE session = ?1", -1, &stmt,
+                     nullptr);
+  sqlite3_bind_int64(stmt, 1, s.id);
+  for (auto _ : state) {
+    if (sqlite3_step(stmt) != SQLITE_ROW ||
+        sqlite3_column_int64(stmt, 0) != StoredSession::kFrames) {
+      state.SkipWithError("bad count");
+    }
+    sqlite3_reset(stmt);
+  }
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+}
+BENCHMARK(BM_SessionCountsComputed)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace democap::storage
+
+BENCHMARK_MAIN();
