@@ -142,6 +142,47 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     model->instances.push_back(PartInstanceModel{in.name(), it->second, core::ToEigen(in.initial_pose())});
   }
   if (model->instances.empty()) return InvalidArgument(file + ": instances: an assembly needs at least one instance");
+  for (int i = 0; i < spec.mates_size(); ++i) {
+    const auto& m = spec.mates(i);
+    const std::string where = file + ": mates[" + std::to_string(i) + "]";
+    if (m.name().empty()) return InvalidArgument(where + ".name: missing");
+    auto a = instance_index.find(m.part_a()), b = instance_index.find(m.part_b());
+    if (a == instance_index.end()) return InvalidArgument(where + ".part_a: unknown part '" + m.part_a() + "'");
+    if (b == instance_index.end()) return InvalidArgument(where + ".part_b: unknown part '" + m.part_b() + "'");
+    if (a->second == b->second) return InvalidArgument(where + ".part_b: a part cannot mate with itself");
+    DEMOCAP_RETURN_IF_ERROR(PoseOk(where + ".b_in_a", m.b_in_a()));
+    if (Status t = assembly::ValidateThresholds(m); !t.ok())
+      return InvalidArgument(where + "." + t.message());
+    MateModel mm;
+    mm.spec = m;
+    mm.part_a = a->second;
+    mm.part_b = b->second;
+    mm.T_a_b = core::ToEigen(m.b_in_a());
+    mm.thresholds = assembly::ThresholdsOf(m);
+    mm.threaded = m.kind() == democap::v1::MateSpec::KIND_THREADED;
+    if (mm.threaded) {
+      const auto& bolt = model->classes[model->instances[mm.part_b].part_class].spec;
+      if (!(bolt.thread().pitch_m() > 0) || !(bolt.thread().length_m() > 0))
+        return InvalidArgument(where + ".kind: threaded, but class '" + bolt.name() +
+                               "' has no thread { pitch_m length_m }");
+      mm.pitch_m = bolt.thread().pitch_m();
+      mm.thread_length_m = bolt.thread().length_m();
+    }
+    model->mates.push_back(std::move(mm));
+  }
+  if (spec.mates_size() > 0) {
+    auto graph = assembly::AndOrGraph::FromSpec(spec);
+    if (!graph.ok()) return Status(graph.status().code(), file + ": " + graph.status().message());
+    model->graph = std::move(graph).value();
+  }
+  for (int i = 0; i < spec.tutorials_size(); ++i) {
+    const auto& t = spec.tutorials(i);
+    const std::string where = file + ": tutorials[" + std::to_string(i) + "]";
+    if (!instance_index.count(t.part_a()) || !instance_index.count(t.part_b()))
+      return InvalidArgument(where + ": unknown part '" +
+                             (instance_index.count(t.part_a()) ? t.part_b() : t.part_a()) + "'");
+    model->tutorials[std::minmax(t.part_a(), t.part_b())] = t.media();
+  }
 
   // What GetAssembly returns: meshes, colours, frames, initial poses.
   model->proto.set_name(model->name);

@@ -4,13 +4,17 @@
 // (the model of the model/state split); NewScene() makes a session's world.
 #pragma once
 
+#include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
 
 #include "democap/v1/assembly_spec.pb.h"
+#include "server/assembly/and_or_graph.h"
+#include "server/assembly/mate_condition.h"
 #include "server/common/status.h"
 #include "server/core/catalog.h"
 #include "server/core/scene.h"
@@ -36,6 +40,15 @@ struct PartInstanceModel {
   Eigen::Isometry3d T_world_initial;
 };
 
+struct MateModel {
+  democap::v1::MateSpec spec;
+  int part_a = 0, part_b = 0;       // instance indices
+  Eigen::Isometry3d T_a_b;          // desired pose of B in A's class frame
+  assembly::MateThresholds thresholds;
+  bool threaded = false;
+  double pitch_m = 0, thread_length_m = 0;  // of B's class, threaded mates
+};
+
 class PhysicsAssemblyModel final : public core::AssemblyModel {
  public:
   std::unique_ptr<core::SceneSimulator> NewScene(const core::SceneOverrides& overrides = {}) const override;
@@ -44,6 +57,9 @@ class PhysicsAssemblyModel final : public core::AssemblyModel {
   std::string folder;
   std::vector<PartClassModel> classes;
   std::vector<PartInstanceModel> instances;
+  std::vector<MateModel> mates;
+  std::optional<assembly::AndOrGraph> graph;  // absent when there are no mates
+  std::map<std::pair<std::string, std::string>, std::string> tutorials;  // sorted pair -> media
   std::shared_ptr<physics::PointColliderCache> cache;  // keeps the colliders alive
 };
 

@@ -15,9 +15,12 @@ inline constexpr int kHysteresisFrames = 5;
 // Contacts of one hand with one part this tick. Index: Finger (thumb..pinky, palm).
 struct HandPartContacts {
   std::array<bool, 6> touching{};
-  // Mean contact normal per segment, world frame, pointing from the part
-  // towards the finger; zero when not touching.
-  std::array<Eigen::Vector3d, 6> normal{};
+  // Sum of the contact normals per segment, world frame, pointing from the
+  // part towards the finger; zero when not touching. Zeroed explicitly: an
+  // Eigen vector's default constructor leaves it uninitialised, `{}` too.
+  std::array<Eigen::Vector3d, 6> normal = {Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
+                                           Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(),
+                                           Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   bool any() const {
     for (bool t : touching)
       if (t) return true;

@@ -4,7 +4,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
+#include "server/assembly/guidance.h"
+#include "server/assembly/mate_condition.h"
 #include "server/common/clock.h"
 #include "server/core/transforms.h"
 
@@ -35,6 +38,7 @@ Eigen::Isometry3d FromBt(const btTransform& t) {
 }
 
 Eigen::Vector3d FromBt(const btVector3& v) { return {v.x(), v.y(), v.z()}; }
+btVector3 ToBt(const Eigen::Vector3d& v) { return btVector3(v.x(), v.y(), v.z()); }
 
 Eigen::Isometry3d Interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double f) {
   Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
@@ -50,12 +54,25 @@ void MakeKinematic(btRigidBody* body) {
 }
 
 const char* SideName(int side) { return side == 0 ? "left" : "right"; }
+democap::v1::HandSide ProtoSide(int side) {
+  return side == 0 ? democap::v1::HAND_SIDE_LEFT : democap::v1::HAND_SIDE_RIGHT;
+}
+
+democap::v1::Event* AddEvent(democap::v1::Frame* frame, democap::v1::EventKind kind, const std::string& part,
+                             const std::string& detail) {
+  auto* e = frame->add_events();
+  e->set_tick(frame->tick());
+  e->set_kind(kind);
+  e->set_part(part);
+  e->set_detail(detail);
+  return e;
+}
 
 }  // namespace
 
 struct PhysicsScene::Tag {
-  enum Kind { kTable, kPartBody, kPartSensor, kHandBone } kind = kTable;
-  int part = -1;
+  enum Kind { kTable, kBody, kPartSensor, kHandBone } kind = kTable;
+  int index = -1;   // body or part
   int side = -1;
   int finger = -1;  // 0..4 digits, 5 palm
 };
@@ -63,19 +80,29 @@ struct PhysicsScene::Tag {
 struct PhysicsScene::Part {
   const PartClassModel* cls = nullptr;
   std::string name;
-  std::unique_ptr<physics::PointColliderShape> fast, accurate;
-  std::unique_ptr<btRigidBody> body;    // dynamic, fast collider
-  std::unique_ptr<btRigidBody> sensor;  // kinematic, contact-only, accurate collider
-  Tag body_tag, sensor_tag;
+  std::unique_ptr<physics::PointColliderShape> accurate;  // children in the class frame
+  std::unique_ptr<btRigidBody> sensor;                    // kinematic, contact-only
+  Tag sensor_tag;
+  int body = -1;
+  Eigen::Isometry3d T_body_part = Eigen::Isometry3d::Identity();
+  double hold_tolerance = 0;
+};
+
+struct PhysicsScene::Body {
+  std::vector<int> parts;  // the first is the root, whose name the frame reports
+  std::vector<std::unique_ptr<btSphereShape>> spheres;  // one per radius
+  std::unique_ptr<btCompoundShape> compound;            // every part's fast spheres
+  std::unique_ptr<btRigidBody> rb;
+  Tag tag;
+  double mass = 0;
+  Eigen::Vector3d inertia = Eigen::Vector3d::Zero();
   std::array<GraspHysteresis, 2> grasp;
-  int driver = -1;  // side whose palm the part follows, -1 free
+  int driver = -1;  // side whose palm the body follows, -1 free
   Eigen::Isometry3d T_palm_body = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d target_prev = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d target = Eigen::Isometry3d::Identity();
-  std::vector<Eigen::Vector3d> fast_centres_body;  // fast collider sphere centres, body frame
-  double fast_radius = 0;
-  double hold_tolerance = 0;
-  bool grasped() const { return grasp[0].grasped() || grasp[1].grasped(); }
+  bool fixed = false;        // held still while a bolt is screwed into it
+  bool constrained = false;  // a bolt on its hole axis: posed by its screw
 };
 
 struct PhysicsScene::HandBodies {
@@ -86,6 +113,13 @@ struct PhysicsScene::HandBodies {
   std::array<Eigen::Vector3d, kBonesPerHand> prev{}, next{};  // bone joints, world
   Eigen::Isometry3d palm = Eigen::Isometry3d::Identity();
   Eigen::Vector3d palm_half = Eigen::Vector3d::Zero();
+};
+
+struct PhysicsScene::Screw {
+  int mate = 0;
+  assembly::ScrewJoint joint;
+  double reported_deg = 0;  // rotation at the last SCREW_PROGRESS event
+  std::optional<Eigen::Quaterniond> driver_prev;  // orientation of what turns it, last tick
 };
 
 PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, PhysicsOptions options)
@@ -113,67 +147,211 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, PhysicsOptions opt
   add_static(std::make_unique<btBoxShape>(btVector3(0.6f, 0.025f, 0.4f)), btVector3(0, -0.025f, 0));
   add_static(std::make_unique<btStaticPlaneShape>(btVector3(0, 1, 0), 0), btVector3(0, -0.75f, 0));
 
+  std::vector<Eigen::Isometry3d> initial;
   for (size_t i = 0; i < model_.instances.size(); ++i) {
     const auto& inst = model_.instances[i];
-    const PartClassModel& cls = model_.classes[inst.part_class];
     auto p = std::make_unique<Part>();
-    p->cls = &cls;
+    p->cls = &model_.classes[inst.part_class];
     p->name = inst.name;
-    const Eigen::Isometry3d T_body_class = cls.T_class_body.inverse();
-    p->fast = physics::MakeCompoundShape(*cls.fast, T_body_class);
-    p->accurate = physics::MakeCompoundShape(*cls.accurate, T_body_class);
-    for (const auto& c : cls.fast->centres_m) p->fast_centres_body.push_back(T_body_class * c);
-    p->fast_radius = cls.fast->radius_m;
-    p->hold_tolerance = cls.fast->poisson_radius_m;
-    const btVector3 inertia(cls.inertia_kg_m2.x(), cls.inertia_kg_m2.y(), cls.inertia_kg_m2.z());
-    btRigidBody::btRigidBodyConstructionInfo info(static_cast<btScalar>(cls.mass.mass_kg), nullptr,
-                                                  p->fast->shape(), inertia);
-    info.m_friction = 0.8f;
-    info.m_rollingFriction = 0.001f;
-    info.m_linearDamping = 0.05f;
-    info.m_angularDamping = 0.05f;
-    p->body = std::make_unique<btRigidBody>(info);
-    const Eigen::Isometry3d T_world_body = inst.T_world_initial * cls.T_class_body;
-    p->body->setWorldTransform(ToBt(T_world_body));
-    p->body_tag = Tag{Tag::kPartBody, static_cast<int>(i), -1, -1};
-    p->body->setUserPointer(&p->body_tag);
-    world_->addRigidBody(p->body.get(), kPartGroup, kPartMask);
-
+    p->accurate = physics::MakeCompoundShape(*p->cls->accurate);
+    p->hold_tolerance = p->cls->fast->poisson_radius_m;
     btRigidBody::btRigidBodyConstructionInfo sinfo(0, nullptr, p->accurate->shape());
     p->sensor = std::make_unique<btRigidBody>(sinfo);
     MakeKinematic(p->sensor.get());
-    p->sensor->setWorldTransform(ToBt(T_world_body));
     p->sensor_tag = Tag{Tag::kPartSensor, static_cast<int>(i), -1, -1};
     p->sensor->setUserPointer(&p->sensor_tag);
+    p->sensor->setWorldTransform(ToBt(inst.T_world_initial));
     world_->addRigidBody(p->sensor.get(), kSensorGroup, kSensorMask);
     parts_.push_back(std::move(p));
+    initial.push_back(inst.T_world_initial);
   }
+  // A part's pose before it has a body: BuildBody reads poses through T_body_part.
+  for (size_t i = 0; i < parts_.size(); ++i) {
+    bodies_.push_back(std::make_unique<Body>());
+    parts_[i]->body = static_cast<int>(i);
+    bodies_[i]->rb = nullptr;
+  }
+  for (size_t i = 0; i < parts_.size(); ++i) {
+    parts_[i]->T_body_part = initial[i];  // with no rigid body yet, BodyPose is the identity
+    BuildBody({static_cast<int>(i)}, {});
+  }
+  if (model_.graph) order_ = assembly::OrderState::Start(*model_.graph);
+  mate_was_satisfied_.assign(model_.mates.size(), false);
 }
 
 PhysicsScene::~PhysicsScene() {
   RemoveHand(0);
   RemoveHand(1);
-  for (auto& p : parts_) {
-    world_->removeRigidBody(p->sensor.get());
-    world_->removeRigidBody(p->body.get());
-  }
+  for (auto& p : parts_) world_->removeRigidBody(p->sensor.get());
+  for (auto& b : bodies_)
+    if (b->rb) world_->removeRigidBody(b->rb.get());
   for (auto& b : static_bodies_) world_->removeRigidBody(b.get());
 }
 
-Eigen::Isometry3d PhysicsScene::BodyPose(const Part& p) const { return FromBt(p.body->getWorldTransform()); }
+Eigen::Isometry3d PhysicsScene::BodyPose(const Body& b) const {
+  return b.rb ? FromBt(b.rb->getWorldTransform()) : Eigen::Isometry3d::Identity();
+}
 
 Eigen::Isometry3d PhysicsScene::PartPose(int part) const {
   const Part& p = *parts_[part];
-  return BodyPose(p) * p.cls->T_class_body.inverse();
+  return BodyPose(*bodies_[p.body]) * p.T_body_part;
 }
 
+int PhysicsScene::PartIndex(const std::string& instance) const {
+  for (size_t i = 0; i < parts_.size(); ++i)
+    if (parts_[i]->name == instance) return static_cast<int>(i);
+  return -1;
+}
+
+int PhysicsScene::BodyOf(int part) const { return parts_[part]->body; }
+
+bool PhysicsScene::Grasped(const Body& b) const { return b.grasp[0].grasped() || b.grasp[1].grasped(); }
+
 democap::v1::GraspHolder PhysicsScene::Holder(int part) const {
-  const Part& p = *parts_[part];
-  const bool l = p.grasp[0].grasped(), r = p.grasp[1].grasped();
+  const Body& b = *bodies_[parts_[part]->body];
+  const bool l = b.grasp[0].grasped(), r = b.grasp[1].grasped();
   return l && r ? democap::v1::GRASP_HOLDER_BOTH
          : l    ? democap::v1::GRASP_HOLDER_LEFT
          : r    ? democap::v1::GRASP_HOLDER_RIGHT
                 : democap::v1::GRASP_HOLDER_NONE;
+}
+
+std::optional<double> PhysicsScene::ScrewAdvance(const std::string& mate) const {
+  for (const auto& s : screws_)
+    if (model_.mates[s->mate].spec.name() == mate) return s->joint.advance_m();
+  return std::nullopt;
+}
+
+double PhysicsScene::Threshold(double file_value, double override_value) const {
+  return override_value > 0 ? override_value : file_value;
+}
+
+// Mass, centre of mass and inertia of the union of `parts` at their current
+// poses (parallel-axis theorem), in a new principal body frame; linear and
+// angular momentum of the old bodies are kept.
+int PhysicsScene::BuildBody(const std::vector<int>& parts, const std::vector<int>& old_bodies) {
+  std::vector<Eigen::Isometry3d> T_world_part;
+  for (int p : parts) T_world_part.push_back(PartPose(p));
+  double mass = 0;
+  Eigen::Vector3d com = Eigen::Vector3d::Zero();
+  for (size_t k = 0; k < parts.size(); ++k) {
+    const auto& mp = parts_[parts[k]]->cls->mass;
+    mass += mp.mass_kg;
+    com += mp.mass_kg * (T_world_part[k] * mp.com_m);
+  }
+  com /= mass;
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
+  for (size_t k = 0; k < parts.size(); ++k) {
+    const auto& mp = parts_[parts[k]]->cls->mass;
+    const Eigen::Matrix3d R = T_world_part[k].rotation();
+    const Eigen::Vector3d d = T_world_part[k] * mp.com_m - com;
+    inertia += R * mp.inertia_com_kg_m2 * R.transpose() +
+               mp.mass_kg * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
+  }
+  const physics::PrincipalInertia principal = physics::PrincipalAxes(inertia);
+  Eigen::Isometry3d T_world_body = Eigen::Isometry3d::Identity();
+  T_world_body.linear() = principal.R_mesh_principal;
+  T_world_body.translation() = com;
+
+  // Momentum of what is being merged, about the new centre of mass.
+  Eigen::Vector3d p_lin = Eigen::Vector3d::Zero(), l_ang = Eigen::Vector3d::Zero();
+  for (int ob : old_bodies) {
+    const Body& b = *bodies_[ob];
+    if (!b.rb || b.fixed || b.constrained) continue;
+    const Eigen::Vector3d v = FromBt(b.rb->getLinearVelocity()), w = FromBt(b.rb->getAngularVelocity());
+    const Eigen::Isometry3d T = BodyPose(b);
+    const Eigen::Matrix3d I = T.rotation() * b.inertia.asDiagonal() * T.rotation().transpose();
+    p_lin += b.mass * v;
+    l_ang += I * w + b.mass * (T.translation() - com).cross(v);
+  }
+
+  const int index = static_cast<int>(bodies_.size());
+  auto body = std::make_unique<Body>();
+  body->parts = parts;
+  body->mass = mass;
+  body->inertia = principal.moments_kg_m2;
+  body->compound = std::make_unique<btCompoundShape>();
+  std::map<double, btSphereShape*> sphere_of;
+  for (size_t k = 0; k < parts.size(); ++k) {
+    Part& part = *parts_[parts[k]];
+    part.T_body_part = T_world_body.inverse() * T_world_part[k];
+    part.body = index;
+    const physics::PointCollider& fast = *part.cls->fast;
+    btSphereShape*& sphere = sphere_of[fast.radius_m];
+    if (!sphere) {
+      body->spheres.push_back(std::make_unique<btSphereShape>(static_cast<btScalar>(fast.radius_m)));
+      sphere = body->spheres.back().get();
+    }
+    for (const auto& c : fast.centres_m)
+      body->compound->addChildShape(btTransform(btQuaternion::getIdentity(), ToBt(Eigen::Vector3d(part.T_body_part * c))),
+                                    sphere);
+  }
+  btRigidBody::btRigidBodyConstructionInfo info(static_cast<btScalar>(mass), nullptr, body->compound.get(),
+                                                ToBt(body->inertia));
+  info.m_friction = 0.8f;
+  info.m_rollingFriction = 0.001f;
+  info.m_linearDamping = 0.05f;
+  info.m_angularDamping = 0.05f;
+  body->rb = std::make_unique<btRigidBody>(info);
+  body->rb->setWorldTransform(ToBt(T_world_body));
+  body->tag = Tag{Tag::kBody, index, -1, -1};
+  body->rb->setUserPointer(&body->tag);
+  if (!old_bodies.empty()) {
+    const Eigen::Matrix3d I = principal.R_mesh_principal * body->inertia.asDiagonal() *
+                              principal.R_mesh_principal.transpose();
+    body->rb->setLinearVelocity(ToBt(Eigen::Vector3d(p_lin / mass)));
+    body->rb->setAngularVelocity(ToBt(Eigen::Vector3d(I.inverse() * l_ang)));
+  }
+  // A hand that held either body holds the merged one.
+  for (int ob : old_bodies) {
+    Body& b = *bodies_[ob];
+    for (int side = 0; side < 2; ++side)
+      if (b.grasp[side].grasped() && !body->grasp[side].grasped()) body->grasp[side] = b.grasp[side];
+    if (b.rb) world_->removeRigidBody(b.rb.get());
+    b.rb.reset();
+    b.compound.reset();
+    b.spheres.clear();
+    b.parts.clear();
+    b.driver = -1;
+  }
+  world_->addRigidBody(body->rb.get(), kPartGroup, kPartMask);
+  for (int side = 0; side < 2 && body->driver < 0; ++side)
+    if (body->grasp[side].grasped() && hands_[side]) body->driver = side;
+  if (body->driver >= 0) {
+    body->T_palm_body = palm_[body->driver].inverse() * T_world_body;
+    body->target = body->target_prev = T_world_body;
+    body->rb->setGravity(btVector3(0, 0, 0));
+  }
+  bodies_.push_back(std::move(body));
+  last_guidance_.resize(bodies_.size());
+  for (int p : parts) parts_[p]->sensor->setWorldTransform(ToBt(PartPose(p)));
+  return index;
+}
+
+void PhysicsScene::SetFixed(Body& b, bool fixed) {
+  if (b.fixed == fixed || !b.rb) return;
+  b.fixed = fixed;
+  world_->removeRigidBody(b.rb.get());
+  if (fixed) {
+    b.rb->setMassProps(0, btVector3(0, 0, 0));
+    b.rb->setCollisionFlags(b.rb->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
+    b.rb->setLinearVelocity(btVector3(0, 0, 0));
+    b.rb->setAngularVelocity(btVector3(0, 0, 0));
+    b.rb->setActivationState(DISABLE_DEACTIVATION);
+  } else {
+    b.rb->setCollisionFlags(b.rb->getCollisionFlags() & ~btCollisionObject::CF_KINEMATIC_OBJECT);
+    b.rb->setMassProps(static_cast<btScalar>(b.mass), ToBt(b.inertia));
+    b.rb->updateInertiaTensor();
+    b.rb->forceActivationState(ACTIVE_TAG);
+  }
+  world_->addRigidBody(b.rb.get(), kPartGroup, kPartMask);
+  if (fixed || b.driver >= 0) b.rb->setGravity(btVector3(0, 0, 0));
+}
+
+void PhysicsScene::SetPartPose(int part, const Eigen::Isometry3d& T_world_part) {
+  Body& b = *bodies_[parts_[part]->body];
+  b.rb->setWorldTransform(ToBt(Eigen::Isometry3d(T_world_part * parts_[part]->T_body_part.inverse())));
+  b.rb->setInterpolationWorldTransform(b.rb->getWorldTransform());
 }
 
 void PhysicsScene::RemoveHand(int side) {
@@ -244,21 +422,21 @@ void PhysicsScene::UpdateHand(int side, const democap::v1::Hand* hand) {
 
 void PhysicsScene::ServoGrasped(double fraction) {
   const double h = kTickS / options_.substeps;
-  for (auto& pp : parts_) {
-    Part& p = *pp;
-    if (p.driver < 0) continue;
-    const Eigen::Isometry3d goal = Interpolate(p.target_prev, p.target, fraction);
-    const Eigen::Isometry3d now = BodyPose(p);
+  for (auto& bp : bodies_) {
+    Body& b = *bp;
+    if (!b.rb || b.driver < 0 || b.fixed || b.constrained) continue;
+    const Eigen::Isometry3d goal = Interpolate(b.target_prev, b.target, fraction);
+    const Eigen::Isometry3d now = BodyPose(b);
     const Eigen::Vector3d v = (goal.translation() - now.translation()) / h;
     const Eigen::AngleAxisd err(Eigen::Quaterniond(goal.rotation() * now.rotation().transpose()).normalized());
     const Eigen::Vector3d w = err.axis() * (err.angle() / h);
-    p.body->setLinearVelocity(btVector3(v.x(), v.y(), v.z()));
-    p.body->setAngularVelocity(btVector3(w.x(), w.y(), w.z()));
-    p.body->activate(true);
+    b.rb->setLinearVelocity(ToBt(v));
+    b.rb->setAngularVelocity(ToBt(w));
+    b.rb->activate(true);
   }
 }
 
-void PhysicsScene::ReadContacts(std::vector<std::array<HandPartContacts, 2>>* contacts) {
+void PhysicsScene::ReadContacts(std::vector<std::array<HandPartContacts, 2>>* contacts) const {
   contacts->assign(parts_.size(), {});
   const int n = dispatcher_->getNumManifolds();
   for (int i = 0; i < n; ++i) {
@@ -270,11 +448,10 @@ void PhysicsScene::ReadContacts(std::vector<std::array<HandPartContacts, 2>>* co
     const bool part_is_b = a->kind == Tag::kHandBone;
     const Tag* hand = part_is_b ? a : b;
     const Tag* part = part_is_b ? b : a;
-    if (hand->kind != Tag::kHandBone || (part->kind != Tag::kPartBody && part->kind != Tag::kPartSensor)) continue;
-    const Part& p = *parts_[part->part];
     // Free parts: the accurate collider's manifolds. Grasped: FastContacts().
-    if (part->kind != Tag::kPartSensor || p.grasped()) continue;
-    HandPartContacts& c = (*contacts)[part->part][hand->side];
+    if (hand->kind != Tag::kHandBone || part->kind != Tag::kPartSensor) continue;
+    if (Grasped(*bodies_[parts_[part->index]->body])) continue;
+    HandPartContacts& c = (*contacts)[part->index][hand->side];
     for (int j = 0; j < m->getNumContacts(); ++j) {
       const btManifoldPoint& pt = m->getContactPoint(j);
       if (pt.getDistance() > options_.touch_distance_m) continue;
@@ -285,7 +462,7 @@ void PhysicsScene::ReadContacts(std::vector<std::array<HandPartContacts, 2>>* co
     }
   }
   for (size_t i = 0; i < parts_.size(); ++i)
-    if (parts_[i]->grasped()) FastContacts(static_cast<int>(i), &(*contacts)[i]);
+    if (Grasped(*bodies_[parts_[i]->body])) FastContacts(static_cast<int>(i), &(*contacts)[i]);
 }
 
 // While grasped, finger contacts come from the fast collider by a query of
@@ -296,12 +473,13 @@ void PhysicsScene::ReadContacts(std::vector<std::array<HandPartContacts, 2>>* co
 // distance than it grasps).
 void PhysicsScene::FastContacts(int part, std::array<HandPartContacts, 2>* out) const {
   const Part& p = *parts_[part];
-  const Eigen::Isometry3d T = BodyPose(p);
+  const Eigen::Isometry3d T = PartPose(part);
+  const physics::PointCollider& fast = *p.cls->fast;
   for (int side = 0; side < 2; ++side) {
     if (!hands_[side]) continue;
     const HandBodies& hb = *hands_[side];
     HandPartContacts& c = (*out)[side];
-    for (const auto& local : p.fast_centres_body) {
+    for (const auto& local : fast.centres_m) {
       const Eigen::Vector3d s = T * local;
       for (int i = 0; i < kBonesPerHand; ++i) {
         if (!hb.bodies[i]) continue;
@@ -319,7 +497,7 @@ void PhysicsScene::FastContacts(int part, std::array<HandPartContacts, 2>* out) 
           r = hb.radius[i];
         }
         const Eigen::Vector3d d = closest - s;
-        const double gap = d.norm() - r - p.fast_radius;
+        const double gap = d.norm() - r - fast.radius_m;
         if (gap > p.hold_tolerance) continue;
         const int f = hb.tags[i].finger;
         c.touching[f] = true;
@@ -334,8 +512,265 @@ void PhysicsScene::StepWorldOnly() {
   for (int k = 0; k < options_.substeps; ++k) world_->stepSimulation(static_cast<btScalar>(h), 0);
 }
 
+// Grasps are per rigid body: the contacts of all its parts count together
+// (grasping any part of an assembled body moves all of it).
+void PhysicsScene::UpdateGrasps(const std::vector<std::array<HandPartContacts, 2>>& part_contacts,
+                                democap::v1::Frame* frame) {
+  for (size_t bi = 0; bi < bodies_.size(); ++bi) {
+    Body& b = *bodies_[bi];
+    if (!b.rb) continue;
+    for (int side = 0; side < 2; ++side) {
+      HandPartContacts c;
+      for (int p : b.parts)
+        for (int f = 0; f < 6; ++f)
+          if (part_contacts[p][side].touching[f]) {
+            c.touching[f] = true;
+            c.normal[f] += part_contacts[p][side].normal[f];
+          }
+      const bool computed = hands_[side] && ComputedAsGrasping(c);
+      if (!b.grasp[side].Update(computed)) continue;
+      const std::string& root = parts_[b.parts[0]]->name;
+      if (b.grasp[side].grasped()) {
+        AddEvent(frame, democap::v1::EVENT_KIND_GRASP, root, std::string(SideName(side)) + " hand grasps " + root)
+            ->set_hand(ProtoSide(side));
+        if (b.driver < 0) {
+          b.driver = side;
+          b.T_palm_body = palm_[side].inverse() * BodyPose(b);
+          b.target = b.target_prev = BodyPose(b);
+          b.rb->setGravity(btVector3(0, 0, 0));
+          b.rb->activate(true);
+        }
+      } else {
+        AddEvent(frame, democap::v1::EVENT_KIND_RELEASE, root, std::string(SideName(side)) + " hand releases " + root)
+            ->set_hand(ProtoSide(side));
+        if (b.driver == side) {
+          const int other = 1 - side;
+          if (b.grasp[other].grasped() && hands_[other]) {
+            b.driver = other;
+            b.T_palm_body = palm_[other].inverse() * BodyPose(b);
+            b.target = b.target_prev = BodyPose(b);
+          } else {
+            b.driver = -1;
+            if (!b.fixed) b.rb->setGravity(world_->getGravity());
+            b.rb->activate(true);
+          }
+        }
+      }
+    }
+  }
+}
+
+// §II-B: each mate's conditions are evaluated every tick, in any order; a
+// mate is made when all hold while one of its parts is held, if the order
+// graph allows the join (§II-C); otherwise the attempt is REFUSED, once per
+// approach.
+void PhysicsScene::CheckMates(democap::v1::Frame* frame) {
+  if (!order_) return;
+  for (size_t mi = 0; mi < model_.mates.size(); ++mi) {
+    const MateModel& m = model_.mates[mi];
+    const std::string& name = m.spec.name();
+    if (order_->mates_done().count(name)) continue;
+    if (std::any_of(screws_.begin(), screws_.end(), [&](const auto& s) { return s->mate == static_cast<int>(mi); }))
+      continue;
+    Body& ba = *bodies_[parts_[m.part_a]->body];
+    Body& bb = *bodies_[parts_[m.part_b]->body];
+    if (&ba == &bb || (!Grasped(ba) && !Grasped(bb))) {
+      mate_was_satisfied_[mi] = false;
+      continue;
+    }
+    assembly::MateThresholds t = m.thresholds;
+    t.theta1_deg = Threshold(t.theta1_deg, options_.overrides.theta1_deg);
+    t.theta2_deg = Threshold(t.theta2_deg, options_.overrides.theta2_deg);
+    t.radius_m = Threshold(t.radius_m, options_.overrides.radius_m);
+    // A threaded mate is checked at the entry pose: the bolt backed out by the thread length.
+    Eigen::Isometry3d desired = m.T_a_b;
+    if (m.threaded) desired = desired * Eigen::Translation3d(0, m.thread_length_m, 0);
+    const assembly::MateCheck check = assembly::CheckMate(PartPose(m.part_a), PartPose(m.part_b), desired, t);
+    const bool now = check.all();
+    const bool entered = now && !mate_was_satisfied_[mi];
+    mate_was_satisfied_[mi] = now;
+    if (!now) continue;
+    std::vector<std::string> crossing;
+    const bool allowed = model_.graph->CanJoin(*order_->SubAssemblyOf(m.spec.part_a()),
+                                               *order_->SubAssemblyOf(m.spec.part_b()), order_->mates_done(),
+                                               &crossing);
+    if (!allowed) {
+      if (entered) {
+        auto* e = AddEvent(frame, democap::v1::EVENT_KIND_REFUSED, m.spec.part_b(),
+                           "mate " + name + " is not allowed yet by the assembly order");
+        e->set_other_part(m.spec.part_a());
+        e->set_mate(name);
+      }
+      continue;
+    }
+    if (m.threaded) {
+      auto joint = assembly::ScrewJoint::Make(m.pitch_m, m.thread_length_m);
+      if (!joint.ok()) continue;  // validated at load
+      auto s = std::make_unique<Screw>(Screw{static_cast<int>(mi), *joint, 0, std::nullopt});
+      SetFixed(ba, true);
+      bb.constrained = true;
+      SetFixed(bb, true);
+      SetPartPose(m.part_b, PartPose(m.part_a) * desired);
+      screws_.push_back(std::move(s));
+      auto* e = AddEvent(frame, democap::v1::EVENT_KIND_SCREW_PROGRESS, m.spec.part_b(),
+                         m.spec.part_b() + " inserted into " + m.spec.part_a());
+      e->set_other_part(m.spec.part_a());
+      e->set_mate(name);
+      e->set_value(0);
+      continue;
+    }
+    // Snap B (and its body) to the exact mated pose, then merge.
+    SetPartPose(m.part_b, PartPose(m.part_a) * m.T_a_b);
+    std::vector<std::string> made;
+    if (!order_->Join(*model_.graph, name, &made).ok()) continue;
+    const int a_body = parts_[m.part_a]->body, b_body = parts_[m.part_b]->body;
+    std::vector<int> members = bodies_[a_body]->parts;
+    members.insert(members.end(), bodies_[b_body]->parts.begin(), bodies_[b_body]->parts.end());
+    BuildBody(members, {a_body, b_body});
+    for (const auto& made_mate : made) {
+      auto* e = AddEvent(frame, democap::v1::EVENT_KIND_ASSEMBLED, m.spec.part_b(),
+                         m.spec.part_b() + " assembled onto " + m.spec.part_a());
+      e->set_other_part(m.spec.part_a());
+      e->set_mate(made_mate);
+    }
+  }
+}
+
+// §II-F: an inserted bolt turns about its hole axis (its class y) when the
+// hand holding it, or a screwdriver whose tip engages its head, turns; it
+// advances pitch·θ/360 and is assembled when the advance reaches TL.
+void PhysicsScene::DriveScrews(democap::v1::Frame* frame) {
+  for (auto it = screws_.begin(); it != screws_.end();) {
+    Screw& s = **it;
+    const MateModel& m = model_.mates[s.mate];
+    const Eigen::Isometry3d T_world_a = PartPose(m.part_a);
+    const Eigen::Isometry3d T_world_bolt = PartPose(m.part_b);
+    const Eigen::Vector3d axis = T_world_bolt.rotation().col(1);
+    const Eigen::Vector3d head = T_world_bolt * core::ToEigen(parts_[m.part_b]->cls->spec.assembly_centre().position_m());
+    // What turns it: a screwdriver engaging the head, else the hand on the bolt.
+    std::optional<Eigen::Quaterniond> driver;
+    for (size_t pi = 0; pi < parts_.size() && !driver; ++pi) {
+      const Part& tool = *parts_[pi];
+      if (!tool.cls->spec.tool() || !Grasped(*bodies_[tool.body])) continue;
+      const Eigen::Isometry3d T_tool = PartPose(static_cast<int>(pi));
+      const Eigen::Vector3d tip = T_tool * core::ToEigen(tool.cls->spec.tool_tip().position_m());
+      const double angle = std::acos(std::clamp(std::abs(T_tool.rotation().col(1).dot(axis)), 0.0, 1.0));
+      if ((tip - head).norm() <= options_.engage_distance_m && angle <= options_.engage_angle_deg * M_PI / 180)
+        driver = Eigen::Quaterniond(T_tool.rotation());
+    }
+    const Body& bolt_body = *bodies_[parts_[m.part_b]->body];
+    if (!driver && bolt_body.driver >= 0 && hands_[bolt_body.driver])
+      driver = Eigen::Quaterniond(palm_[bolt_body.driver].rotation());
+    double turn = 0;
+    if (driver && s.driver_prev) turn = assembly::TwistAboutAxisDeg(*s.driver_prev, *driver, axis);
+    s.driver_prev = driver;
+    if (turn != 0) {
+      s.joint.Rotate(turn);
+      const double theta = s.joint.turns() * 360;
+      const Eigen::Isometry3d entry = m.T_a_b * Eigen::Translation3d(0, m.thread_length_m - s.joint.advance_m(), 0) *
+                                      Eigen::AngleAxisd(theta * M_PI / 180, Eigen::Vector3d::UnitY());
+      SetPartPose(m.part_b, T_world_a * entry);
+      if (std::abs(theta - s.reported_deg) >= 90 || s.joint.done()) {
+        s.reported_deg = theta;
+        auto* e = AddEvent(frame, democap::v1::EVENT_KIND_SCREW_PROGRESS, m.spec.part_b(),
+                           "advance " + std::to_string(s.joint.advance_m() * 1000) + " mm");
+        e->set_other_part(m.spec.part_a());
+        e->set_mate(m.spec.name());
+        e->set_value(s.joint.advance_m());
+      }
+    }
+    if (!s.joint.done()) {
+      ++it;
+      continue;
+    }
+    // Done: the bolt at its CAD pose (turned by whole turns only), one body with its target, target freed.
+    SetPartPose(m.part_b, T_world_a * m.T_a_b *
+                              Eigen::AngleAxisd(s.joint.turns() * 2 * M_PI, Eigen::Vector3d::UnitY()));
+    auto* done = AddEvent(frame, democap::v1::EVENT_KIND_SCREW_DONE, m.spec.part_b(),
+                          m.spec.part_b() + " screwed home into " + m.spec.part_a());
+    done->set_other_part(m.spec.part_a());
+    done->set_mate(m.spec.name());
+    done->set_value(s.joint.advance_m());
+    std::vector<std::string> made;
+    const std::string mate_name = m.spec.name();
+    const int a_body = parts_[m.part_a]->body, b_body = parts_[m.part_b]->body;
+    it = screws_.erase(it);
+    if (!order_->Join(*model_.graph, mate_name, &made).ok()) continue;
+    Body& ba = *bodies_[a_body];
+    Body& bb = *bodies_[b_body];
+    SetFixed(ba, false);
+    bb.constrained = false;
+    SetFixed(bb, false);
+    std::vector<int> members = ba.parts;
+    members.insert(members.end(), bb.parts.begin(), bb.parts.end());
+    BuildBody(members, {a_body, b_body});
+    for (const auto& made_mate : made) {
+      auto* e = AddEvent(frame, democap::v1::EVENT_KIND_ASSEMBLED, m.spec.part_b(),
+                         m.spec.part_b() + " assembled into " + m.spec.part_a());
+      e->set_other_part(m.spec.part_a());
+      e->set_mate(made_mate);
+    }
+  }
+}
+
+// §II-D: while a body is grasped, an arrow from the assembly centre of each
+// of its parts that has a liaison the order allows now, to the partner's
+// assembly centre; colour from the part's by the seed's rule, alpha 0.5.
+// A tutorial cue when two bodies are held at once and the file has one.
+void PhysicsScene::Guidance(democap::v1::Frame* frame) {
+  std::vector<int> held;
+  for (size_t bi = 0; bi < bodies_.size(); ++bi) {
+    Body& b = *bodies_[bi];
+    if (!b.rb) continue;
+    std::string targets;
+    if (Grasped(b) && order_) {
+      for (const MateModel& m : model_.mates) {
+        if (order_->mates_done().count(m.spec.name())) continue;
+        const bool a_in = parts_[m.part_a]->body == static_cast<int>(bi);
+        const bool b_in = parts_[m.part_b]->body == static_cast<int>(bi);
+        if (a_in == b_in) continue;
+        const int mine = a_in ? m.part_a : m.part_b, other = a_in ? m.part_b : m.part_a;
+        if (!model_.graph->CanJoin(*order_->SubAssemblyOf(parts_[mine]->name),
+                                   *order_->SubAssemblyOf(parts_[other]->name), order_->mates_done()))
+          continue;
+        auto* arrow = frame->add_arrows();
+        arrow->set_from_instance(parts_[mine]->name);
+        arrow->set_to_instance(parts_[other]->name);
+        const auto centre = [&](int p) {
+          return Eigen::Vector3d(PartPose(p) * core::ToEigen(parts_[p]->cls->spec.assembly_centre().position_m()));
+        };
+        core::ToProto(centre(mine), arrow->mutable_tail_m());
+        core::ToProto(centre(other), arrow->mutable_head_m());
+        *arrow->mutable_color() = assembly::ArrowColor(parts_[mine]->cls->spec.color());
+        targets += (targets.empty() ? "" : ", ") + parts_[other]->name;
+      }
+    }
+    if (!targets.empty() && targets != last_guidance_[bi])
+      AddEvent(frame, democap::v1::EVENT_KIND_GUIDANCE, parts_[b.parts[0]]->name, "arrows to " + targets);
+    last_guidance_[bi] = targets;
+    if (Grasped(b)) held.push_back(static_cast<int>(bi));
+  }
+  std::string cue;
+  for (size_t i = 0; i < held.size() && cue.empty(); ++i)
+    for (size_t j = i + 1; j < held.size() && cue.empty(); ++j)
+      for (int pa : bodies_[held[i]]->parts)
+        for (int pb : bodies_[held[j]]->parts) {
+          auto it = model_.tutorials.find(std::minmax(parts_[pa]->name, parts_[pb]->name));
+          if (it == model_.tutorials.end() || !cue.empty()) continue;
+          auto* t = frame->mutable_tutorial();
+          t->set_part_a(it->first.first);
+          t->set_part_b(it->first.second);
+          t->set_media(it->second);
+          cue = it->second;
+        }
+  if (!cue.empty() && cue != last_tutorial_)
+    AddEvent(frame, democap::v1::EVENT_KIND_TUTORIAL, frame->tutorial().part_a(), "tutorial " + cue)
+        ->set_other_part(frame->tutorial().part_b());
+  last_tutorial_ = cue;
+}
+
 void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame) {
-  const int64_t tick = frame->tick();
+  palm_prev_ = palm_;
   for (int side = 0; side < 2; ++side) {
     const auto& hand = side == 0 ? hands.left : hands.right;
     if (hand)
@@ -343,71 +778,36 @@ void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame)
     else
       RemoveHand(side);
   }
-  for (auto& pp : parts_) {
-    Part& p = *pp;
-    if (p.driver < 0) continue;
-    p.target_prev = p.target;
-    if (hands_[p.driver]) p.target = palm_[p.driver] * p.T_palm_body;  // a lost hand: hold still
+  for (auto& bp : bodies_) {
+    Body& b = *bp;
+    if (!b.rb || b.driver < 0) continue;
+    b.target_prev = b.target;
+    if (hands_[b.driver]) b.target = palm_[b.driver] * b.T_palm_body;  // a lost hand: hold still
   }
   const double h = kTickS / options_.substeps;
   for (int k = 0; k < options_.substeps; ++k) {
     ServoGrasped(static_cast<double>(k + 1) / options_.substeps);
-    for (auto& p : parts_) p->sensor->setWorldTransform(p->body->getWorldTransform());
+    for (size_t i = 0; i < parts_.size(); ++i) parts_[i]->sensor->setWorldTransform(ToBt(PartPose(static_cast<int>(i))));
     world_->stepSimulation(static_cast<btScalar>(h), 0);
   }
-  for (auto& p : parts_) p->sensor->setWorldTransform(p->body->getWorldTransform());
+  for (size_t i = 0; i < parts_.size(); ++i) parts_[i]->sensor->setWorldTransform(ToBt(PartPose(static_cast<int>(i))));
 
   std::vector<std::array<HandPartContacts, 2>> contacts;
   ReadContacts(&contacts);
-
-  // Grasp decisions with the 5-frame hysteresis; the collider level and the
-  // driving hand change exactly on the deciding frame.
-  for (size_t i = 0; i < parts_.size(); ++i) {
-    Part& p = *parts_[i];
-    for (int side = 0; side < 2; ++side) {
-      const bool computed = hands_[side] && ComputedAsGrasping(contacts[i][side]);
-      if (!p.grasp[side].Update(computed)) continue;
-      auto* e = frame->add_events();
-      e->set_tick(tick);
-      e->set_hand(side == 0 ? democap::v1::HAND_SIDE_LEFT : democap::v1::HAND_SIDE_RIGHT);
-      e->set_part(p.name);
-      if (p.grasp[side].grasped()) {
-        e->set_kind(democap::v1::EVENT_KIND_GRASP);
-        e->set_detail(std::string(SideName(side)) + " hand grasps " + p.name);
-        if (p.driver < 0) {
-          p.driver = side;
-          p.T_palm_body = palm_[side].inverse() * BodyPose(p);
-          p.target = p.target_prev = BodyPose(p);
-          p.body->setGravity(btVector3(0, 0, 0));
-          p.body->activate(true);
-        }
-      } else {
-        e->set_kind(democap::v1::EVENT_KIND_RELEASE);
-        e->set_detail(std::string(SideName(side)) + " hand releases " + p.name);
-        if (p.driver == side) {
-          const int other = 1 - side;
-          if (p.grasp[other].grasped() && hands_[other]) {
-            p.driver = other;
-            p.T_palm_body = palm_[other].inverse() * BodyPose(p);
-            p.target = p.target_prev = BodyPose(p);
-          } else {
-            p.driver = -1;
-            p.body->setGravity(world_->getGravity());
-            p.body->activate(true);
-          }
-        }
-      }
-    }
-  }
+  UpdateGrasps(contacts, frame);
+  DriveScrews(frame);
+  CheckMates(frame);
+  Guidance(frame);
 
   for (size_t i = 0; i < parts_.size(); ++i) {
     const Part& p = *parts_[i];
+    const Body& b = *bodies_[p.body];
     auto* ps = frame->add_parts();
     ps->set_instance(p.name);
     *ps->mutable_pose() = core::ToProtoPose(PartPose(static_cast<int>(i)));
     ps->set_grasped_by(Holder(static_cast<int>(i)));
-    ps->set_collider(p.grasped() ? democap::v1::COLLIDER_LEVEL_FAST : democap::v1::COLLIDER_LEVEL_ACCURATE);
-    ps->set_body(p.name);
+    ps->set_collider(Grasped(b) ? democap::v1::COLLIDER_LEVEL_FAST : democap::v1::COLLIDER_LEVEL_ACCURATE);
+    ps->set_body(parts_[b.parts[0]]->name);
   }
   for (auto& hs : *frame->mutable_hands()) {
     const int side = hs.hand().side() == democap::v1::HAND_SIDE_LEFT ? 0 : 1;
@@ -425,8 +825,10 @@ void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame)
   }
 }
 
-std::unique_ptr<core::SceneSimulator> PhysicsAssemblyModel::NewScene(const core::SceneOverrides&) const {
-  return std::make_unique<PhysicsScene>(*this);
+std::unique_ptr<core::SceneSimulator> PhysicsAssemblyModel::NewScene(const core::SceneOverrides& overrides) const {
+  PhysicsOptions options;
+  options.overrides = overrides;
+  return std::make_unique<PhysicsScene>(*this, options);
 }
 
 }  // namespace democap::scene
