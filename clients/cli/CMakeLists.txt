@@ -1,5 +1,5 @@
 democap_library(democap_cli_lib
-  SOURCES cli_common.cc session_cmd.cc track_cmd.cc view_cmd.cc export_cmd.cc resim_cmd.cc
+  SOURCES cli_common.cc session_cmd.cc track_cmd.cc view_cmd.cc export_cmd.cc resim_cmd.cc assembly_cmd.cc
   DEPS democap_proto democap_common democap_leap gRPC::grpc++)
 
 add_executable(democap main.cc)

@@ -38,5 +38,6 @@ int RunTrack(int argc, char** argv);
 int RunView(int argc, char** argv);
 int RunExport(int argc, char** argv);
 int RunResim(int argc, char** argv);
+int RunAssembly(int argc, char** argv);
 
 }  // namespace democap::cli

@@ -16,6 +16,7 @@ constexpr char kUsage[] =
     "  view                        watch a live session in the terminal\n"
     "  export csv ID -o FILE       write a stored session as the seed's CSV record\n"
     "  resim ID                    re-simulate a stored session into a new one\n"
+    "  assembly list|show|graph    the catalog's assemblies and their And/Or graphs\n"
     "\n"
     "Every command takes --server ADDR (default 127.0.0.1:50551) and --help.\n"
     "Exit status: 0 ok, 1 the operation failed (reason on stderr), 2 bad usage.\n";
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
   if (cmd == "view") return democap::cli::RunView(argc, argv);
   if (cmd == "export") return democap::cli::RunExport(argc, argv);
   if (cmd == "resim") return democap::cli::RunResim(argc, argv);
+  if (cmd == "assembly") return democap::cli::RunAssembly(argc, argv);
   std::fprintf(stderr, "democap: unknown command '%s' (see democap --help)\n", cmd.c_str());
   return democap::cli::kExitUsage;
 }

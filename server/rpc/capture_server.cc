@@ -62,6 +62,11 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   auto catalog = scene::LoadCatalog(config.catalog_dir);
   if (!catalog.ok()) return catalog.status();
   s->catalog_ = std::move(catalog).value();
+  for (const auto& model : s->catalog_->All()) {
+    if (Status st = s->db_->UpsertAssembly(model->name, model->proto.SerializeAsString(), model->proto.content_hash());
+        !st.ok())
+      return st;
+  }
   s->scheduler_ = std::make_unique<core::TickScheduler>(config.tick_threads);
   s->manager_ = std::make_unique<core::SessionManager>(s->db_.get(), s->catalog_.get(),
                                                        s->scheduler_.get(), config.session);

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -174,7 +175,20 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     auto graph = assembly::AndOrGraph::FromSpec(spec);
     if (!graph.ok()) return Status(graph.status().code(), file + ": " + graph.status().message());
     model->graph = std::move(graph).value();
+    model->proto.set_and_or_graph_json(model->graph->ToJson());
+    model->proto.set_and_or_graph_dot(model->graph->ToDot());
   }
+  for (const auto& m : spec.mates()) model->proto.add_mates(m.name());
+  // Content hash: FNV-1a 64 over the spec and every class mesh's hash.
+  uint64_t h = 1469598103934665603ull;
+  auto mix = [&](const std::string& bytes) {
+    for (unsigned char ch : bytes) h = (h ^ ch) * 1099511628211ull;
+  };
+  mix(spec.SerializeAsString());
+  for (const auto& pc : model->classes) mix(physics::MeshHash(pc.mesh));
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+  model->proto.set_content_hash(hex);
   for (int i = 0; i < spec.tutorials_size(); ++i) {
     const auto& t = spec.tutorials(i);
     const std::string where = file + ": tutorials[" + std::to_string(i) + "]";
