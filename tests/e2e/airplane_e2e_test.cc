@@ -1,0 +1,119 @@
+// The airplane assembled by scripted hands through the real server on
+// loopback: the stored events, frames and CSV agree, and re-simulating the
+// session gives identical frames.
+#include "e2e_util.h"
+#include "server/scene/assembly_model.h"
+#include "tests/scene/airplane_script.h"
+
+namespace democap::e2e {
+namespace {
+
+class AirplaneThroughServer : public ServerFixture {
+ protected:
+  void ConfigHook(rpc::ServerConfig* c) override { c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog"; }
+};
+
+TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates) {
+  auto model = scene::LoadAssemblyFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/airplane",
+                                         std::make_shared<physics::PointColliderCache>());
+  ASSERT_TRUE(model.ok()) << model.status().ToString();
+  const auto script = testing::ScriptAssembly(**model, {"bu_bl", "wt_bu", "c_wt"});
+
+  democap::v1::CreateSessionRequest req;
+  req.set_assembly("airplane");
+  democap::v1::Session s;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(sessions_->CreateSession(&ctx, req, &s).ok());
+  }
+  {
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("democap-session", s.id());
+    auto stream = tracker_->StreamHands(&ctx);
+    std::thread reader([&] {
+      democap::v1::HandAck ack;
+      while (stream->Read(&ack)) {
+      }
+    });
+    const auto start = std::chrono::steady_clock::now();
+    for (size_t i = 0; i < script.size(); ++i) {
+      democap::v1::HandFrame f;
+      f.set_sequence(i);
+      *f.add_hands() = script[i];
+      ASSERT_TRUE(stream->Write(f));
+      std::this_thread::sleep_until(start + std::chrono::milliseconds(20 * (i + 1)));
+    }
+    stream->WritesDone();
+    reader.join();
+    ASSERT_TRUE(stream->Finish().ok());
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  auto ended = EndSession(s.id());
+  auto frames = Frames(s.id());
+  ASSERT_EQ(static_cast<int64_t>(frames.size()), ended.frame_count());
+
+  // Events in the frames, in order, equal the stored events.
+  std::vector<std::string> assembled;
+  std::vector<std::pair<int64_t, int>> from_frames;
+  for (const auto& f : frames)
+    for (const auto& e : f.events()) {
+      from_frames.emplace_back(e.tick(), e.kind());
+      if (e.kind() == democap::v1::EVENT_KIND_ASSEMBLED) assembled.push_back(e.mate());
+    }
+  EXPECT_EQ(assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt"}));
+  democap::v1::GetEventsRequest er;
+  er.set_session_id(s.id());
+  democap::v1::GetEventsResponse events;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(archive_->GetEvents(&ctx, er, &events).ok());
+  }
+  std::vector<std::pair<int64_t, int>> stored;
+  for (const auto& e : events.events()) stored.emplace_back(e.tick(), e.kind());
+  EXPECT_EQ(stored, from_frames);
+
+  // The CSV has a row per frame; its grasped column follows the frames'.
+  grpc::ClientContext cctx;
+  democap::v1::ExportCsvRequest cr;
+  cr.set_session_id(s.id());
+  auto csv_reader = archive_->ExportCsv(&cctx, cr);
+  std::string csv;
+  democap::v1::CsvChunk chunk;
+  while (csv_reader->Read(&chunk)) csv += chunk.data();
+  ASSERT_TRUE(csv_reader->Finish().ok());
+  std::vector<std::string> lines;
+  for (size_t pos = 0, nl; (nl = csv.find('\n', pos)) != std::string::npos; pos = nl + 1)
+    lines.push_back(csv.substr(pos, nl - pos));
+  ASSERT_EQ(lines.size(), frames.size() + 1);
+  auto cells = [](const std::string& line) {
+    std::vector<std::string> out;
+    size_t pos = 0;
+    for (size_t c; (c = line.find(',', pos)) != std::string::npos; pos = c + 1) out.push_back(line.substr(pos, c - pos));
+    out.push_back(line.substr(pos));
+    return out;
+  };
+  const auto header = cells(lines[0]);
+  const auto col = std::find(header.begin(), header.end(), "wing_top_grasped") - header.begin();
+  ASSERT_LT(static_cast<size_t>(col), header.size());
+  int grasped_rows = 0;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const auto row = cells(lines[i + 1]);
+    std::string expect = "none";
+    for (const auto& p : frames[i].parts())
+      if (p.instance() == "wing_top" && p.grasped_by() == democap::v1::GRASP_HOLDER_RIGHT) expect = "right";
+    ASSERT_EQ(row[col], expect) << "tick " << i;
+    grasped_rows += expect == "right";
+  }
+  EXPECT_GT(grasped_rows, 30);
+
+  democap::v1::ResimulateRequest rr;
+  rr.set_session_id(s.id());
+  democap::v1::ResimulateResponse resim;
+  grpc::ClientContext rctx;
+  ASSERT_TRUE(archive_->Resimulate(&rctx, rr, &resim).ok());
+  EXPECT_TRUE(resim.identical());
+  EXPECT_EQ(resim.frames(), static_cast<int64_t>(frames.size()));
+}
+
+}  // namespace
+}  // namespace democap::e2e
