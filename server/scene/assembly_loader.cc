@@ -179,6 +179,22 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     model->proto.set_and_or_graph_dot(model->graph->ToDot());
   }
   for (const auto& m : spec.mates()) model->proto.add_mates(m.name());
+  for (const auto& mm : model->mates) {
+    auto* info = model->proto.add_mate_info();
+    info->set_name(mm.spec.name());
+    info->set_part_a(mm.spec.part_a());
+    info->set_part_b(mm.spec.part_b());
+    *info->mutable_b_in_a() = core::ToProtoPose(mm.T_a_b);
+    info->set_threaded(mm.threaded);
+    info->set_pitch_m(mm.pitch_m);
+    info->set_thread_length_m(mm.thread_length_m);
+    info->set_theta1_deg(mm.thresholds.theta1_deg);
+    info->set_theta2_deg(mm.thresholds.theta2_deg);
+    info->set_radius_m(mm.thresholds.radius_m);
+    for (const auto& p : spec.precedence())
+      if (p.mate() == mm.spec.name())
+        for (const auto& a : p.after()) info->add_after(a);
+  }
   // Content hash: FNV-1a 64 over the spec and every class mesh's hash.
   uint64_t h = 1469598103934665603ull;
   auto mix = [&](const std::string& bytes) {
@@ -210,6 +226,8 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     for (const auto& t : pc.mesh.triangles)
       for (int k = 0; k < 3; ++k) c->add_indices(static_cast<uint32_t>(t[k]));
     *c->mutable_assembly_frame() = pc.spec.assembly_centre();
+    c->set_tool(pc.spec.tool());
+    *c->mutable_tool_tip() = pc.spec.tool_tip();
   }
   for (const auto& in : spec.instances()) {
     auto* p = model->proto.add_instances();
