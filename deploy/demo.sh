@@ -17,7 +17,7 @@ trap 'kill $server 2>/dev/null; wait $server 2>/dev/null' EXIT
 for _ in $(seq 50); do "$bin/clients/cli/democap" session list >/dev/null 2>&1 && break; sleep 0.1; done
 
 cli="$bin/clients/cli/democap"
-id=$("$cli" session new --name demo --operator "$(whoami)")
+id=$("$cli" session new --assembly airplane --name demo --operator "$(whoami)")
 echo "== session $id created; streaming $recording"
 "$cli" view --session "$id" &
 viewer=$!
