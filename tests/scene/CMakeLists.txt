@@ -1,1 +1,8 @@
 democap_test(scene_smoke_test SOURCES scene_smoke_test.cc DEPS democap_scene LABELS scene)
+democap_test(grasp_classifier_test SOURCES grasp_classifier_test.cc DEPS democap_scene LABELS scene)
+democap_test(grasp_scene_test SOURCES grasp_scene_test.cc DEPS democap_scene LABELS scene)
+democap_test(motion_test SOURCES motion_test.cc DEPS democap_scene LABELS scene)
+democap_test(determinism_test SOURCES determinism_test.cc DEPS democap_scene LABELS scene)
+democap_test(leap_replay_test SOURCES leap_replay_test.cc DEPS democap_scene democap_leap LABELS scene)
+democap_test(assembly_scene_test SOURCES assembly_scene_test.cc DEPS democap_scene LABELS scene)
+democap_test(airplane_scene_test SOURCES airplane_scene_test.cc DEPS democap_scene LABELS scene)

@@ -1,0 +1,181 @@
+// The physical scene's tick (docs/physics.md records the figures). Budget
+// (DESIGN "Budgets"): a scene with 2 hands and 6 parts with 1000/200-sphere
+// colliders ticks with p99 <= 2 ms on this 2-core machine.
+//
+// The scene: six different parts: a plate on the table with a block resting
+// on it and a disc standing against its side, an upright peg, and a cube and
+// a cylinder grasped by the left and the right hand. The hands then carry
+// their parts round 5 cm circles, 3 cm above the table, mirrored (one turn
+// per 2 s), for the whole run. Each iteration is one tick; its time is
+// taken with steady_clock around PhysicsScene::Step alone (hand samples are
+// built outside it) and mean, p50, p99 and max are reported as counters.
+#include <benchmark/benchmark.h>
+#include <google/protobuf/text_format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <vector>
+
+#include "server/scene/physics_scene.h"
+#include "tests/scene/scripted_hand.h"
+
+namespace democap::scene {
+namespace {
+
+using democap::v1::HAND_SIDE_LEFT;
+using democap::v1::HAND_SIDE_RIGHT;
+
+constexpr char kSpec[] = R"pb(
+  name: "bench"
+  classes { name: "plate" mesh: "box:0.08,0.01,0.06" }
+  classes { name: "block" mesh: "box:0.025,0.015,0.02" }
+  classes { name: "disc" mesh: "cylinder:0.03,0.008" }
+  classes { name: "peg" mesh: "cylinder:0.01,0.04" }
+  classes { name: "cube" mesh: "box:0.02,0.02,0.02" }
+  classes { name: "can" mesh: "cylinder:0.02,0.02" }
+  instances { name: "plate" part_class: "plate" initial_pose { position_m { y: 0.01 } } }
+  instances { name: "block" part_class: "block" initial_pose { position_m { y: 0.035 } } }
+  instances {
+    name: "disc"
+    part_class: "disc"
+    initial_pose {
+      position_m { y: 0.03 z: 0.068 }  # stands on its rim against the plate's +z face
+    }
+  }
+  instances {
+    name: "peg"
+    part_class: "peg"
+    initial_pose {
+      position_m { x: 0.15 y: 0.04 }
+      orientation { w: 0.70710678118654752 x: -0.70710678118654752 }
+    }
+  }
+  instances { name: "cube" part_class: "cube" initial_pose { position_m { x: -0.2 y: 0.02 } } }
+  instances {
+    name: "can"
+    part_class: "can"
+    initial_pose {
+      position_m { x: 0.2 y: 0.02 z: -0.12 }
+      orientation { w: 0.70710678118654752 x: -0.70710678118654752 }
+    }
+  }
+)pb";
+
+const PhysicsAssemblyModel& Model() {
+  static const std::shared_ptr<PhysicsAssemblyModel> model = [] {
+    democap::v1::AssemblySpec spec;
+    if (!google::protobuf::TextFormat::ParseFromString(kSpec, &spec)) std::abort();
+    auto m = BuildAssemblyModel(spec, ".", "bench", std::make_shared<physics::PointColliderCache>());
+    if (!m.ok()) {
+      std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
+      std::abort();
+    }
+    return *m;
+  }();
+  return *model;
+}
+
+// Pinches of both hands at tick t of the run: closed on the cube and the
+// can, lifted 3 cm over 10 ticks from t = 30, then circling from t = 40.
+core::TickHands HandsAt(int64_t t, const Eigen::Vector3d& cube, const Eigen::Vector3d& can) {
+  const double lift = std::clamp((t - 30) / 10.0, 0.0, 1.0) * 0.03;
+  const double phase = t < 40 ? 0.0 : 2 * M_PI * (t - 40) / 100.0;
+  // A circle through the grasp point, centred 5 cm outward (-x left, +x right).
+  auto at = [&](const Eigen::Vector3d& c, double outward) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = c + Eigen::Vector3d(outward * 0.05 * (1 - std::cos(phase)), lift, 0.05 * std::sin(phase));
+    return T;
+  };
+  core::TickHands hands;
+  hands.left = testing::ScriptedPinchAt(HAND_SIDE_LEFT, at(cube, -1), 0.039);
+  hands.right = testing::ScriptedPinchAt(HAND_SIDE_RIGHT, at(can, 1), 0.039);
+  return hands;
+}
+
+// A scene that has settled, grasped both parts and started circling.
+struct RunningScene {
+  PhysicsScene scene{Model()};
+  int64_t tick = 0;
+  Eigen::Vector3d cube, can;
+  RunningScene() {
+    democap::v1::Frame f;
+    for (; tick < 25; ++tick) scene.Step({}, &f);
+    cube = scene.PartPose(4).translation();
+    can = scene.PartPose(5).translation();
+    while (tick < 60) Step();
+    if (scene.Holder(4) != democap::v1::GRASP_HOLDER_LEFT || scene.Holder(5) != democap::v1::GRASP_HOLDER_RIGHT) {
+      std::fprintf(stderr, "bench scene: the hands did not grasp their parts\n");
+      std::abort();
+    }
+  }
+  // One tick; returns the seconds spent in Step.
+  double Step() {
+    const core::TickHands hands = HandsAt(tick, cube, can);
+    democap::v1::Frame f;
+    f.set_tick(tick++);
+    if (hands.left) *f.add_hands()->mutable_hand() = *hands.left;
+    if (hands.right) *f.add_hands()->mutable_hand() = *hands.right;
+    const auto t0 = std::chrono::steady_clock::now();
+    scene.Step(hands, &f);
+    const auto t1 = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(f);
+    return std::chrono::duration<double>(t1 - t0).count();
+  }
+};
+
+void Report(benchmark::State& state, std::vector<double> seconds, const char* prefix) {
+  if (seconds.empty()) return;
+  std::sort(seconds.begin(), seconds.end());
+  double sum = 0;
+  for (double s : seconds) sum += s;
+  auto pct = [&](double p) { return seconds[std::min(seconds.size() - 1, static_cast<size_t>(p * seconds.size()))]; };
+  const std::string p(prefix);
+  state.counters[p + "mean_ms"] = 1e3 * sum / seconds.size();
+  state.counters[p + "p50_ms"] = 1e3 * pct(0.50);
+  state.counters[p + "p99_ms"] = 1e3 * pct(0.99);
+  state.counters[p + "max_ms"] = 1e3 * seconds.back();
+}
+
+// PhysicsScene::Step: hands applied, 2 × 10 ms Bullet substeps with the
+// servo, contacts, grasp decisions, the frame's parts and contacts.
+void BM_SceneTick(benchmark::State& state) {
+  RunningScene run;
+  std::vector<double> seconds;
+  for (auto _ : state) {
+    const double s = run.Step();
+    state.SetIterationTime(s);
+    seconds.push_back(s);
+  }
+  if (run.scene.Holder(4) == democap::v1::GRASP_HOLDER_NONE || run.scene.Holder(5) == democap::v1::GRASP_HOLDER_NONE)
+    state.SkipWithError("a part was dropped during the run");
+  Report(state, std::move(seconds), "tick_");
+}
+BENCHMARK(BM_SceneTick)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
+
+// PhysicsScene::StepWorldOnly on the same running world: the bare Bullet
+// step (2 substeps, no servo, no contacts, no frame). Each timed bare step is
+// followed by an untimed Step so the hands keep moving and the parts keep
+// following them, as in BM_SceneTick.
+void BM_BulletStepOnly(benchmark::State& state) {
+  RunningScene run;
+  std::vector<double> seconds;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    run.scene.StepWorldOnly();
+    const auto t1 = std::chrono::steady_clock::now();
+    const double s = std::chrono::duration<double>(t1 - t0).count();
+    state.SetIterationTime(s);
+    seconds.push_back(s);
+    run.Step();
+  }
+  Report(state, std::move(seconds), "bare_");
+}
+BENCHMARK(BM_BulletStepOnly)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace democap::scene
+
+BENCHMARK_MAIN();
