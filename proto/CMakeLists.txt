@@ -7,6 +7,7 @@ set(DEMOCAP_PROTOS
   democap/v1/session.proto
   democap/v1/tracker.proto
   democap/v1/viewer.proto
+  democap/v1/plan.proto
   democap/v1/archive.proto)
 set(DEMOCAP_GRPC_PROTOS
   democap/v1/session.proto

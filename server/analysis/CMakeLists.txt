@@ -1,0 +1,3 @@
+democap_library(democap_analysis
+  SOURCES lowpass_filter.cc arc_length.cc key_locations.cc segmentation.cc assembly_plan.cc
+  DEPS democap_proto democap_common Eigen3::Eigen)

@@ -1,0 +1,59 @@
+// Extraction of the robot-independent AssemblyPlan from a stored session
+// (workcell paper §4–§5; DESIGN.md "Demonstration analysis"; the format,
+// field by field, in docs/plan-format.md).
+//
+// One step per ASSEMBLED event, in event order. Per step: which mate part the
+// hand carried (the one whose body was grasped just before the mate; part_b
+// when neither or both were), both sub-assemblies as they were just before,
+// the grasp (palm and finger contacts in the moving part's frame, from the
+// GRASP event's frame), the six segments (segmentation.h), the approach and
+// departure points as transforms in the local part frames, the two gross
+// motions' start and goal, the four fine motions filtered (lowpass_filter.h),
+// re-parameterised (arc_length.h) and compressed (key_locations.h) in their
+// reference part's frame, and for a threaded mate its screwing.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Geometry>
+
+#include "democap/v1/plan.pb.h"
+#include "democap/v1/scene.pb.h"
+#include "server/analysis/key_locations.h"
+#include "server/analysis/lowpass_filter.h"
+#include "server/analysis/segmentation.h"
+#include "server/common/status.h"
+
+namespace democap::analysis {
+
+struct PlanOptions {
+  double cutoff_hz = kDefaultCutoffHz;
+  KeyLocationSettings keys;
+  SegmentationSettings segmentation;
+  int arc_length_intervals =
+      1000;  // resampling step 0.1 % of the arc length: 10 per finest key gap
+};
+
+// Builds the plan from a session's frames (increasing ticks, as stored) and
+// its events (empty: the events carried in the frames are used). Palm poses
+// of frames where the operating hand was not tracked are interpolated from
+// the nearest tracked frames. InvalidArgument for no frames, unordered ticks
+// or bad options; FailedPrecondition naming the step and mate when a step's
+// parts are missing from the frames or no GRASP of the moving part precedes
+// its ASSEMBLED event. Pure function; any thread.
+Result<democap::v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
+                                                    const std::string& assembly,
+                                                    const std::vector<democap::v1::Frame>& frames,
+                                                    const std::vector<democap::v1::Event>& events,
+                                                    const PlanOptions& options = {});
+
+// JSON rendering (protobuf's canonical JSON, proto field names) and back.
+Result<std::string> PlanToJson(const democap::v1::AssemblyPlan& plan);
+Result<democap::v1::AssemblyPlan> PlanFromJson(const std::string& json);
+
+// 4×4 row-major homogeneous transforms, as the plan stores them.
+democap::v1::Transform4x4 ToTransform4x4(const Eigen::Isometry3d& T);
+Eigen::Isometry3d FromTransform4x4(const democap::v1::Transform4x4& m);
+
+}  // namespace democap::analysis
