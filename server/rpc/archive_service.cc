@@ -1,3 +1,4 @@
+#include "server/analysis/assembly_plan.h"
 #include "server/core/csv_export.h"
 #include "server/core/resimulate.h"
 #include "server/rpc/capture_server.h"
@@ -91,10 +92,43 @@ grpc::Status ArchiveServiceImpl::ExportCsv(grpc::ServerContext* ctx, const democ
   return grpc::Status::OK;
 }
 
-grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*, const democap::v1::ExtractPlanRequest*,
-                                             democap::v1::AssemblyPlan*) {
-  return grpc::Status(grpc::StatusCode::UNIMPLEMENTED,
-                      "ExtractPlan: demonstration analysis is not built yet (issue 6)");
+grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*, const democap::v1::ExtractPlanRequest* req,
+                                             democap::v1::AssemblyPlan* out) {
+  auto session = StoredSession(m_, req->session_id());
+  if (!session.ok()) return ToGrpc(session.status());
+  if (session->status() == democap::v1::SESSION_STATUS_LIVE)
+    return ToGrpc(FailedPrecondition("session " + session->id() + " is live; end it before extracting its plan"));
+  analysis::PlanOptions options;
+  for (auto [v, name, lo, hi] : {std::tuple{req->cutoff_hz(), "cutoff_hz", 0.5, 24.9},
+                                 std::tuple{req->max_key_spacing(), "max_key_spacing", 0.001, 1.0},
+                                 std::tuple{req->min_key_spacing(), "min_key_spacing", 0.001, 1.0},
+                                 std::tuple{req->fine_radius_m(), "fine_radius_m", 0.001, 1.0}})
+    if (v != 0 && !(v >= lo && v <= hi))
+      return ToGrpc(InvalidArgument(std::string(name) + ": " + std::to_string(v) + " outside [" +
+                                    std::to_string(lo) + ", " + std::to_string(hi) + "] (0: default)"));
+  if (req->cutoff_hz() > 0) options.cutoff_hz = req->cutoff_hz();
+  if (req->max_key_spacing() > 0) options.keys.max_spacing_fraction = req->max_key_spacing();
+  if (req->min_key_spacing() > 0) options.keys.min_spacing_fraction = req->min_key_spacing();
+  if (req->fine_radius_m() > 0) {
+    options.segmentation.grasp_radius_m = req->fine_radius_m();
+    options.segmentation.mate_radius_m = req->fine_radius_m();
+  }
+  std::vector<democap::v1::Frame> frames;
+  Status parse;
+  Status s = m_->db().ReadFrames(std::stoll(session->id()), 0, -1, [&](const storage::FrameRecord& rec) {
+    frames.emplace_back();
+    if (!frames.back().ParseFromString(rec.data)) {
+      parse = Internal("stored frame of tick " + std::to_string(rec.tick) + " does not parse");
+      return false;
+    }
+    return true;
+  });
+  if (!s.ok()) return ToGrpc(s);
+  if (!parse.ok()) return ToGrpc(parse);
+  auto plan = analysis::BuildAssemblyPlan(session->id(), session->assembly(), frames, {}, options);
+  if (!plan.ok()) return ToGrpc(plan.status());
+  *out = std::move(plan).value();
+  return grpc::Status::OK;
 }
 
 grpc::Status ArchiveServiceImpl::Resimulate(grpc::ServerContext*, const democap::v1::ResimulateRequest* req,

@@ -113,6 +113,18 @@ TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates)
   ASSERT_TRUE(archive_->Resimulate(&rctx, rr, &resim).ok());
   EXPECT_TRUE(resim.identical());
   EXPECT_EQ(resim.frames(), static_cast<int64_t>(frames.size()));
+
+  // The plan's sequence is the session's ASSEMBLED events in order.
+  democap::v1::ExtractPlanRequest pr;
+  pr.set_session_id(s.id());
+  democap::v1::AssemblyPlan plan;
+  grpc::ClientContext pctx;
+  auto pst = archive_->ExtractPlan(&pctx, pr, &plan);
+  ASSERT_TRUE(pst.ok()) << pst.error_message();
+  std::vector<std::string> planned;
+  for (const auto& step : plan.steps()) planned.push_back(step.mate());
+  EXPECT_EQ(planned, assembled);
+  for (const auto& step : plan.steps()) EXPECT_EQ(step.hand(), democap::v1::HAND_SIDE_RIGHT) << step.mate();
 }
 
 }  // namespace
