@@ -39,5 +39,12 @@ int RunView(int argc, char** argv);
 int RunExport(int argc, char** argv);
 int RunResim(int argc, char** argv);
 int RunAssembly(int argc, char** argv);
+int RunRecord(int argc, char** argv);
+int RunPlan(int argc, char** argv);
+
+// The hand-source options of `track` and `record` (--source, --speed, ...).
+void AddSourceFlags(Flags* flags);
+// Streams --source into `session` and prints a summary; returns an exit code.
+int StreamSource(const std::string& command, const Flags& flags, const std::string& session);
 
 }  // namespace democap::cli

@@ -1,0 +1,444 @@
+#include "clients/synthetic/demonstrator.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "clients/synthetic/hand_model.h"
+#include "clients/synthetic/minimum_jerk.h"
+#include "clients/synthetic/planner.h"
+#include "clients/synthetic/tremor.h"
+#include "democap/v1/session.grpc.pb.h"
+#include "democap/v1/tracker.grpc.pb.h"
+#include "democap/v1/viewer.grpc.pb.h"
+
+namespace democap::synthetic {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using democap::v1::HandSide;
+
+Eigen::Isometry3d ToIso(const democap::v1::Pose& p) {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  if (p.has_orientation()) {
+    const auto& q = p.orientation();
+    t.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
+  }
+  t.translation() = Eigen::Vector3d(p.position_m().x(), p.position_m().y(), p.position_m().z());
+  return t;
+}
+
+std::string RpcError(const std::string& what, const grpc::Status& s) {
+  return what + ": " + std::to_string(static_cast<int>(s.error_code())) + " " + s.error_message();
+}
+
+// What the Subscribe stream tells: the latest part states and the events.
+class LiveState {
+ public:
+  void OnUpdate(const democap::v1::SceneUpdate& u) {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const auto& p : u.frame().parts()) parts_[p.instance()] = p;
+    contacts_.clear();
+    for (const auto& h : u.frame().hands())
+      for (const auto& c : h.contacts())
+        for (const auto& part : c.parts()) {
+          static const char* kFinger[] = {"thumb", "index", "middle", "ring", "pinky", "palm"};
+          const int f = c.finger();
+          contacts_ += (contacts_.empty() ? "" : ", ") +
+                       std::string(f >= 0 && f < 6 ? kFinger[f] : "?") + "-" + part;
+        }
+    for (const auto& e : u.frame().events()) {
+      if (e.kind() == democap::v1::EVENT_KIND_ASSEMBLED) assembled_.insert(e.mate());
+      if (e.kind() == democap::v1::EVENT_KIND_SCREW_DONE)
+        screw_done_.insert(e.mate().empty() ? e.part() : e.mate());
+      if (e.kind() == democap::v1::EVENT_KIND_REFUSED)
+        refused_.push_back(e.detail().empty() ? e.part() + " + " + e.other_part() : e.detail());
+    }
+    updates_++;
+  }
+  bool Pose(const std::string& part, Eigen::Isometry3d* out) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = parts_.find(part);
+    if (it == parts_.end()) return false;
+    *out = ToIso(it->second.pose());
+    return true;
+  }
+  bool HeldBy(const std::string& part, HandSide side) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = parts_.find(part);
+    if (it == parts_.end()) return false;
+    const auto g = it->second.grasped_by();
+    const auto mine = side == democap::v1::HAND_SIDE_LEFT ? democap::v1::GRASP_HOLDER_LEFT
+                                                          : democap::v1::GRASP_HOLDER_RIGHT;
+    return g == mine || g == democap::v1::GRASP_HOLDER_BOTH;
+  }
+  // ASSEMBLED seen, or the two parts already one body (a dropped update
+  // may have carried the event).
+  bool Assembled(const Mate& m) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (assembled_.count(m.name)) return true;
+    auto a = parts_.find(m.part_a), b = parts_.find(m.part_b);
+    return !m.threaded && a != parts_.end() && b != parts_.end() && !a->second.body().empty() &&
+           a->second.body() == b->second.body();
+  }
+  bool ScrewDone(const Mate& m) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return screw_done_.count(m.name) || screw_done_.count(m.part_b);
+  }
+  std::string TakeRefusal() {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (refused_.empty()) return "";
+    std::string r = refused_.front();
+    refused_.clear();
+    return r;
+  }
+  // The fingers touching parts at the last update, "thumb-cube, palm-cube".
+  std::string Contacts() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return contacts_.empty() ? "none" : contacts_;
+  }
+  int64_t updates() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return updates_;
+  }
+
+ private:
+  mutable std::mutex mu_;  // guards everything below
+  std::map<std::string, democap::v1::PartState> parts_;
+  std::set<std::string> assembled_, screw_done_;
+  std::vector<std::string> refused_;
+  std::string contacts_;
+  int64_t updates_ = 0;
+};
+
+struct Arm {
+  HandSide side;
+  Eigen::Isometry3d grip;  // world
+  double opening;
+  HandPose warm;
+  bool has_warm = false;
+  Eigen::Vector3d last_palm = Eigen::Vector3d::Zero();
+  Tremor tremor;
+  double depth_m = 0.05;  // palm centre above the tips
+};
+
+class Run {
+ public:
+  Run(const std::shared_ptr<grpc::Channel>& channel, const DemoOptions& o)
+      : channel_(channel), o_(o) {}
+
+  Result<DemoReport> Go() {
+    auto sessions = democap::v1::SessionService::NewStub(channel_);
+    democap::v1::Session session;
+    {
+      grpc::ClientContext ctx;
+      democap::v1::GetSessionRequest req;
+      req.set_id(o_.session_id);
+      auto st = sessions->GetSession(&ctx, req, &session);
+      if (!st.ok()) return Unavailable(RpcError("GetSession " + o_.session_id, st));
+    }
+    if (session.status() != democap::v1::SESSION_STATUS_LIVE)
+      return FailedPrecondition("session " + o_.session_id + " is not live");
+    const std::string assembly = o_.assembly.empty() ? session.assembly() : o_.assembly;
+    if (assembly != session.assembly())
+      return FailedPrecondition("session " + o_.session_id + " demonstrates '" +
+                                session.assembly() + "', not '" + assembly + "'");
+    if (session.has_tracker_to_world())
+      T_tracker_world_ = ToIso(session.tracker_to_world()).inverse();
+    democap::v1::Assembly proto;
+    {
+      grpc::ClientContext ctx;
+      democap::v1::GetAssemblyRequest req;
+      req.set_name(assembly);
+      auto st = sessions->GetAssembly(&ctx, req, &proto);
+      if (!st.ok()) return Unavailable(RpcError("GetAssembly " + assembly, st));
+    }
+    auto model = FromAssemblyProto(proto);
+    if (!model.ok()) return model.status();
+    model_ = std::move(model).value();
+    OrderRequest oreq;
+    oreq.given = o_.order;
+    oreq.random = o_.random_order;
+    oreq.seed = o_.seed;
+    auto order = PlanOrder(model_, oreq);
+    if (!order.ok()) return order.status();
+    report_.order = *order;
+
+    // Live state.
+    auto viewer = democap::v1::ViewerService::NewStub(channel_);
+    grpc::ClientContext vctx;
+    democap::v1::SubscribeRequest sreq;
+    sreq.set_session_id(o_.session_id);
+    sreq.set_queue_size(256);
+    auto sub = viewer->Subscribe(&vctx, sreq);
+    std::thread sub_thread([&] {
+      democap::v1::SceneUpdate u;
+      while (sub->Read(&u)) live_.OnUpdate(u);
+    });
+    // Tracker stream.
+    auto tracker = democap::v1::TrackerService::NewStub(channel_);
+    grpc::ClientContext tctx;
+    tctx.AddMetadata("democap-session", o_.session_id);
+    stream_ = tracker->StreamHands(&tctx);
+    std::thread ack_thread([&] {
+      democap::v1::HandAck ack;
+      while (stream_->Read(&ack)) {
+        if (ack.result() == democap::v1::HandAck::RESULT_REJECTED) {
+          std::lock_guard<std::mutex> lock(ack_mu_);
+          if (report_.rejected++ == 0) report_.first_rejection = ack.reason();
+        }
+      }
+    });
+
+    const bool right = o_.hands != HandChoice::kLeft, left = o_.hands != HandChoice::kRight;
+    if (right) arms_.push_back(MakeArm(democap::v1::HAND_SIDE_RIGHT, 1));
+    if (left) arms_.push_back(MakeArm(democap::v1::HAND_SIDE_LEFT, 2));
+    start_ = Clock::now();
+    Status result = Perform();
+    // Hands away, then close the stream: the server removes them.
+    for (int i = 0; i < static_cast<int>(0.2 * o_.rate_hz) && ok_stream_; ++i) Emit();
+    stream_->WritesDone();
+    ack_thread.join();
+    grpc::Status st = stream_->Finish();
+    vctx.TryCancel();
+    sub_thread.join();
+    if (!result.ok()) return result;
+    if (!st.ok()) return Unavailable(RpcError("StreamHands", st));
+    return report_;
+  }
+
+ private:
+  Arm MakeArm(HandSide side, uint64_t salt) {
+    Arm a{side,
+          Eigen::Isometry3d::Identity(),
+          0.04,
+          {},
+          false,
+          Eigen::Vector3d::Zero(),
+          Tremor(o_.tremor_m, o_.seed * 7919 + salt)};
+    a.grip.translation() = Home(side);
+    return a;
+  }
+  static Eigen::Vector3d Home(HandSide side) {
+    return {side == democap::v1::HAND_SIDE_LEFT ? -0.12 : 0.12, 0.14, 0.12};
+  }
+
+  void Log(const std::string& line) {
+    if (o_.log) o_.log(line);
+  }
+
+  // One tracker sample of every arm at its current grip, on the rate's clock.
+  void Emit() {
+    const auto due =
+        start_ + std::chrono::microseconds(static_cast<int64_t>(1e6 * frame_ / o_.rate_hz));
+    std::this_thread::sleep_until(due);
+    const double t_s = frame_ / o_.rate_hz;
+    democap::v1::HandFrame f;
+    f.set_session_id(o_.session_id);
+    f.set_sequence(frame_);
+    f.set_capture_time_us(static_cast<int64_t>(t_s * 1e6));
+    for (auto& arm : arms_) {
+      PinchSolution s = SolvePinch(arm.side, arm.grip, arm.opening,
+                                   arm.has_warm ? &arm.warm : nullptr, arm.depth_m);
+      arm.warm = s.pose;
+      arm.has_warm = true;
+      HandPose p = s.pose;
+      p.T_world_palm = T_tracker_world_ * p.T_world_palm;
+      p.T_world_palm.translation() += arm.tremor.Offset(t_s);
+      democap::v1::Hand h = BuildHand(arm.side, p);
+      const Eigen::Vector3d palm = p.T_world_palm.translation();
+      const Eigen::Vector3d v = frame_ == 0 ? Eigen::Vector3d::Zero()
+                                            : Eigen::Vector3d((palm - arm.last_palm) * o_.rate_hz);
+      arm.last_palm = palm;
+      h.mutable_palm_velocity_m_s()->set_x(v.x());
+      h.mutable_palm_velocity_m_s()->set_y(v.y());
+      h.mutable_palm_velocity_m_s()->set_z(v.z());
+      h.set_tracker_hand_id(arm.side);
+      h.set_time_visible_s(t_s);
+      *f.add_hands() = std::move(h);
+    }
+    ++frame_;
+    report_.samples = frame_;
+    if (!stream_->Write(f)) ok_stream_ = false;
+  }
+
+  bool Waited(const Arm& arm, const Mate& m, Wait w) const {
+    switch (w) {
+      case Wait::kNone:
+        return true;
+      case Wait::kGrasp:
+        return live_.HeldBy(m.part_b, arm.side);
+      case Wait::kReleased:
+        return !live_.HeldBy(m.part_b, arm.side);
+      case Wait::kAssembled:
+        return live_.Assembled(m);
+      case Wait::kScrewDone:
+        return live_.ScrewDone(m);
+    }
+    return true;
+  }
+
+  Status Execute(Arm& arm, const Mate& m, const std::vector<Waypoint>& path) {
+    for (const auto& wp : path) {
+      const Eigen::Isometry3d from = arm.grip;
+      const double o0 = arm.opening;
+      const int n =
+          std::max(1, static_cast<int>(std::lround(wp.duration_s / o_.speed * o_.rate_hz)));
+      for (int i = 1; i <= n; ++i) {
+        const double tau = static_cast<double>(i) / n;
+        arm.grip = MinimumJerkPose(from, wp.T_world_grip, tau);
+        arm.opening = o0 + MinimumJerk(tau) * (wp.opening_m - o0);
+        Emit();
+        if (!ok_stream_) return Unavailable("StreamHands: the server closed the stream");
+      }
+      if (wp.wait == Wait::kNone) continue;
+      const auto deadline =
+          Clock::now() + std::chrono::milliseconds(static_cast<int64_t>(o_.step_timeout_s * 1e3));
+      while (!Waited(arm, m, wp.wait)) {
+        if (std::string r = live_.TakeRefusal(); !r.empty())
+          return FailedPrecondition("mate " + m.name + ", " + PhaseName(wp.phase) +
+                                    ": the server REFUSED the join (" + r + ")");
+        if (Clock::now() > deadline) {
+          static const char* kWhat[] = {"", "GRASP of ", "ASSEMBLED", "release of ", "SCREW_DONE"};
+          std::string what = kWhat[static_cast<int>(wp.wait)];
+          if (wp.wait == Wait::kGrasp || wp.wait == Wait::kReleased) what += m.part_b;
+          return FailedPrecondition("mate " + m.name + ", " + PhaseName(wp.phase) + ": no " + what +
+                                    " within " +
+                                    std::to_string(static_cast<int>(o_.step_timeout_s)) +
+                                    " s (contacts: " + live_.Contacts() + "); giving up");
+        }
+        Emit();
+        if (!ok_stream_) return Unavailable("StreamHands: the server closed the stream");
+      }
+    }
+    return Status::Ok();
+  }
+
+  Eigen::Isometry3d Observed(const std::string& part) const {
+    Eigen::Isometry3d T = model_.Part(part)->T_world_initial;
+    live_.Pose(part, &T);
+    return T;
+  }
+
+  Eigen::Isometry3d GoalOfB(const Mate& m) const {
+    Eigen::Isometry3d goal = Observed(m.part_a) * m.T_a_b;
+    if (m.threaded) goal = goal * Eigen::Translation3d(0, m.thread_length_m, 0);
+    return goal;
+  }
+
+  Arm& ChooseArm(const Eigen::Isometry3d& T_world_b) {
+    if (arms_.size() == 1) return arms_[0];
+    const double x = T_world_b.translation().x();
+    return x < 0 ? arms_[1] : arms_[0];
+  }
+
+  Status Perform() {
+    // Let the server find the hands before the first step.
+    for (int i = 0; i < static_cast<int>(0.3 * o_.rate_hz); ++i) Emit();
+    const std::set<std::string> skip(o_.skip.begin(), o_.skip.end());
+    MotionParams params;
+    for (size_t step = 0; step < report_.order.size(); ++step) {
+      const Mate& m = *model_.FindMate(report_.order[step]);
+      if (skip.count(m.name)) {
+        report_.skipped.push_back(m.name + ": skipped on request");
+        continue;
+      }
+      const Eigen::Isometry3d T_world_b = Observed(m.part_b);
+      if (NeedsRegrasp(T_world_b, GoalOfB(m))) {
+        report_.skipped.push_back(
+            m.name + ": " + m.part_b +
+            " must be turned over first (a regrasp), which the demonstrator cannot do yet");
+        Log("step " + std::to_string(step + 1) + " " + m.name + ": skipped (" + m.part_b +
+            " needs a regrasp)");
+        continue;
+      }
+      Arm& arm = ChooseArm(T_world_b);
+      Log("step " + std::to_string(step + 1) + "/" + std::to_string(report_.order.size()) + " " +
+          m.name + ": " + m.part_b + " onto " + m.part_a +
+          (arm.side == democap::v1::HAND_SIDE_LEFT ? " (left hand)" : " (right hand)"));
+      const Grip grip = PlanGrip(*model_.Part(m.part_b), T_world_b, m.threaded);
+      arm.depth_m = grip.palm_depth_m;
+      DEMOCAP_RETURN_IF_ERROR(Execute(
+          arm, m, PlanPick(arm.grip, T_world_b * grip.T_part_grip, grip.opening_m, params)));
+      // The grip as it turned out (the part may have slid when grasped).
+      Eigen::Isometry3d T_b_grip = Observed(m.part_b).inverse() * arm.grip;
+      DEMOCAP_RETURN_IF_ERROR(Execute(
+          arm, m, PlanCarry(arm.grip, GoalGrip(GoalOfB(m), T_b_grip), grip.opening_m, params)));
+      // Re-aim from what the server shows now, then set it down.
+      T_b_grip = Observed(m.part_b).inverse() * arm.grip;
+      Eigen::Isometry3d hover = GoalGrip(GoalOfB(m), T_b_grip);
+      hover.translation().y() = arm.grip.translation().y();
+      DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, {{Phase::kAlign, hover, grip.opening_m, 0.3}}));
+      T_b_grip = Observed(m.part_b).inverse() * arm.grip;
+      DEMOCAP_RETURN_IF_ERROR(Execute(
+          arm, m, PlanPlace(GoalGrip(GoalOfB(m), T_b_grip), grip.opening_m, m.threaded, params)));
+      if (m.threaded) {
+        const Eigen::Vector3d axis = Observed(m.part_a).rotation() * m.T_a_b.rotation().col(1);
+        DEMOCAP_RETURN_IF_ERROR(Execute(
+            arm, m,
+            PlanScrew(arm.grip, axis, m.pitch_m, m.thread_length_m, grip.opening_m, params)));
+        DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, PlanRelease(arm.grip, grip.opening_m, params)));
+      }
+      report_.assembled.push_back(m.name);
+      Log("step " + std::to_string(step + 1) + " " + m.name + ": ASSEMBLED");
+    }
+    // No mates (the cube): pick each part up, show it, put it back.
+    if (model_.mates.empty())
+      for (const auto& part : model_.parts) {
+        if (part.tool) continue;
+        Mate m;
+        m.name = "lift " + part.name;
+        m.part_b = part.name;
+        const Eigen::Isometry3d T_world_b = Observed(part.name);
+        Arm& arm = ChooseArm(T_world_b);
+        Log("lift " + part.name);
+        const Grip grip = PlanGrip(part, T_world_b, false);
+        arm.depth_m = grip.palm_depth_m;
+        const Eigen::Isometry3d down = T_world_b * grip.T_part_grip;
+        DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, PlanPick(arm.grip, down, grip.opening_m, params)));
+        DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, {{Phase::kHold, arm.grip, grip.opening_m, 0.5}}));
+        Eigen::Isometry3d set_down = down;
+        set_down.translation().y() += params.set_down_m;
+        DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, {{Phase::kAlign, set_down, grip.opening_m, 0.6}}));
+        DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, PlanRelease(arm.grip, grip.opening_m, params)));
+        report_.lifted.push_back(part.name);
+      }
+    for (auto& arm : arms_) {
+      Eigen::Isometry3d home = Eigen::Isometry3d::Identity();
+      home.translation() = Home(arm.side);
+      Mate none;
+      DEMOCAP_RETURN_IF_ERROR(Execute(arm, none, {{Phase::kDepart, home, 0.04, 0.6}}));
+    }
+    return Status::Ok();
+  }
+
+  std::shared_ptr<grpc::Channel> channel_;
+  DemoOptions o_;
+  PlanModel model_;
+  DemoReport report_;
+  LiveState live_;
+  std::vector<Arm> arms_;
+  Eigen::Isometry3d T_tracker_world_ = Eigen::Isometry3d::Identity();
+  std::unique_ptr<grpc::ClientReaderWriter<democap::v1::HandFrame, democap::v1::HandAck>> stream_;
+  std::mutex ack_mu_;  // guards report_.rejected and first_rejection while streaming
+  Clock::time_point start_;
+  uint64_t frame_ = 0;
+  bool ok_stream_ = true;
+};
+
+}  // namespace
+
+Result<DemoReport> RunDemonstration(const std::shared_ptr<grpc::Channel>& channel,
+                                    const DemoOptions& options) {
+  if (options.speed <= 0 || options.rate_hz <= 0)
+    return InvalidArgument("speed and rate must be positive");
+  Run run(channel, options);
+  return run.Go();
+}
+
+}  // namespace democap::synthetic
