@@ -8,8 +8,9 @@ cd "$(dirname "$0")/.."
 bash deploy/install-deps.sh
 bash deploy/build.sh
 bin=build
-recording=${DEMOCAP_RECORDING:-../shared/data/leap/confidence2.json}
-[ -f "$recording" ] || { echo "demo: recording '$recording' not found (set DEMOCAP_RECORDING)" >&2; exit 1; }
+# The hand source: a real Leap Motion recording, or with
+# DEMOCAP_SOURCE=synthetic:airplane the synthetic demonstrator assembling the airplane.
+source=${DEMOCAP_SOURCE:-leap-json:../shared/data/leap/confidence2.json}
 
 "$bin/server/rpc/democap-server" --db democap.db &
 server=$!
@@ -18,10 +19,10 @@ for _ in $(seq 50); do "$bin/clients/cli/democap" session list >/dev/null 2>&1 &
 
 cli="$bin/clients/cli/democap"
 id=$("$cli" session new --assembly airplane --name demo --operator "$(whoami)")
-echo "== session $id created; streaming $recording"
+echo "== session $id created; streaming $source"
 "$cli" view --session "$id" &
 viewer=$!
-"$cli" track --session "$id" --source "leap-json:$recording"
+"$cli" track --session "$id" --source "$source" --speed 2 || echo "demo: the tracker stopped early (see above); the session is still stored"
 sleep 0.3
 "$cli" session end "$id" >/dev/null
 wait $viewer || true
