@@ -13,13 +13,21 @@ using democap::v1::HAND_SIDE_RIGHT;
 
 class CapturePath : public ServerFixture {};
 
+// The alignment test is about ticks and storage, not the silent-tracker
+// timeout (tested below): a 1 s timeout keeps a client thread stalled by a
+// loaded machine from dropping the hand for a tick.
+class CapturePathPatient : public ServerFixture {
+ protected:
+  void ConfigHook(rpc::ServerConfig* c) override { c->session.hand_timeout_us = 1'000'000; }
+};
+
 const democap::v1::HandState* HandOf(const democap::v1::Frame& f, democap::v1::HandSide side) {
   for (const auto& h : f.hands())
     if (h.hand().side() == side) return &h;
   return nullptr;
 }
 
-TEST_F(CapturePath, PinchAtSpeedOneStoresEveryTickWithTheRightHand) {
+TEST_F(CapturePathPatient, PinchAtSpeedOneStoresEveryTickWithTheRightHand) {
   auto rec = leap::LoadLeapJson(LeapFile("pinch.json"));
   ASSERT_TRUE(rec.ok()) << rec.status().ToString();
   auto s = NewSession();
