@@ -1,6 +1,12 @@
 #include "server/scene/physics_scene.h"
 
+// Bullet's inline btVector3 code trips GCC's -Wmaybe-uninitialized once a
+// Bullet shape is subclassed here (TableShape below); the code is Bullet's.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <BulletCollision/CollisionDispatch/btSphereBoxCollisionAlgorithm.h>
 #include <btBulletDynamicsCommon.h>
+#pragma GCC diagnostic pop
 
 #include <algorithm>
 #include <cmath>
@@ -14,14 +20,58 @@
 namespace democap::scene {
 namespace {
 
-// Collision filter groups: the accurate colliders meet hands only.
+// Collision filter groups: the accurate colliders meet hands only, and hands
+// meet nothing else. Finger contacts come from the accurate colliders while a
+// part is free and from FastContacts() while it is grasped, so hand-body
+// pairs were narrow-phase work nobody read (8 % of a tick, docs/physics.md).
 enum Group : int { kTableGroup = 1, kPartGroup = 2, kSensorGroup = 4, kHandGroup = 8 };
-constexpr int kPartMask = kTableGroup | kPartGroup | kHandGroup;
+constexpr int kPartMask = kTableGroup | kPartGroup;
 constexpr int kSensorMask = kHandGroup;
-constexpr int kHandMask = kSensorGroup | kPartGroup;
+constexpr int kHandMask = kSensorGroup;
 constexpr int kTableMask = kPartGroup;
 constexpr int kPalm = 5;
 constexpr int kBonesPerHand = 21;  // 5 digits x 4 bones + palm
+
+// Speculative contact margin of the table. Bullet's compound algorithms give
+// a child sphere a contact only once its AABB overlaps the other shape's,
+// that is once it touches: a part placed exactly on the table got no contact
+// in its first substep and sank 0.8 mm, and a falling part sank up to its
+// speed x 10 ms (5 mm after a 20 cm drop) before being pushed out. With the
+// table's AABB grown by this margin and absolute contact breaking thresholds
+// (see the constructor), the spheres within it get speculative contacts,
+// which the solver lets close only as far as the gap: no sinking for impacts
+// up to kTableMarginM / substep = 2 m/s. Equal to gContactBreakingThreshold.
+constexpr btScalar kTableMarginM = 0.02f;
+
+// How much faster than its goal the servo may move a grasped body to catch
+// up with it: 1 mm and 1.1 degrees per 10 ms substep (ServoGrasped).
+constexpr double kServoCatchUpM_S = 0.1;
+constexpr double kServoCatchUpRad_S = 2.0;
+
+// Sphere-box contacts by Bullet's analytic algorithm. btDefaultCollisionConfiguration
+// leaves it unregistered (it is behind USE_BUGGY_SPHERE_BOX_ALGORITHM) and
+// falls back to GJK, which made the spheres within kTableMarginM of the table
+// the largest cost of a tick. Stateless: shared by every world.
+btSphereBoxCollisionAlgorithm::CreateFunc* SphereBoxCreateFunc(bool swapped) {
+  static btSphereBoxCollisionAlgorithm::CreateFunc sphere_box;
+  static btSphereBoxCollisionAlgorithm::CreateFunc box_sphere = [] {
+    btSphereBoxCollisionAlgorithm::CreateFunc f;
+    f.m_swapped = true;
+    return f;
+  }();
+  return swapped ? &box_sphere : &sphere_box;
+}
+
+class TableShape final : public btBoxShape {
+ public:
+  explicit TableShape(const btVector3& half_extents_m) : btBoxShape(half_extents_m) {}
+  void getAabb(const btTransform& t, btVector3& aabb_min, btVector3& aabb_max) const override {
+    btBoxShape::getAabb(t, aabb_min, aabb_max);
+    const btVector3 margin(kTableMarginM, kTableMarginM, kTableMarginM);
+    aabb_min -= margin;
+    aabb_max += margin;
+  }
+};
 
 btTransform ToBt(const Eigen::Isometry3d& t) {
   const Eigen::Quaterniond q(t.rotation());
@@ -126,13 +176,26 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, PhysicsOptions opt
     : model_(model), options_(options) {
   config_ = std::make_unique<btDefaultCollisionConfiguration>();
   dispatcher_ = std::make_unique<btCollisionDispatcher>(config_.get());
+  // Absolute contact breaking threshold (gContactBreakingThreshold, 2 cm), not
+  // 2 % of each shape's size (0.7 mm for a 4 cm part): keeps the table's
+  // speculative contacts (kTableMarginM).
+  dispatcher_->setDispatcherFlags(
+      dispatcher_->getDispatcherFlags() &
+      ~btCollisionDispatcher::CD_USE_RELATIVE_CONTACT_BREAKING_THRESHOLD);
+  dispatcher_->registerCollisionCreateFunc(SPHERE_SHAPE_PROXYTYPE, BOX_SHAPE_PROXYTYPE,
+                                           SphereBoxCreateFunc(false));
+  dispatcher_->registerCollisionCreateFunc(BOX_SHAPE_PROXYTYPE, SPHERE_SHAPE_PROXYTYPE,
+                                           SphereBoxCreateFunc(true));
   broadphase_ = std::make_unique<btDbvtBroadphase>();
   solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
   world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(), solver_.get(),
                                                      config_.get());
   world_->setGravity(btVector3(0, static_cast<btScalar>(-options_.gravity_m_s2), 0));
 
-  // The table: top face at y = 0, 1.2 m x 0.8 m; a floor 0.75 m below catches what falls off.
+  // The table: top face at y = 0, 1.2 m x 0.8 m; a floor 0.75 m below catches
+  // what falls off. The floor is a box, not a btStaticPlaneShape: a plane's
+  // infinite AABB made every sphere of every part a narrow-phase pair with it
+  // in every substep (a third of the tick, docs/physics.md).
   table_tag_ = std::make_unique<Tag>();
   auto add_static = [&](std::unique_ptr<btCollisionShape> shape, const btVector3& origin) {
     btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, shape.get());
@@ -144,8 +207,8 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, PhysicsOptions opt
     static_shapes_.push_back(std::move(shape));
     static_bodies_.push_back(std::move(body));
   };
-  add_static(std::make_unique<btBoxShape>(btVector3(0.6f, 0.025f, 0.4f)), btVector3(0, -0.025f, 0));
-  add_static(std::make_unique<btStaticPlaneShape>(btVector3(0, 1, 0), 0), btVector3(0, -0.75f, 0));
+  add_static(std::make_unique<TableShape>(btVector3(0.6f, 0.025f, 0.4f)), btVector3(0, -0.025f, 0));
+  add_static(std::make_unique<btBoxShape>(btVector3(5, 0.05f, 5)), btVector3(0, -0.8f, 0));
 
   std::vector<Eigen::Isometry3d> initial;
   for (size_t i = 0; i < model_.instances.size(); ++i) {
@@ -290,6 +353,11 @@ int PhysicsScene::BuildBody(const std::vector<int>& parts, const std::vector<int
                                                 ToBt(body->inertia));
   info.m_friction = 0.8f;
   info.m_rollingFriction = 0.001f;
+  // Torsional friction of a flat contact patch (about 2/3 mu a for a patch
+  // of radius a ~ 1.5 cm), which Bullet's point contacts lack: parts at rest
+  // turned about the vertical (a 4 cm cube 0.9 deg in 10 s, an upright
+  // cylinder 1.7 deg, creeping 2 mm).
+  info.m_spinningFriction = 0.01f;
   info.m_linearDamping = 0.05f;
   info.m_angularDamping = 0.05f;
   body->rb = std::make_unique<btRigidBody>(info);
@@ -427,9 +495,23 @@ void PhysicsScene::ServoGrasped(double fraction) {
     if (!b.rb || b.driver < 0 || b.fixed || b.constrained) continue;
     const Eigen::Isometry3d goal = Interpolate(b.target_prev, b.target, fraction);
     const Eigen::Isometry3d now = BodyPose(b);
-    const Eigen::Vector3d v = (goal.translation() - now.translation()) / h;
+    Eigen::Vector3d v = (goal.translation() - now.translation()) / h;
     const Eigen::AngleAxisd err(Eigen::Quaterniond(goal.rotation() * now.rotation().transpose()).normalized());
-    const Eigen::Vector3d w = err.axis() * (err.angle() / h);
+    Eigen::Vector3d w = err.axis() * (err.angle() / h);
+    // No faster than the goal itself moves plus a catch-up speed: a body
+    // blocked by another is pressed into it at about the hand's speed, not at
+    // its growing error / 10 ms, which drove the sparse 200-sphere shells
+    // through each other (8.7 mm into a heavy block pushed at 0.05 m/s).
+    // A free body is on its goal every substep, so it still tracks exactly.
+    const double goal_speed =
+        (b.target.translation() - b.target_prev.translation()).norm() / kTickS;
+    const double goal_turn =
+        Eigen::AngleAxisd(b.target.rotation() * b.target_prev.rotation().transpose()).angle() /
+        kTickS;
+    const double v_max = goal_speed + kServoCatchUpM_S;
+    const double w_max = goal_turn + kServoCatchUpRad_S;
+    if (v.norm() > v_max) v *= v_max / v.norm();
+    if (w.norm() > w_max) w *= w_max / w.norm();
     b.rb->setLinearVelocity(ToBt(v));
     b.rb->setAngularVelocity(ToBt(w));
     b.rb->activate(true);

@@ -7,10 +7,15 @@
 // a cylinder grasped by the left and the right hand. The hands then carry
 // their parts round 5 cm circles, 3 cm above the table, mirrored (one turn
 // per 2 s), for the whole run. Each iteration is one tick; its time is
-// taken with steady_clock around PhysicsScene::Step alone (hand samples are
-// built outside it) and mean, p50, p99 and max are reported as counters.
+// taken around PhysicsScene::Step alone (hand samples are built outside it),
+// both as wall time (steady_clock) and as the thread's CPU time, and mean,
+// p50, p99 and max of each are reported as counters (tick_*, tick_cpu_*). The
+// CPU figures leave out time the thread spent preempted, so on a machine
+// shared with other work they show what the tick itself costs.
 #include <benchmark/benchmark.h>
 #include <google/protobuf/text_format.h>
+
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
@@ -36,8 +41,16 @@ constexpr char kSpec[] = R"pb(
   classes { name: "peg" mesh: "cylinder:0.01,0.04" }
   classes { name: "cube" mesh: "box:0.02,0.02,0.02" }
   classes { name: "can" mesh: "cylinder:0.02,0.02" }
-  instances { name: "plate" part_class: "plate" initial_pose { position_m { y: 0.01 } } }
-  instances { name: "block" part_class: "block" initial_pose { position_m { y: 0.035 } } }
+  instances {
+    name: "plate"
+    part_class: "plate"
+    initial_pose { position_m { y: 0.01 } }
+  }
+  instances {
+    name: "block"
+    part_class: "block"
+    initial_pose { position_m { y: 0.035 } }
+  }
   instances {
     name: "disc"
     part_class: "disc"
@@ -53,7 +66,11 @@ constexpr char kSpec[] = R"pb(
       orientation { w: 0.70710678118654752 x: -0.70710678118654752 }
     }
   }
-  instances { name: "cube" part_class: "cube" initial_pose { position_m { x: -0.2 y: 0.02 } } }
+  instances {
+    name: "cube"
+    part_class: "cube"
+    initial_pose { position_m { x: -0.2 y: 0.02 } }
+  }
   instances {
     name: "can"
     part_class: "can"
@@ -68,7 +85,8 @@ const PhysicsAssemblyModel& Model() {
   static const std::shared_ptr<PhysicsAssemblyModel> model = [] {
     democap::v1::AssemblySpec spec;
     if (!google::protobuf::TextFormat::ParseFromString(kSpec, &spec)) std::abort();
-    auto m = BuildAssemblyModel(spec, ".", "bench", std::make_shared<physics::PointColliderCache>());
+    auto m =
+        BuildAssemblyModel(spec, ".", "bench", std::make_shared<physics::PointColliderCache>());
     if (!m.ok()) {
       std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
       std::abort();
@@ -86,13 +104,20 @@ core::TickHands HandsAt(int64_t t, const Eigen::Vector3d& cube, const Eigen::Vec
   // A circle through the grasp point, centred 5 cm outward (-x left, +x right).
   auto at = [&](const Eigen::Vector3d& c, double outward) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.translation() = c + Eigen::Vector3d(outward * 0.05 * (1 - std::cos(phase)), lift, 0.05 * std::sin(phase));
+    T.translation() =
+        c + Eigen::Vector3d(outward * 0.05 * (1 - std::cos(phase)), lift, 0.05 * std::sin(phase));
     return T;
   };
   core::TickHands hands;
   hands.left = testing::ScriptedPinchAt(HAND_SIDE_LEFT, at(cube, -1), 0.039);
   hands.right = testing::ScriptedPinchAt(HAND_SIDE_RIGHT, at(can, 1), 0.039);
   return hands;
+}
+
+double ThreadCpuSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 // A scene that has settled, grasped both parts and started circling.
@@ -106,21 +131,25 @@ struct RunningScene {
     cube = scene.PartPose(4).translation();
     can = scene.PartPose(5).translation();
     while (tick < 60) Step();
-    if (scene.Holder(4) != democap::v1::GRASP_HOLDER_LEFT || scene.Holder(5) != democap::v1::GRASP_HOLDER_RIGHT) {
+    if (scene.Holder(4) != democap::v1::GRASP_HOLDER_LEFT ||
+        scene.Holder(5) != democap::v1::GRASP_HOLDER_RIGHT) {
       std::fprintf(stderr, "bench scene: the hands did not grasp their parts\n");
       std::abort();
     }
   }
-  // One tick; returns the seconds spent in Step.
+  double last_cpu_s = 0;  // thread CPU time of the last Step
+  // One tick; returns the wall seconds spent in Step.
   double Step() {
     const core::TickHands hands = HandsAt(tick, cube, can);
     democap::v1::Frame f;
     f.set_tick(tick++);
     if (hands.left) *f.add_hands()->mutable_hand() = *hands.left;
     if (hands.right) *f.add_hands()->mutable_hand() = *hands.right;
+    const double c0 = ThreadCpuSeconds();
     const auto t0 = std::chrono::steady_clock::now();
     scene.Step(hands, &f);
     const auto t1 = std::chrono::steady_clock::now();
+    last_cpu_s = ThreadCpuSeconds() - c0;
     benchmark::DoNotOptimize(f);
     return std::chrono::duration<double>(t1 - t0).count();
   }
@@ -131,7 +160,9 @@ void Report(benchmark::State& state, std::vector<double> seconds, const char* pr
   std::sort(seconds.begin(), seconds.end());
   double sum = 0;
   for (double s : seconds) sum += s;
-  auto pct = [&](double p) { return seconds[std::min(seconds.size() - 1, static_cast<size_t>(p * seconds.size()))]; };
+  auto pct = [&](double p) {
+    return seconds[std::min(seconds.size() - 1, static_cast<size_t>(p * seconds.size()))];
+  };
   const std::string p(prefix);
   state.counters[p + "mean_ms"] = 1e3 * sum / seconds.size();
   state.counters[p + "p50_ms"] = 1e3 * pct(0.50);
@@ -143,15 +174,18 @@ void Report(benchmark::State& state, std::vector<double> seconds, const char* pr
 // servo, contacts, grasp decisions, the frame's parts and contacts.
 void BM_SceneTick(benchmark::State& state) {
   RunningScene run;
-  std::vector<double> seconds;
+  std::vector<double> seconds, cpu_seconds;
   for (auto _ : state) {
     const double s = run.Step();
     state.SetIterationTime(s);
     seconds.push_back(s);
+    cpu_seconds.push_back(run.last_cpu_s);
   }
-  if (run.scene.Holder(4) == democap::v1::GRASP_HOLDER_NONE || run.scene.Holder(5) == democap::v1::GRASP_HOLDER_NONE)
+  if (run.scene.Holder(4) == democap::v1::GRASP_HOLDER_NONE ||
+      run.scene.Holder(5) == democap::v1::GRASP_HOLDER_NONE)
     state.SkipWithError("a part was dropped during the run");
   Report(state, std::move(seconds), "tick_");
+  Report(state, std::move(cpu_seconds), "tick_cpu_");
 }
 BENCHMARK(BM_SceneTick)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
 
@@ -161,17 +195,20 @@ BENCHMARK(BM_SceneTick)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMic
 // following them, as in BM_SceneTick.
 void BM_BulletStepOnly(benchmark::State& state) {
   RunningScene run;
-  std::vector<double> seconds;
+  std::vector<double> seconds, cpu_seconds;
   for (auto _ : state) {
+    const double c0 = ThreadCpuSeconds();
     const auto t0 = std::chrono::steady_clock::now();
     run.scene.StepWorldOnly();
     const auto t1 = std::chrono::steady_clock::now();
+    cpu_seconds.push_back(ThreadCpuSeconds() - c0);
     const double s = std::chrono::duration<double>(t1 - t0).count();
     state.SetIterationTime(s);
     seconds.push_back(s);
     run.Step();
   }
   Report(state, std::move(seconds), "bare_");
+  Report(state, std::move(cpu_seconds), "bare_cpu_");
 }
 BENCHMARK(BM_BulletStepOnly)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
 

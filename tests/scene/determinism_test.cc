@@ -19,8 +19,16 @@ constexpr char kSpec[] = R"pb(
   name: "determinism"
   classes { name: "cube" mesh: "box:0.02,0.02,0.02" }
   classes { name: "can" mesh: "cylinder:0.02,0.02" }
-  instances { name: "held" part_class: "cube" initial_pose { position_m { x: -0.1 y: 0.02 } } }
-  instances { name: "free" part_class: "cube" initial_pose { position_m { y: 0.02 } } }
+  instances {
+    name: "held"
+    part_class: "cube"
+    initial_pose { position_m { x: -0.1 y: 0.02 } }
+  }
+  instances {
+    name: "free"
+    part_class: "cube"
+    initial_pose { position_m { y: 0.02 } }
+  }
   instances {
     name: "can"
     part_class: "can"
@@ -49,10 +57,12 @@ std::vector<core::TickHands> Stream(double perturb_m = 0, int perturb_tick = -1)
   };
   const Eigen::Vector3d held(-0.1, 0.02, 0), can(0.1, 0.02, 0.1);
   for (int i = 0; i < 20; ++i) out.emplace_back();
-  for (int i = 0; i < 10; ++i) out.push_back({std::nullopt, pinch(HAND_SIDE_RIGHT, held, 0, 0.039)});
+  for (int i = 0; i < 10; ++i)
+    out.push_back({std::nullopt, pinch(HAND_SIDE_RIGHT, held, 0, 0.039)});
   for (int i = 1; i <= 60; ++i) {
     const double s = i / 60.0;
-    const Eigen::Vector3d at = held + Eigen::Vector3d(0.09 * s, 0.002 + 0.01 * std::sin(M_PI * s), 0);
+    const Eigen::Vector3d at =
+        held + Eigen::Vector3d(0.09 * s, 0.002 + 0.01 * std::sin(M_PI * s), 0);
     out.push_back({std::nullopt, pinch(HAND_SIDE_RIGHT, at, 0.3 * s, 0.039)});
   }
   for (int i = 0; i < 10; ++i) {
@@ -62,7 +72,8 @@ std::vector<core::TickHands> Stream(double perturb_m = 0, int perturb_tick = -1)
   }
   for (int i = 0; i < 10; ++i) out.push_back({pinch(HAND_SIDE_LEFT, can, 0, 0.039), std::nullopt});
   for (int i = 1; i <= 20; ++i)
-    out.push_back({pinch(HAND_SIDE_LEFT, can + Eigen::Vector3d(0, 0.003 * i, 0), 0.02 * i, 0.039), std::nullopt});
+    out.push_back({pinch(HAND_SIDE_LEFT, can + Eigen::Vector3d(0, 0.003 * i, 0), 0.02 * i, 0.039),
+                   std::nullopt});
   for (int i = 0; i < 60; ++i) out.emplace_back();
   return out;
 }
@@ -77,7 +88,8 @@ RunResult Simulate(const std::vector<core::TickHands>& stream) {
   democap::v1::AssemblySpec spec;
   EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(kSpec, &spec));
   // A fresh collider cache: the colliders are rebuilt for each run too.
-  auto model = scene::BuildAssemblyModel(spec, ".", "test", std::make_shared<physics::PointColliderCache>());
+  auto model =
+      scene::BuildAssemblyModel(spec, ".", "test", std::make_shared<physics::PointColliderCache>());
   EXPECT_TRUE(model.ok()) << model.status().ToString();
   SceneDriver d(**model);
   RunResult r;

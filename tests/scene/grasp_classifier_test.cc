@@ -47,7 +47,8 @@ TEST(ComputedAsGrasping, FingersWithoutThumbOrPalmAreNoGrasp) {
 
 TEST(ComputedAsGrasping, PalmRestingOnTopWithAFingerOnTheSameSideIsNoGrasp) {
   EXPECT_FALSE(ComputedAsGrasping(With({{kPalm, kUp}, {kIndex, kUp}})));
-  EXPECT_FALSE(ComputedAsGrasping(With({{kPalm, kUp}, {kIndex, kUp}, {kMiddle, kUp}, {kPinky, kUp}})));
+  EXPECT_FALSE(
+      ComputedAsGrasping(With({{kPalm, kUp}, {kIndex, kUp}, {kMiddle, kUp}, {kPinky, kUp}})));
 }
 
 TEST(ComputedAsGrasping, ThumbAndFingerOnTheSameFaceAreNoGrasp) {
@@ -61,7 +62,9 @@ TEST(ComputedAsGrasping, PalmAndOpposingFingerGrasp) {
 }
 
 TEST(ComputedAsGrasping, OpposingMeansMoreThanNinetyDegreesApart) {
-  auto at = [](double deg) { return Eigen::Vector3d(std::cos(deg * M_PI / 180), std::sin(deg * M_PI / 180), 0); };
+  auto at = [](double deg) {
+    return Eigen::Vector3d(std::cos(deg * M_PI / 180), std::sin(deg * M_PI / 180), 0);
+  };
   EXPECT_TRUE(ComputedAsGrasping(With({{kThumb, at(0)}, {kIndex, at(91)}})));
   EXPECT_FALSE(ComputedAsGrasping(With({{kThumb, at(0)}, {kIndex, at(89)}})));
   EXPECT_TRUE(ComputedAsGrasping(With({{kThumb, at(0)}, {kIndex, at(180)}})));

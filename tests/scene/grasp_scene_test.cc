@@ -26,14 +26,22 @@ using democap::v1::HAND_SIDE_RIGHT;
 constexpr char kCube[] = R"pb(
   name: "cube"
   classes { name: "cube" mesh: "box:0.02,0.02,0.02" density_kg_m3: 700 }
-  instances { name: "cube" part_class: "cube" initial_pose { position_m { y: 0.02 } } }
+  instances {
+    name: "cube"
+    part_class: "cube"
+    initial_pose { position_m { y: 0.02 } }
+  }
 )pb";
 
 // A 20 × 4 × 4 cm bar along x, for two hands.
 constexpr char kBar[] = R"pb(
   name: "bar"
   classes { name: "bar" mesh: "box:0.1,0.02,0.02" density_kg_m3: 700 }
-  instances { name: "bar" part_class: "bar" initial_pose { position_m { y: 0.02 } } }
+  instances {
+    name: "bar"
+    part_class: "bar"
+    initial_pose { position_m { y: 0.02 } }
+  }
 )pb";
 
 const Eigen::Vector3d kGrip(0, 0.02, 0);  // the cube's centre
@@ -48,8 +56,9 @@ Hand Pinch(double gap, const Eigen::Vector3d& shift = Eigen::Vector3d::Zero(),
 // A pinch on the bar at x, the pinch axis along z (hand turned about y).
 Hand BarPinch(democap::v1::HandSide side, double x, double gap, double lift = 0) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = Eigen::AngleAxisd(side == HAND_SIDE_RIGHT ? M_PI / 2 : -M_PI / 2, Eigen::Vector3d::UnitY())
-                   .toRotationMatrix();
+  T.linear() =
+      Eigen::AngleAxisd(side == HAND_SIDE_RIGHT ? M_PI / 2 : -M_PI / 2, Eigen::Vector3d::UnitY())
+          .toRotationMatrix();
   T.translation() = Eigen::Vector3d(x, 0.02 + lift, 0);
   return ScriptedPinchAt(side, T, gap);
 }
@@ -174,7 +183,8 @@ TEST(SceneGrasp, OneDigitOrAPalmRestingOnTopNeverGrasps) {
   for (const auto& c : cases) {
     SCOPED_TRACE(c.name);
     SceneDriver d(*model);
-    for (int i = 0; i < 25; ++i) d.StepRight(std::nullopt);  // settled (it starts exactly touching the table)
+    for (int i = 0; i < 25; ++i)
+      d.StepRight(std::nullopt);  // settled (it starts exactly touching the table)
     for (int i = 0; i < 20; ++i) {
       const Frame f = d.StepRight(c.hand);
       for (auto finger : c.touching) {
@@ -186,7 +196,8 @@ TEST(SceneGrasp, OneDigitOrAPalmRestingOnTopNeverGrasps) {
       EXPECT_EQ(f.parts(0).grasped_by(), GRASP_HOLDER_NONE) << "frame " << i;
       EXPECT_EQ(f.events_size(), 0);
     }
-    EXPECT_LT((d.scene().PartPose(0).translation() - kGrip).norm(), 0.001) << "hands do not push parts";
+    EXPECT_LT((d.scene().PartPose(0).translation() - kGrip).norm(), 0.001)
+        << "hands do not push parts";
   }
 }
 
@@ -203,7 +214,8 @@ TEST(SceneGrasp, PalmAndOpposingFingerGrasp) {
     EXPECT_EQ(f.parts(0).grasped_by() == GRASP_HOLDER_RIGHT, i == 5) << "frame " << i;
   }
   // Held: it follows the palm up.
-  for (int i = 1; i <= 25; ++i) d.StepRight(Moved(hook, Eigen::Isometry3d(Eigen::Translation3d(0, 0.002 * i, 0))));
+  for (int i = 1; i <= 25; ++i)
+    d.StepRight(Moved(hook, Eigen::Isometry3d(Eigen::Translation3d(0, 0.002 * i, 0))));
   EXPECT_EQ(d.scene().Holder(0), GRASP_HOLDER_RIGHT);
   EXPECT_NEAR(d.scene().PartPose(0).translation().y(), 0.02 + 0.05, 0.002);
 }
@@ -212,15 +224,20 @@ TEST(SceneGrasp, BothHandsHoldAPartAndHandItOver) {
   auto model = ModelFromText(kBar);
   ASSERT_TRUE(model);
   SceneDriver d(*model);
-  for (int i = 0; i < 3; ++i) d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kOpen), BarPinch(HAND_SIDE_RIGHT, 0.06, kOpen));
+  for (int i = 0; i < 3; ++i)
+    d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kOpen), BarPinch(HAND_SIDE_RIGHT, 0.06, kOpen));
   // The right hand closes first and grasps alone; the left joins 2 frames later.
   for (int i = 1; i <= 7; ++i) {
     const double left_gap = i <= 2 ? kOpen : kClosed;
-    const Frame f = d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, left_gap), BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed));
+    const Frame f =
+        d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, left_gap), BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed));
     const auto grasps = EventsOf(f, EVENT_KIND_GRASP);
-    const auto expected = i < 5 ? GRASP_HOLDER_NONE : i < 7 ? GRASP_HOLDER_RIGHT : GRASP_HOLDER_BOTH;
+    const auto expected = i < 5   ? GRASP_HOLDER_NONE
+                          : i < 7 ? GRASP_HOLDER_RIGHT
+                                  : GRASP_HOLDER_BOTH;
     EXPECT_EQ(f.parts(0).grasped_by(), expected) << "frame " << i;
-    EXPECT_EQ(f.parts(0).collider(), i < 5 ? COLLIDER_LEVEL_ACCURATE : COLLIDER_LEVEL_FAST) << "frame " << i;
+    EXPECT_EQ(f.parts(0).collider(), i < 5 ? COLLIDER_LEVEL_ACCURATE : COLLIDER_LEVEL_FAST)
+        << "frame " << i;
     if (i == 5 || i == 7) {
       ASSERT_EQ(grasps.size(), 1u) << "frame " << i;
       EXPECT_EQ(grasps[0].hand(), i == 5 ? HAND_SIDE_RIGHT : HAND_SIDE_LEFT);
@@ -231,13 +248,15 @@ TEST(SceneGrasp, BothHandsHoldAPartAndHandItOver) {
   }
   // Lift 5 cm together.
   for (int i = 1; i <= 25; ++i)
-    d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kClosed, 0.002 * i), BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed, 0.002 * i));
+    d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kClosed, 0.002 * i),
+           BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed, 0.002 * i));
   EXPECT_NEAR(d.scene().PartPose(0).translation().y(), 0.07, 0.002);
   // The right hand (the one it follows) opens: the left keeps it aloft.
   for (int i = 1; i <= 5; ++i) {
-    const Frame f =
-        d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kClosed, 0.05), BarPinch(HAND_SIDE_RIGHT, 0.06, kOpen, 0.05));
-    EXPECT_EQ(f.parts(0).grasped_by(), i < 5 ? GRASP_HOLDER_BOTH : GRASP_HOLDER_LEFT) << "frame " << i;
+    const Frame f = d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kClosed, 0.05),
+                           BarPinch(HAND_SIDE_RIGHT, 0.06, kOpen, 0.05));
+    EXPECT_EQ(f.parts(0).grasped_by(), i < 5 ? GRASP_HOLDER_BOTH : GRASP_HOLDER_LEFT)
+        << "frame " << i;
     EXPECT_EQ(EventsOf(f, EVENT_KIND_RELEASE).size(), i < 5 ? 0u : 1u) << "frame " << i;
     EXPECT_EQ(f.parts(0).collider(), COLLIDER_LEVEL_FAST);
   }
@@ -271,15 +290,18 @@ TEST(SceneGrasp, ALostHandReleasesAfterFiveFramesAndThePartFalls) {
   for (int i = 1; i <= 5; ++i) {
     const Frame f = d.StepRight(std::nullopt);
     EXPECT_EQ(f.hands_size(), 0);
-    EXPECT_EQ(f.parts(0).grasped_by(), i < 5 ? GRASP_HOLDER_RIGHT : GRASP_HOLDER_NONE) << "frame " << i;
-    EXPECT_EQ(f.parts(0).collider(), i < 5 ? COLLIDER_LEVEL_FAST : COLLIDER_LEVEL_ACCURATE) << "frame " << i;
+    EXPECT_EQ(f.parts(0).grasped_by(), i < 5 ? GRASP_HOLDER_RIGHT : GRASP_HOLDER_NONE)
+        << "frame " << i;
+    EXPECT_EQ(f.parts(0).collider(), i < 5 ? COLLIDER_LEVEL_FAST : COLLIDER_LEVEL_ACCURATE)
+        << "frame " << i;
     const auto releases = EventsOf(f, EVENT_KIND_RELEASE);
     ASSERT_EQ(releases.size(), i < 5 ? 0u : 1u) << "frame " << i;
     if (i == 5) {
       EXPECT_EQ(releases[0].hand(), HAND_SIDE_RIGHT);
       EXPECT_EQ(releases[0].part(), "cube");
     } else {
-      EXPECT_NEAR(f.parts(0).pose().position_m().y(), lifted_y, 0.001) << "held still while the hand is lost";
+      EXPECT_NEAR(f.parts(0).pose().position_m().y(), lifted_y, 0.001)
+          << "held still while the hand is lost";
     }
   }
   double min_y = 1;
@@ -303,18 +325,23 @@ TEST(SceneGrasp, LosingOneOfTwoHoldersKeepsThePartInTheOther) {
   auto model = ModelFromText(kBar);
   ASSERT_TRUE(model);
   SceneDriver d(*model);
-  for (int i = 0; i < 5; ++i) d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kClosed), BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed));
+  for (int i = 0; i < 5; ++i)
+    d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kClosed), BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed));
   ASSERT_EQ(d.scene().Holder(0), GRASP_HOLDER_BOTH);
   for (int i = 1; i <= 20; ++i)
-    d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kClosed, 0.002 * i), BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed, 0.002 * i));
+    d.Step(BarPinch(HAND_SIDE_LEFT, -0.06, kClosed, 0.002 * i),
+           BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed, 0.002 * i));
   // Left is the driver (it decided first on the same frame); it is lost.
   for (int i = 1; i <= 5; ++i) {
     const Frame f = d.Step(std::nullopt, BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed, 0.04));
-    EXPECT_EQ(f.parts(0).grasped_by(), i < 5 ? GRASP_HOLDER_BOTH : GRASP_HOLDER_RIGHT) << "frame " << i;
+    EXPECT_EQ(f.parts(0).grasped_by(), i < 5 ? GRASP_HOLDER_BOTH : GRASP_HOLDER_RIGHT)
+        << "frame " << i;
   }
-  for (int i = 1; i <= 20; ++i) d.Step(std::nullopt, BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed, 0.04 + 0.002 * i));
+  for (int i = 1; i <= 20; ++i)
+    d.Step(std::nullopt, BarPinch(HAND_SIDE_RIGHT, 0.06, kClosed, 0.04 + 0.002 * i));
   EXPECT_EQ(d.scene().Holder(0), GRASP_HOLDER_RIGHT);
-  EXPECT_NEAR(d.scene().PartPose(0).translation().y(), 0.02 + 0.08, 0.002) << "follows the remaining hand";
+  EXPECT_NEAR(d.scene().PartPose(0).translation().y(), 0.02 + 0.08, 0.002)
+      << "follows the remaining hand";
 }
 
 }  // namespace

@@ -27,14 +27,21 @@ const Eigen::Vector3d kCentre(0, 0.015, 0);
 constexpr char kPlate[] = R"pb(
   name: "plate"
   classes { name: "plate" mesh: "box:0.01,0.015,0.005" }
-  instances { name: "plate" part_class: "plate" initial_pose { position_m { y: 0.015 } } }
+  instances {
+    name: "plate"
+    part_class: "plate"
+    initial_pose { position_m { y: 0.015 } }
+  }
 )pb";
 
-Eigen::Vector3d Tip(const Hand& h, int digit) { return core::ToEigen(h.digits(digit).bones(3).next_joint_m()); }
+Eigen::Vector3d Tip(const Hand& h, int digit) {
+  return core::ToEigen(h.digits(digit).bones(3).next_joint_m());
+}
 
 // Signed distance from the distal bone's capsule surface to the solid box
 // (negative: that deep inside), sampling the bone's axis every ~0.5 mm.
-double CapsuleToBox(const Hand& h, int digit, const Eigen::Isometry3d& T_world_box, const Eigen::Vector3d& half) {
+double CapsuleToBox(const Hand& h, int digit, const Eigen::Isometry3d& T_world_box,
+                    const Eigen::Vector3d& half) {
   const auto& bone = h.digits(digit).bones(3);
   const Eigen::Vector3d a = T_world_box.inverse() * core::ToEigen(bone.prev_joint_m());
   const Eigen::Vector3d b = T_world_box.inverse() * core::ToEigen(bone.next_joint_m());
@@ -75,7 +82,7 @@ TEST(SceneLeapReplay, PinchRecordingOverAPlateRunsCleanlyWithStableContacts) {
   const int ticks = static_cast<int>(rec->duration_us / 20'000) + 1;
   size_t next = 0;
   std::optional<Hand> hand;
-  std::map<int, int> transitions;           // finger -> touching on/off changes
+  std::map<int, int> transitions;  // finger -> touching on/off changes
   std::map<int, bool> was_touching;
   int inside_ticks = 0, grasps = 0, releases = 0, grasped_ticks = 0;
   double lowest_m = 1;
@@ -100,14 +107,16 @@ TEST(SceneLeapReplay, PinchRecordingOverAPlateRunsCleanlyWithStableContacts) {
     releases += static_cast<int>(EventsOf(f, democap::v1::EVENT_KIND_RELEASE).size());
     grasped_ticks += f.parts(0).grasped_by() != democap::v1::GRASP_HOLDER_NONE;
     for (int finger : {FINGER_THUMB, FINGER_INDEX}) {
-      const bool touching = Touches(f, HAND_SIDE_RIGHT, static_cast<democap::v1::Finger>(finger), "plate");
+      const bool touching =
+          Touches(f, HAND_SIDE_RIGHT, static_cast<democap::v1::Finger>(finger), "plate");
       if (touching != was_touching[finger]) ++transitions[finger];
       was_touching[finger] = touching;
       // A fingertip 1 mm or more inside the plate must be reported touching it.
       if (hand && CapsuleToBox(*hand, finger, pose, kHalf) <= -0.001) {
         ++inside_ticks;
         EXPECT_TRUE(touching) << "tick " << t << " finger " << finger << " is "
-                              << -CapsuleToBox(*hand, finger, pose, kHalf) * 1000 << " mm inside the plate";
+                              << -CapsuleToBox(*hand, finger, pose, kHalf) * 1000
+                              << " mm inside the plate";
       }
     }
   }
@@ -124,7 +133,8 @@ TEST(SceneLeapReplay, PinchRecordingOverAPlateRunsCleanlyWithStableContacts) {
   for (int finger : {FINGER_THUMB, FINGER_INDEX}) {
     EXPECT_GE(transitions[finger], 2) << "finger " << finger;
     EXPECT_LE(transitions[finger], 4) << "finger " << finger;
-    RecordProperty("transitions_finger_" + std::to_string(finger), std::to_string(transitions[finger]));
+    RecordProperty("transitions_finger_" + std::to_string(finger),
+                   std::to_string(transitions[finger]));
   }
   // Never in the table (1 mm of solver slop allowed), back on it at the end.
   EXPECT_GT(lowest_m, -0.001);

@@ -39,7 +39,11 @@ void Grasp(SceneDriver& d, const Eigen::Vector3d& centre) {
 constexpr char kCube[] = R"pb(
   name: "cube"
   classes { name: "cube" mesh: "box:0.02,0.02,0.02" density_kg_m3: 700 }
-  instances { name: "cube" part_class: "cube" initial_pose { position_m { y: 0.02 } } }
+  instances {
+    name: "cube"
+    part_class: "cube"
+    initial_pose { position_m { y: 0.02 } }
+  }
 )pb";
 
 TEST(SceneMotion, CarriedPartKeepsItsPoseInTheHandThroughMoveAndTurn) {
@@ -100,8 +104,16 @@ TEST(SceneMotion, PartsAtRestStayWithinAMillimetreForTenSeconds) {
     name: "rest"
     classes { name: "cube" mesh: "box:0.02,0.02,0.02" }
     classes { name: "cylinder" mesh: "cylinder:0.015,0.03" }
-    instances { name: "cube" part_class: "cube" initial_pose { position_m { y: 0.02 } } }
-    instances { name: "beside" part_class: "cube" initial_pose { position_m { x: 0.04 y: 0.02 } } }
+    instances {
+      name: "cube"
+      part_class: "cube"
+      initial_pose { position_m { y: 0.02 } }
+    }
+    instances {
+      name: "beside"
+      part_class: "cube"
+      initial_pose { position_m { x: 0.04 y: 0.02 } }
+    }
     instances {
       name: "cylinder"
       part_class: "cylinder"
@@ -142,8 +154,16 @@ TEST(SceneMotion, StackedPartStaysOnTop) {
     name: "stack"
     classes { name: "cube" mesh: "box:0.02,0.02,0.02" }
     classes { name: "small" mesh: "box:0.01,0.01,0.01" }
-    instances { name: "cube" part_class: "cube" initial_pose { position_m { y: 0.02 } } }
-    instances { name: "small" part_class: "small" initial_pose { position_m { y: 0.05 } } }
+    instances {
+      name: "cube"
+      part_class: "cube"
+      initial_pose { position_m { y: 0.02 } }
+    }
+    instances {
+      name: "small"
+      part_class: "small"
+      initial_pose { position_m { y: 0.05 } }
+    }
   )pb");
   ASSERT_TRUE(model);
   SceneDriver d(*model);
@@ -166,27 +186,31 @@ TEST(SceneMotion, StackedPartStaysOnTop) {
 // two boxes), not on the colliders. The free cube is light (45 g, shoved
 // along) or heavy (20 kg on mu = 0.8, does not slide, so the held cube is
 // stopped at its face while the hand goes on and lets go of it). At a
-// fine-motion approach speed of 0.1 m/s neither is entered by 2 mm; at a
-// brisk 0.5 m/s contacts between sphere shells are found only once they
-// overlap (5 mm of travel per 10 ms substep), so a few millimetres, but the
-// held cube still does not pass through (that would be 40 mm).
+// fine-motion approach speed of 0.05-0.1 m/s neither is entered by 2 mm (the
+// slow push into the heavy cube is the case the servo's speed cap is for:
+// 8.7 mm without it); at a brisk 0.5 m/s contacts between sphere shells are
+// found only once they overlap (5 mm of travel per 10 ms substep), so a few
+// millimetres, but the held cube still does not pass through (that is 40 mm).
 TEST(SceneMotion, GraspedPartPushedIntoAFreePartDoesNotPassThroughIt) {
   struct Case {
     const char* free_class;
     double speed_m_s;
     double bound_m;
   };
-  for (const Case& c : {Case{"density_kg_m3: 700", 0.1, 0.002}, Case{"mass_kg: 20", 0.1, 0.002},
-                        Case{"density_kg_m3: 700", 0.5, 0.01}, Case{"mass_kg: 20", 0.5, 0.01}}) {
+  for (const Case& c : {Case{"density_kg_m3: 700", 0.1, 0.002}, Case{"mass_kg: 20", 0.05, 0.002},
+                        Case{"mass_kg: 20", 0.1, 0.002}, Case{"density_kg_m3: 700", 0.5, 0.01},
+                        Case{"mass_kg: 20", 0.5, 0.01}}) {
     const bool heavy = c.free_class[0] == 'm';
-    const std::string name = std::string(heavy ? "heavy" : "light") + "_at_" + std::to_string(c.speed_m_s);
+    const std::string name =
+        std::string(heavy ? "heavy" : "light") + "_at_" + std::to_string(c.speed_m_s);
     SCOPED_TRACE(name);
-    auto model = ModelFromText(std::string(R"pb(
-      name: "push"
-      classes { name: "cube" mesh: "box:0.02,0.02,0.02" density_kg_m3: 700 }
-      classes { name: "free" mesh: "box:0.02,0.02,0.02" )pb") +
-                               c.free_class + R"pb( }
-      instances { name: "held" part_class: "cube" initial_pose { position_m { x: -0.1 y: 0.02 } } }
+    auto model =
+        ModelFromText(std::string(R"pb(
+                        name: "push"
+                        classes { name: "cube" mesh: "box:0.02,0.02,0.02" density_kg_m3: 700 }
+                        classes { name: "free" mesh: "box:0.02,0.02,0.02")pb") +
+                      c.free_class + R"pb(}
+                                          instances { name: "held" part_class: "cube" initial_pose { position_m { x: -0.1 y: 0.02 } } }
       instances { name: "free" part_class: "free" initial_pose { position_m { y: 0.02 } } }
     )pb");
     ASSERT_TRUE(model);
@@ -207,7 +231,8 @@ TEST(SceneMotion, GraspedPartPushedIntoAFreePartDoesNotPassThroughIt) {
       hand = PinchAt(Grip(c0 + Eigen::Vector3d(x, 0.002, 0)));
       d.StepRight(hand);
       ASSERT_TRUE(Finite(d.scene().PartPose(0)) && Finite(d.scene().PartPose(1)));
-      worst = std::max(worst, BoxPenetration(d.scene().PartPose(0), half, d.scene().PartPose(1), half));
+      worst =
+          std::max(worst, BoxPenetration(d.scene().PartPose(0), half, d.scene().PartPose(1), half));
     }
     EXPECT_LT(worst, c.bound_m);
     RecordProperty("penetration_mm_" + name, std::to_string(worst * 1000));

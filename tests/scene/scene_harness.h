@@ -4,8 +4,8 @@
 // look-ups, and geometric measures (angles, box penetration depth).
 #pragma once
 
-#include <gtest/gtest.h>
 #include <google/protobuf/text_format.h>
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
@@ -89,7 +89,8 @@ inline bool Touches(const Frame& f, democap::v1::HandSide side, democap::v1::Fin
   for (const auto& hs : f.hands()) {
     if (hs.hand().side() != side) continue;
     for (const auto& c : hs.contacts())
-      if (c.finger() == finger && std::find(c.parts().begin(), c.parts().end(), part) != c.parts().end())
+      if (c.finger() == finger &&
+          std::find(c.parts().begin(), c.parts().end(), part) != c.parts().end())
         return true;
   }
   return false;

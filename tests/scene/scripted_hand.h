@@ -10,12 +10,14 @@
 
 namespace democap::testing {
 
-inline void SetBone(democap::v1::Bone* b, const Eigen::Vector3d& a, const Eigen::Vector3d& c, double width) {
+inline void SetBone(democap::v1::Bone* b, const Eigen::Vector3d& a, const Eigen::Vector3d& c,
+                    double width) {
   core::ToProto(a, b->mutable_prev_joint_m());
   core::ToProto(c, b->mutable_next_joint_m());
   b->set_width_m(width);
   Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
-  if ((c - a).norm() > 1e-9) q = Eigen::Quaterniond::FromTwoVectors(-Eigen::Vector3d::UnitZ(), (c - a).normalized());
+  if ((c - a).norm() > 1e-9)
+    q = Eigen::Quaterniond::FromTwoVectors(-Eigen::Vector3d::UnitZ(), (c - a).normalized());
   core::ToProto(q, b->mutable_rotation());
 }
 
@@ -27,7 +29,8 @@ inline democap::v1::Hand ScriptedPinch(democap::v1::HandSide side, const Eigen::
   democap::v1::Hand h;
   h.set_side(side);
   core::ToProto(palm, h.mutable_palm_position_m());
-  core::ToProto(Eigen::Quaterniond::Identity(), h.mutable_palm_orientation());  // y up = -normal ... palm down
+  core::ToProto(Eigen::Quaterniond::Identity(),
+                h.mutable_palm_orientation());  // y up = -normal ... palm down
   core::ToProto(Eigen::Vector3d(0, -1, 0), h.mutable_palm_normal());
   core::ToProto(Eigen::Vector3d(0, 0, -1), h.mutable_direction());
   h.set_palm_width_m(0.085);
@@ -47,7 +50,8 @@ inline democap::v1::Hand ScriptedPinch(democap::v1::HandSide side, const Eigen::
       base = palm + Eigen::Vector3d(0.02 * (d - 1), 0.04, -0.05);
       tip = base + Eigen::Vector3d(0, 0.03, 0.02);
     }
-    const Eigen::Vector3d k0 = base, k1 = base + (tip - base) * 0.4, k2 = base + (tip - base) * 0.75;
+    const Eigen::Vector3d k0 = base, k1 = base + (tip - base) * 0.4,
+                          k2 = base + (tip - base) * 0.75;
     SetBone(digit->add_bones(), k0, k0, width);  // zero-length metacarpal
     SetBone(digit->add_bones(), k0, k1, width);
     SetBone(digit->add_bones(), k1, k2, width);
@@ -65,8 +69,8 @@ inline democap::v1::Hand Moved(democap::v1::Hand hand, const Eigen::Isometry3d& 
 // ScriptedPinch built about the origin of `T_world_grip` (palm 8 cm above
 // and 3 cm behind the grip in that frame, thumb at the frame's -x) and moved
 // there: the pinch axis turns with the frame.
-inline democap::v1::Hand ScriptedPinchAt(democap::v1::HandSide side, const Eigen::Isometry3d& T_world_grip,
-                                         double gap_m) {
+inline democap::v1::Hand ScriptedPinchAt(democap::v1::HandSide side,
+                                         const Eigen::Isometry3d& T_world_grip, double gap_m) {
   return Moved(ScriptedPinch(side, Eigen::Vector3d(0, 0.08, 0.03), Eigen::Vector3d::Zero(), gap_m),
                T_world_grip);
 }
@@ -83,7 +87,8 @@ inline democap::v1::Hand ScriptedFlatHand(democap::v1::HandSide side, const Eige
     auto* digit = h.mutable_digits(d);
     const double x = d == 0 ? -0.05 : -0.03 + 0.02 * (d - 1);
     const Eigen::Vector3d k0(palm.x() + x, y, palm.z() - 0.045);
-    const Eigen::Vector3d k1 = k0 + Eigen::Vector3d(0, 0, -0.03), k2 = k1 + Eigen::Vector3d(0, 0, -0.025),
+    const Eigen::Vector3d k1 = k0 + Eigen::Vector3d(0, 0, -0.03),
+                          k2 = k1 + Eigen::Vector3d(0, 0, -0.025),
                           tip = k2 + Eigen::Vector3d(0, 0, -0.02);
     SetBone(digit->mutable_bones(0), k0, k0, width);
     SetBone(digit->mutable_bones(1), k0, k1, width);
