@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdio>
 #include <map>
 #include <mutex>
 #include <set>
@@ -54,6 +55,10 @@ class LiveState {
         }
     for (const auto& e : u.frame().events()) {
       if (e.kind() == democap::v1::EVENT_KIND_ASSEMBLED) assembled_.insert(e.mate());
+      if (e.kind() == democap::v1::EVENT_KIND_SCREW_PROGRESS) {
+        inserted_.insert(e.mate());
+        advance_[e.mate()] = e.value();
+      }
       if (e.kind() == democap::v1::EVENT_KIND_SCREW_DONE)
         screw_done_.insert(e.mate().empty() ? e.part() : e.mate());
       if (e.kind() == democap::v1::EVENT_KIND_REFUSED)
@@ -86,6 +91,15 @@ class LiveState {
     return !m.threaded && a != parts_.end() && b != parts_.end() && !a->second.body().empty() &&
            a->second.body() == b->second.body();
   }
+  bool Inserted(const Mate& m) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return inserted_.count(m.name) > 0;
+  }
+  double Advance(const Mate& m) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = advance_.find(m.name);
+    return it == advance_.end() ? 0.0 : it->second;
+  }
   bool ScrewDone(const Mate& m) const {
     std::lock_guard<std::mutex> lock(mu_);
     return screw_done_.count(m.name) || screw_done_.count(m.part_b);
@@ -110,7 +124,8 @@ class LiveState {
  private:
   mutable std::mutex mu_;  // guards everything below
   std::map<std::string, democap::v1::PartState> parts_;
-  std::set<std::string> assembled_, screw_done_;
+  std::set<std::string> assembled_, screw_done_, inserted_;
+  std::map<std::string, double> advance_;  // last SCREW_PROGRESS value per mate
   std::vector<std::string> refused_;
   std::string contacts_;
   int64_t updates_ = 0;
@@ -279,6 +294,8 @@ class Run {
         return live_.Assembled(m);
       case Wait::kScrewDone:
         return live_.ScrewDone(m);
+      case Wait::kInserted:
+        return live_.Inserted(m);
     }
     return true;
   }
@@ -304,13 +321,44 @@ class Run {
           return FailedPrecondition("mate " + m.name + ", " + PhaseName(wp.phase) +
                                     ": the server REFUSED the join (" + r + ")");
         if (Clock::now() > deadline) {
-          static const char* kWhat[] = {"", "GRASP of ", "ASSEMBLED", "release of ", "SCREW_DONE"};
+          static const char* kWhat[] = {"",           "GRASP of ",
+                                        "ASSEMBLED",  "release of ",
+                                        "SCREW_DONE", "insertion (SCREW_PROGRESS)"};
           std::string what = kWhat[static_cast<int>(wp.wait)];
           if (wp.wait == Wait::kGrasp || wp.wait == Wait::kReleased) what += m.part_b;
+          std::string where;
+          if ((wp.wait == Wait::kAssembled || wp.wait == Wait::kInserted) &&
+              model_.Part(m.part_a) && model_.Part(m.part_b)) {
+            // How far the part is from where the mate wants it.
+            const Eigen::Isometry3d err = GoalOfB(m).inverse() * Observed(m.part_b);
+            char buf[160];
+            std::snprintf(buf, sizeof buf, "; %s is %.1f mm and %.1f deg from its goal, %s",
+                          m.part_b.c_str(), 1e3 * err.translation().norm(),
+                          Eigen::AngleAxisd(err.rotation()).angle() * 180 / M_PI,
+                          live_.HeldBy(m.part_b, arm.side) ? "held" : "not held");
+            where = buf;
+          }
+          if (wp.wait == Wait::kScrewDone && model_.Tool() && model_.Part(m.part_b)) {
+            // How the screwdriver sits on the bolt's head.
+            const PartGeometry& tool = *model_.Tool();
+            const Eigen::Isometry3d T_tool = Observed(tool.name), T_bolt = Observed(m.part_b);
+            const Eigen::Vector3d tip = T_tool * tool.tool_tip_m;
+            const Eigen::Vector3d drive = T_bolt * model_.Part(m.part_b)->drive_m;
+            const double off = std::acos(std::clamp(
+                std::abs(T_tool.rotation().col(1).dot(T_bolt.rotation().col(1))), 0.0, 1.0));
+            char buf[200];
+            std::snprintf(buf, sizeof buf,
+                          "; advance %.2f of %.2f mm; the %s's tip is %.1f mm from the head, "
+                          "%.1f deg off its axis, %s",
+                          1e3 * live_.Advance(m), 1e3 * m.thread_length_m, tool.name.c_str(),
+                          1e3 * (tip - drive).norm(), off * 180 / M_PI,
+                          live_.HeldBy(tool.name, arm.side) ? "held" : "not held");
+            where = buf;
+          }
           return FailedPrecondition("mate " + m.name + ", " + PhaseName(wp.phase) + ": no " + what +
                                     " within " +
                                     std::to_string(static_cast<int>(o_.step_timeout_s)) +
-                                    " s (contacts: " + live_.Contacts() + "); giving up");
+                                    " s (contacts: " + live_.Contacts() + where + "); giving up");
         }
         Emit();
         if (!ok_stream_) return Unavailable("StreamHands: the server closed the stream");
@@ -337,6 +385,106 @@ class Run {
     return x < 0 ? arms_[1] : arms_[0];
   }
 
+  // Picks up part_b of `m`: approach, grasp (waits for the GRASP), lift. A
+  // part that slips out of the hand before the lift ends (the server
+  // RELEASEs it) is picked up again from where it lies, twice at most, as a
+  // person would.
+  Result<Grip> Pick(Arm& arm, const Mate& m, const MotionParams& p) {
+    const PartGeometry& part = *model_.Part(m.part_b);
+    for (int attempt = 1;; ++attempt) {
+      const Eigen::Isometry3d T_world_b = Observed(m.part_b);
+      const Grip grip = PlanGrip(part, T_world_b, m.threaded);
+      arm.depth_m = grip.palm_depth_m;
+      DEMOCAP_RETURN_IF_ERROR(
+          Execute(arm, m, PlanPick(arm.grip, T_world_b * grip.T_part_grip, grip.opening_m, p)));
+      // Let the live state catch up with the lift's last sample.
+      for (int i = 0; i < static_cast<int>(0.06 * o_.rate_hz); ++i) Emit();
+      if (live_.HeldBy(m.part_b, arm.side)) return grip;
+      if (attempt == 3)
+        return FailedPrecondition("mate " + m.name + ", lift: " + m.part_b +
+                                  " slipped out of the hand three times; giving up");
+      Log("  " + m.part_b + " slipped out of the hand; picking it up again");
+      DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, PlanRelease(arm.grip, grip.opening_m, p)));
+    }
+  }
+
+  // A bolt into its hole: down towards the entry pose until the server
+  // reports it inserted (its conditions hold within the mate's radius, so it
+  // is let go 6 mm above the entry pose, with the fingertips clear of the
+  // part it goes into), then let go; the server holds it on the hole axis.
+  Status Insert(Arm& arm, const Mate& m, const Eigen::Isometry3d& entry_grip, double opening) {
+    Eigen::Isometry3d low = entry_grip;
+    low.translation().y() += std::min(0.006, 0.6 * m.radius_m);
+    DEMOCAP_RETURN_IF_ERROR(
+        Execute(arm, m, {{Phase::kInsert, low, opening, 0.8, Wait::kInserted}}));
+    return Execute(arm, m, PlanRelease(arm.grip, opening));
+  }
+
+  // Capture framework §II-F, Fig. 17: the screwdriver picked up, turned
+  // upright over the inserted bolt with its tip on the head, the bolt driven
+  // in ratchet strokes until SCREW_DONE, the screwdriver put back.
+  Status DriveWithTool(Arm& arm, const Mate& m, const PartGeometry& tool, const MotionParams& p) {
+    Mate use;  // the waits refer to the tool
+    use.name = m.name;
+    use.part_a = m.part_a;
+    use.part_b = tool.name;
+    Log("  " + m.part_b + " inserted; driving it with the " + tool.name);
+    auto picked = Pick(arm, use, p);
+    if (!picked.ok()) return picked.status();
+    const Grip grip = *picked;
+    const Eigen::Isometry3d T_tool_grip = Observed(tool.name).inverse() * arm.grip;
+    // Where the bolt's drive is now, and its axis (tip to head).
+    const Eigen::Isometry3d T_world_bolt = Observed(m.part_b);
+    const Eigen::Vector3d axis = T_world_bolt.rotation().col(1);
+    const Eigen::Vector3d drive = T_world_bolt * model_.Part(m.part_b)->drive_m;
+    const Eigen::Isometry3d engaged =
+        EngagedToolPose(Observed(tool.name), tool.tool_tip_m, drive, axis, p.tip_gap_m) *
+        T_tool_grip;
+    DEMOCAP_RETURN_IF_ERROR(Execute(arm, use, PlanCarry(arm.grip, engaged, grip.opening_m, p)));
+    DEMOCAP_RETURN_IF_ERROR(Execute(arm, use, {{Phase::kAlign, engaged, grip.opening_m, 0.8}}));
+    Mate screw = m;  // SCREW_DONE is the bolt mate's
+    std::vector<Waypoint> strokes =
+        PlanDrive(arm.grip, drive, axis, m.pitch_m, m.thread_length_m, grip.opening_m, p);
+    if (!strokes.empty()) strokes.back().wait = Wait::kNone;
+    DEMOCAP_RETURN_IF_ERROR(Execute(arm, screw, strokes));
+    // Closed loop: the tool lags the wrist a little at each reversal, so the
+    // planned turns can leave the bolt short; stroke on until SCREW_DONE.
+    for (int extra = 1; !live_.ScrewDone(m); ++extra) {
+      // Let the last stroke's SCREW_PROGRESS / SCREW_DONE arrive first.
+      for (int i = 0; i < static_cast<int>(0.06 * o_.rate_hz); ++i) Emit();
+      if (live_.ScrewDone(m)) break;
+      if (extra > 16)
+        return FailedPrecondition("mate " + m.name + ", turn: " + m.part_b + " not home after " +
+                                  std::to_string(extra - 1) + " extra strokes (advance " +
+                                  std::to_string(1e3 * live_.Advance(m)) + " of " +
+                                  std::to_string(1e3 * m.thread_length_m) + " mm); giving up");
+      if (extra == 1) Log("  " + m.part_b + " not home yet; more strokes");
+      // Back to the stroke's start at the depth reached, then one more stroke
+      // about the bolt's axis line.
+      const Eigen::Isometry3d zero =
+          strokes.size() >= 2 ? strokes[strokes.size() - 2].T_world_grip : arm.grip;
+      const Eigen::Matrix3d R =
+          Eigen::AngleAxisd(p.drive_stroke_deg * M_PI / 180, -axis).toRotationMatrix();
+      Eigen::Isometry3d turned = zero;
+      turned.linear() = R * zero.rotation();
+      turned.translation() = drive + R * (zero.translation() - drive);
+      DEMOCAP_RETURN_IF_ERROR(Execute(arm, screw,
+                                      {{Phase::kTurnBack, zero, grip.opening_m, 0.3},
+                                       {Phase::kTurn, turned, grip.opening_m, 0.35}}));
+    }
+    if (!live_.Assembled(m)) {
+      // ASSEMBLED follows SCREW_DONE in the same tick; wait for it briefly.
+      DEMOCAP_RETURN_IF_ERROR(
+          Execute(arm, screw, {{Phase::kHold, arm.grip, grip.opening_m, 0.1, Wait::kAssembled}}));
+    }
+    // Back where it was found, set down from 4 mm, let go.
+    Eigen::Isometry3d back = tool.T_world_initial * (Observed(tool.name).inverse() * arm.grip);
+    DEMOCAP_RETURN_IF_ERROR(Execute(arm, use, PlanCarry(arm.grip, back, grip.opening_m, p)));
+    back.translation().y() += p.set_down_m;
+    DEMOCAP_RETURN_IF_ERROR(Execute(arm, use, {{Phase::kAlign, back, grip.opening_m, 0.8}}));
+    return Execute(arm, use, PlanRelease(arm.grip, grip.opening_m, p));
+  }
+
   Status Perform() {
     // Let the server find the hands before the first step.
     for (int i = 0; i < static_cast<int>(0.3 * o_.rate_hz); ++i) Emit();
@@ -361,10 +509,9 @@ class Run {
       Log("step " + std::to_string(step + 1) + "/" + std::to_string(report_.order.size()) + " " +
           m.name + ": " + m.part_b + " onto " + m.part_a +
           (arm.side == democap::v1::HAND_SIDE_LEFT ? " (left hand)" : " (right hand)"));
-      const Grip grip = PlanGrip(*model_.Part(m.part_b), T_world_b, m.threaded);
-      arm.depth_m = grip.palm_depth_m;
-      DEMOCAP_RETURN_IF_ERROR(Execute(
-          arm, m, PlanPick(arm.grip, T_world_b * grip.T_part_grip, grip.opening_m, params)));
+      auto picked = Pick(arm, m, params);
+      if (!picked.ok()) return picked.status();
+      const Grip grip = *picked;
       // The grip as it turned out (the part may have slid when grasped).
       Eigen::Isometry3d T_b_grip = Observed(m.part_b).inverse() * arm.grip;
       DEMOCAP_RETURN_IF_ERROR(Execute(
@@ -375,6 +522,14 @@ class Run {
       hover.translation().y() = arm.grip.translation().y();
       DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, {{Phase::kAlign, hover, grip.opening_m, 0.3}}));
       T_b_grip = Observed(m.part_b).inverse() * arm.grip;
+      const PartGeometry* tool = model_.Tool();
+      if (m.threaded && tool) {
+        DEMOCAP_RETURN_IF_ERROR(Insert(arm, m, GoalGrip(GoalOfB(m), T_b_grip), grip.opening_m));
+        DEMOCAP_RETURN_IF_ERROR(DriveWithTool(arm, m, *tool, params));
+        report_.assembled.push_back(m.name);
+        Log("step " + std::to_string(step + 1) + " " + m.name + ": screwed home, ASSEMBLED");
+        continue;
+      }
       DEMOCAP_RETURN_IF_ERROR(Execute(
           arm, m, PlanPlace(GoalGrip(GoalOfB(m), T_b_grip), grip.opening_m, m.threaded, params)));
       if (m.threaded) {

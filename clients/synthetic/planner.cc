@@ -51,6 +51,12 @@ const PartGeometry* PlanModel::Part(const std::string& n) const {
   return nullptr;
 }
 
+const PartGeometry* PlanModel::Tool() const {
+  for (const auto& p : parts)
+    if (p.tool) return &p;
+  return nullptr;
+}
+
 const Mate* PlanModel::FindMate(const std::string& n) const {
   for (const auto& m : mates)
     if (m.name == n) return &m;
@@ -75,6 +81,10 @@ Result<PlanModel> FromAssemblyProto(const democap::v1::Assembly& a) {
     p.name = inst.name();
     p.part_class = cls.name();
     p.tool = cls.tool();
+    p.ratchet = cls.ratchet();
+    p.tool_tip_m = Eigen::Vector3d(cls.tool_tip().position_m().x(), cls.tool_tip().position_m().y(),
+                                   cls.tool_tip().position_m().z());
+    p.drive_m = Eigen::Vector3d(cls.drive_m().x(), cls.drive_m().y(), cls.drive_m().z());
     p.T_world_initial = ToIso(inst.initial_pose());
     p.lo_m = Eigen::Vector3d::Constant(1e9);
     p.hi_m = -p.lo_m;
@@ -161,18 +171,40 @@ Result<std::vector<std::string>> PlanOrder(const PlanModel& model, const OrderRe
 
 Grip PlanGrip(const PartGeometry& part, const Eigen::Isometry3d& T_world_part, bool threaded) {
   const Eigen::Vector3d ext = part.hi_m - part.lo_m;
-  const bool across_z = ext.z() < ext.x();
-  const Eigen::Matrix3d R_pinch =
-      across_z ? Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix()
-               : Eigen::Matrix3d::Identity();
+  const Eigen::Matrix3d& R = T_world_part.rotation();
+  // The class axis nearest the vertical, and which of its ends is down.
+  int up = 1;
+  for (int k = 0; k < 3; ++k)
+    if (std::abs(R(1, k)) > std::abs(R(1, up))) up = k;
+  const bool up_positive = R(1, up) > 0;
   Grip g;
-  g.opening_m = std::max((across_z ? ext.z() : ext.x()) - 0.001, 0.0);
   Eigen::Vector3d c = (part.lo_m + part.hi_m) / 2;
-  // Low on the part, 4 mm up (or its middle if thinner); a bolt by its head
-  // (the 2 mm below its top in the part's frame).
-  c.y() = threaded ? part.hi_m.y() - 0.002 : part.lo_m.y() + std::min(ext.y() / 2, 0.004);
-  if (threaded && T_world_part.rotation()(1, 1) < 0) c.y() = part.hi_m.y() - 0.002;
-  Eigen::Vector3d axis = T_world_part.rotation() * (R_pinch * Eigen::Vector3d::UnitX());
+  Eigen::Vector3d axis;  // the pinch axis, world
+  const bool lying_bolt = threaded && std::abs(R(1, 1)) < 0.7;
+  if (lying_bolt) {
+    // A bolt on its side: by the head, across its axis, horizontally.
+    axis = Eigen::Vector3d::UnitY().cross(R.col(1));
+    g.opening_m = std::max(ext.x() - 0.001, 0.0);
+    c.y() = part.hi_m.y() - 0.002;
+  } else {
+    // Of the two class axes that lie horizontal, pinch across the narrower.
+    const int a = (up + 1) % 3, b = (up + 2) % 3;
+    const int across = ext[a] < ext[b] ? a : b;
+    axis = R.col(across);
+    g.opening_m = std::max(ext[across] - 0.001, 0.0);
+    // Low on the part, 4 mm up (or its middle if thinner); a bolt by its head
+    // (the 2 mm below its top in the part's frame).
+    const double rise = std::min(ext[up] / 2, 0.004);
+    c[up] = up_positive ? part.lo_m[up] + rise : part.hi_m[up] - rise;
+    if (threaded) c.y() = part.hi_m.y() - 0.002;
+    // A tool by the end of its handle (class +y), 15 mm in, at the height
+    // of its axis, where a handle lying on a flat is widest: held there, the
+    // hand stays well above the work while the tip is on a bolt.
+    if (part.tool) {
+      c[up] = (part.lo_m[up] + part.hi_m[up]) / 2;
+      c.y() = part.hi_m.y() - 0.015;
+    }
+  }
   axis.y() = 0;
   if (axis.norm() < 1e-6) axis = Eigen::Vector3d::UnitX();
   double yaw = std::atan2(-axis.z(), axis.x());
@@ -300,6 +332,51 @@ std::vector<Waypoint> PlanScrew(const Eigen::Isometry3d& inserted, const Eigen::
     out.push_back({Phase::kTurnBack, turned(-stroke / 2, a1), open, 0.3});
     out.push_back({Phase::kClose, turned(-stroke / 2, a1), opening, 0.2});
   }
+  return out;
+}
+
+std::vector<Waypoint> PlanDrive(const Eigen::Isometry3d& engaged, const Eigen::Vector3d& axis_point,
+                                const Eigen::Vector3d& axis_in, double pitch_m,
+                                double thread_length_m, double opening, const MotionParams& p) {
+  std::vector<Waypoint> out;
+  if (pitch_m <= 0 || thread_length_m <= 0 || p.drive_stroke_deg <= 0) return out;
+  const Eigen::Vector3d axis = axis_in.normalized();
+  const double stroke = p.drive_stroke_deg * M_PI / 180;
+  const double total = 2 * M_PI * thread_length_m / pitch_m;
+  // Clockwise seen from the head: positive about the direction of advance (-axis).
+  auto turned = [&](double angle, double advance) {
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(angle, -axis).toRotationMatrix();
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = R * engaged.rotation();
+    t.translation() = axis_point + R * (engaged.translation() - axis_point) - advance * axis;
+    return t;
+  };
+  double turned_in = 0;
+  while (turned_in < total - 1e-9) {
+    const double step = std::min(stroke, total - turned_in);
+    turned_in += step;
+    const double advance = turned_in * pitch_m / (2 * M_PI);
+    const bool last = turned_in >= total - 1e-9;
+    // A little extra on the last stroke so rounding cannot leave it short.
+    out.push_back({Phase::kTurn, turned(last ? step * 1.1 : step, advance), opening,
+                   0.3 * step / stroke + 0.05, last ? Wait::kScrewDone : Wait::kNone});
+    if (last) break;
+    out.push_back({Phase::kTurnBack, turned(0, advance), opening, 0.25 * step / stroke + 0.05});
+  }
+  return out;
+}
+
+Eigen::Isometry3d EngagedToolPose(const Eigen::Isometry3d& T_world_tool_now,
+                                  const Eigen::Vector3d& tool_tip_m,
+                                  const Eigen::Vector3d& drive_world,
+                                  const Eigen::Vector3d& axis_in, double gap_m) {
+  const Eigen::Vector3d axis = axis_in.normalized();
+  const Eigen::Quaterniond align =
+      Eigen::Quaterniond::FromTwoVectors(T_world_tool_now.rotation().col(1), axis);
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.linear() = align.toRotationMatrix() * T_world_tool_now.rotation();
+  // Place the tip: tip_world = out.translation() + R·tip = drive + gap·axis.
+  out.translation() = drive_world + gap_m * axis - out.rotation() * tool_tip_m;
   return out;
 }
 

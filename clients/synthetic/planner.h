@@ -26,6 +26,9 @@ struct PartGeometry {
                   hi_m = Eigen::Vector3d::Zero();  // mesh bounds, class frame
   Eigen::Isometry3d T_world_initial = Eigen::Isometry3d::Identity();
   bool tool = false;
+  bool ratchet = false;                                  // a ratchet tool
+  Eigen::Vector3d tool_tip_m = Eigen::Vector3d::Zero();  // a tool's tip, class frame
+  Eigen::Vector3d drive_m = Eigen::Vector3d::Zero();     // a bolt's drive point, class frame
 };
 
 struct Mate {
@@ -42,6 +45,7 @@ struct PlanModel {
   std::vector<Mate> mates;
   const PartGeometry* Part(const std::string& name) const;  // null if absent
   const Mate* FindMate(const std::string& name) const;      // null if absent
+  const PartGeometry* Tool() const;                         // the first tool; null if none
 };
 
 // INVALID_ARGUMENT naming the instance or mate when the message is
@@ -75,8 +79,10 @@ struct Grip {
   // thick) to clear the part's top, with 8 mm to spare; at least 5 cm.
   double palm_depth_m = 0.05;
 };
-// Pinches across the part's narrower horizontal extent, low on the part
-// (tapered parts are widest there), a threaded part by its head; the hand
+// Pinches across the part's narrower horizontal extent (of its class axes
+// that lie horizontal where it rests), low on the part (tapered parts are
+// widest there), a threaded part by its head, across its axis, a tool by
+// the end of its handle; the hand
 // upright (palm above), fingers pointing away from the operator (-z) as far
 // as the pinch axis allows.
 Grip PlanGrip(const PartGeometry& part, const Eigen::Isometry3d& T_world_part, bool threaded);
@@ -104,7 +110,7 @@ enum class Phase {
 const char* PhaseName(Phase phase);
 
 // What the driver waits for at the end of a waypoint before going on.
-enum class Wait { kNone, kGrasp, kAssembled, kReleased, kScrewDone };
+enum class Wait { kNone, kGrasp, kAssembled, kReleased, kScrewDone, kInserted };
 
 struct Waypoint {
   Phase phase;
@@ -120,6 +126,8 @@ struct MotionParams {
   double set_down_m = 0.004;       // stop this far above the mate pose
   double speed_m_s = 0.35;         // mean speed of gross motion
   double stroke_deg = 60;          // one wrist turn while screwing
+  double drive_stroke_deg = 90;    // one wrist turn of a ratchet screwdriver
+  double tip_gap_m = 0.0015;       // a screwdriver's tip this far above the bolt's drive
 };
 
 // From the hand's current grip pose to the part, closed on it (wait: GRASP),
@@ -156,5 +164,25 @@ std::vector<Waypoint> PlanRelease(const Eigen::Isometry3d& T_world_grip_now, dou
 std::vector<Waypoint> PlanScrew(const Eigen::Isometry3d& T_world_grip_inserted,
                                 const Eigen::Vector3d& axis, double pitch_m, double thread_length_m,
                                 double opening_m, const MotionParams& p = {});
+
+// Driving an inserted bolt with a ratchet screwdriver held at
+// `T_world_grip_engaged` (its tip on the bolt's drive): wrist strokes of
+// drive_stroke_deg about the vertical line `axis` (world, tip to head, through
+// `axis_point`), each turning clockwise seen from the head (a right-hand
+// thread) and lowering the grip by the quarter pitch the bolt advances, then
+// back (the ratchet slips), until thread_length is turned in (wait:
+// SCREW_DONE on the last forward stroke).
+std::vector<Waypoint> PlanDrive(const Eigen::Isometry3d& T_world_grip_engaged,
+                                const Eigen::Vector3d& axis_point, const Eigen::Vector3d& axis,
+                                double pitch_m, double thread_length_m, double opening_m,
+                                const MotionParams& p = {});
+
+// The tool's pose with its tip `gap_m` above the bolt's drive point
+// (`drive_world`) and its axis (class y, towards the handle) along `axis`,
+// turned from T_world_tool_now by the smallest rotation that does it.
+Eigen::Isometry3d EngagedToolPose(const Eigen::Isometry3d& T_world_tool_now,
+                                  const Eigen::Vector3d& tool_tip_m,
+                                  const Eigen::Vector3d& drive_world, const Eigen::Vector3d& axis,
+                                  double gap_m);
 
 }  // namespace democap::synthetic

@@ -20,7 +20,9 @@ namespace fs = std::filesystem;
 class ErrorCollector final : public google::protobuf::io::ErrorCollector {
  public:
   void AddError(int line, int column, const std::string& message) override {
-    if (first.empty()) first = "line " + std::to_string(line + 1) + ", column " + std::to_string(column + 1) + ": " + message;
+    if (first.empty())
+      first = "line " + std::to_string(line + 1) + ", column " + std::to_string(column + 1) + ": " +
+              message;
   }
   std::string first;
 };
@@ -33,7 +35,8 @@ Status PoseOk(const std::string& where, const democap::v1::Pose& p) {
     const auto& q = p.orientation();
     const double n = std::sqrt(q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z());
     if (!std::isfinite(n) || std::abs(n - 1.0) > 1e-6)
-      return InvalidArgument(where + ".orientation: not a unit quaternion (norm " + std::to_string(n) + ")");
+      return InvalidArgument(where + ".orientation: not a unit quaternion (norm " +
+                             std::to_string(n) + ")");
   }
   return Status::Ok();
 }
@@ -45,7 +48,8 @@ Result<std::vector<double>> Numbers(const std::string& text) {
   while (std::getline(ss, item, ',')) {
     char* end = nullptr;
     double d = std::strtod(item.c_str(), &end);
-    if (item.empty() || *end || !std::isfinite(d) || d <= 0) return InvalidArgument("'" + item + "' is not a positive number");
+    if (item.empty() || *end || !std::isfinite(d) || d <= 0)
+      return InvalidArgument("'" + item + "' is not a positive number");
     out.push_back(d);
   }
   return out;
@@ -56,7 +60,8 @@ Result<physics::TriangleMesh> LoadClassMesh(const std::string& where, const std:
   const std::string& m = c.mesh();
   const double scale = c.scale_to_m() == 0 ? 1.0 : c.scale_to_m();
   if (m.empty()) return InvalidArgument(where + ".mesh: missing");
-  if (!(scale > 0) || !std::isfinite(scale)) return InvalidArgument(where + ".scale_to_m: must be positive");
+  if (!(scale > 0) || !std::isfinite(scale))
+    return InvalidArgument(where + ".scale_to_m: must be positive");
   for (const char* prim : {"box:", "cylinder:"}) {
     if (m.rfind(prim, 0) != 0) continue;
     auto nums = Numbers(m.substr(std::string(prim).size()));
@@ -66,7 +71,8 @@ Result<physics::TriangleMesh> LoadClassMesh(const std::string& where, const std:
       if (nums->size() != 3) return InvalidArgument(where + ".mesh: box needs 3 half extents");
       mesh = physics::MakeBox(Eigen::Vector3d((*nums)[0], (*nums)[1], (*nums)[2]) * scale);
     } else {
-      if (nums->size() != 2) return InvalidArgument(where + ".mesh: cylinder needs radius and half height");
+      if (nums->size() != 2)
+        return InvalidArgument(where + ".mesh: cylinder needs radius and half height");
       mesh = physics::MakeCylinder((*nums)[0] * scale, (*nums)[1] * scale, 48);
     }
     return mesh;
@@ -87,16 +93,20 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
   model->cache = cache;
   model->name = spec.name().empty() ? fs::path(folder).filename().string() : spec.name();
   model->description = spec.description();
-  if (spec.classes_size() == 0) return InvalidArgument(file + ": classes: an assembly needs at least one part class");
+  if (spec.classes_size() == 0)
+    return InvalidArgument(file + ": classes: an assembly needs at least one part class");
   std::map<std::string, int> class_index;
   for (int i = 0; i < spec.classes_size(); ++i) {
     const auto& c = spec.classes(i);
     const std::string where = file + ": classes[" + std::to_string(i) + "]";
     if (c.name().empty()) return InvalidArgument(where + ".name: missing");
-    if (class_index.count(c.name())) return InvalidArgument(where + ".name: class '" + c.name() + "' defined twice");
+    if (class_index.count(c.name()))
+      return InvalidArgument(where + ".name: class '" + c.name() + "' defined twice");
     class_index[c.name()] = i;
-    if (c.density_kg_m3() < 0 || c.mass_kg() < 0) return InvalidArgument(where + ": density_kg_m3 and mass_kg must not be negative");
-    if (c.density_kg_m3() > 0 && c.mass_kg() > 0) return InvalidArgument(where + ": give density_kg_m3 or mass_kg, not both");
+    if (c.density_kg_m3() < 0 || c.mass_kg() < 0)
+      return InvalidArgument(where + ": density_kg_m3 and mass_kg must not be negative");
+    if (c.density_kg_m3() > 0 && c.mass_kg() > 0)
+      return InvalidArgument(where + ": give density_kg_m3 or mass_kg, not both");
     const auto& col = c.collider();
     if (col.accurate_count() < 0 || col.fast_count() < 0 || col.sphere_radius_m() < 0)
       return InvalidArgument(where + ".collider: counts and radius must not be negative");
@@ -108,10 +118,13 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     PartClassModel pc;
     pc.spec = c;
     pc.mesh = std::move(mesh).value();
-    auto mass = c.mass_kg() > 0 ? physics::ComputeMassProperties(pc.mesh, physics::Mass{c.mass_kg()})
-                                : physics::ComputeMassProperties(
-                                      pc.mesh, physics::Density{c.density_kg_m3() > 0 ? c.density_kg_m3() : 700.0});
-    if (!mass.ok()) return Status(mass.status().code(), where + ".mesh: " + mass.status().message());
+    auto mass =
+        c.mass_kg() > 0
+            ? physics::ComputeMassProperties(pc.mesh, physics::Mass{c.mass_kg()})
+            : physics::ComputeMassProperties(
+                  pc.mesh, physics::Density{c.density_kg_m3() > 0 ? c.density_kg_m3() : 700.0});
+    if (!mass.ok())
+      return Status(mass.status().code(), where + ".mesh: " + mass.status().message());
     pc.mass = *mass;
     if (!pc.mass.warning.empty()) SPDLOG_WARN("{}.mesh: {}", where, pc.mass.warning);
     pc.T_class_body = physics::PrincipalFrame(pc.mass);
@@ -135,22 +148,29 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     const auto& in = spec.instances(i);
     const std::string where = file + ": instances[" + std::to_string(i) + "]";
     if (in.name().empty()) return InvalidArgument(where + ".name: missing");
-    if (instance_index.count(in.name())) return InvalidArgument(where + ".name: instance '" + in.name() + "' defined twice");
+    if (instance_index.count(in.name()))
+      return InvalidArgument(where + ".name: instance '" + in.name() + "' defined twice");
     auto it = class_index.find(in.part_class());
-    if (it == class_index.end()) return InvalidArgument(where + ".part_class: unknown class '" + in.part_class() + "'");
+    if (it == class_index.end())
+      return InvalidArgument(where + ".part_class: unknown class '" + in.part_class() + "'");
     DEMOCAP_RETURN_IF_ERROR(PoseOk(where + ".initial_pose", in.initial_pose()));
     instance_index[in.name()] = i;
-    model->instances.push_back(PartInstanceModel{in.name(), it->second, core::ToEigen(in.initial_pose())});
+    model->instances.push_back(
+        PartInstanceModel{in.name(), it->second, core::ToEigen(in.initial_pose())});
   }
-  if (model->instances.empty()) return InvalidArgument(file + ": instances: an assembly needs at least one instance");
+  if (model->instances.empty())
+    return InvalidArgument(file + ": instances: an assembly needs at least one instance");
   for (int i = 0; i < spec.mates_size(); ++i) {
     const auto& m = spec.mates(i);
     const std::string where = file + ": mates[" + std::to_string(i) + "]";
     if (m.name().empty()) return InvalidArgument(where + ".name: missing");
     auto a = instance_index.find(m.part_a()), b = instance_index.find(m.part_b());
-    if (a == instance_index.end()) return InvalidArgument(where + ".part_a: unknown part '" + m.part_a() + "'");
-    if (b == instance_index.end()) return InvalidArgument(where + ".part_b: unknown part '" + m.part_b() + "'");
-    if (a->second == b->second) return InvalidArgument(where + ".part_b: a part cannot mate with itself");
+    if (a == instance_index.end())
+      return InvalidArgument(where + ".part_a: unknown part '" + m.part_a() + "'");
+    if (b == instance_index.end())
+      return InvalidArgument(where + ".part_b: unknown part '" + m.part_b() + "'");
+    if (a->second == b->second)
+      return InvalidArgument(where + ".part_b: a part cannot mate with itself");
     DEMOCAP_RETURN_IF_ERROR(PoseOk(where + ".b_in_a", m.b_in_a()));
     if (Status t = assembly::ValidateThresholds(m); !t.ok())
       return InvalidArgument(where + "." + t.message());
@@ -168,6 +188,15 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
                                "' has no thread { pitch_m length_m }");
       mm.pitch_m = bolt.thread().pitch_m();
       mm.thread_length_m = bolt.thread().length_m();
+      if (bolt.thread().has_drive_m()) {
+        mm.drive_m = core::ToEigen(bolt.thread().drive_m());
+      } else {
+        // The head's top on the axis: the mesh's highest point along class y.
+        double top = 0;
+        for (const auto& v : model->classes[model->instances[mm.part_b].part_class].mesh.vertices_m)
+          top = std::max(top, v.y());
+        mm.drive_m = Eigen::Vector3d(0, top, 0);
+      }
     }
     model->mates.push_back(std::move(mm));
   }
@@ -228,6 +257,10 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     *c->mutable_assembly_frame() = pc.spec.assembly_centre();
     c->set_tool(pc.spec.tool());
     *c->mutable_tool_tip() = pc.spec.tool_tip();
+    c->set_ratchet(pc.spec.ratchet());
+    for (const auto& mm : model->mates)
+      if (mm.threaded && &model->classes[model->instances[mm.part_b].part_class] == &pc)
+        core::ToProto(mm.drive_m, c->mutable_drive_m());
   }
   for (const auto& in : spec.instances()) {
     auto* p = model->proto.add_instances();
@@ -263,14 +296,15 @@ Result<std::unique_ptr<core::Catalog>> LoadCatalog(const std::string& dir) {
   auto cache = std::make_shared<physics::PointColliderCache>();
   std::vector<fs::path> folders;
   for (const auto& e : fs::directory_iterator(dir, ec))
-    if (e.is_directory() && fs::exists(e.path() / "assembly.textproto")) folders.push_back(e.path());
+    if (e.is_directory() && fs::exists(e.path() / "assembly.textproto"))
+      folders.push_back(e.path());
   std::sort(folders.begin(), folders.end());
   for (const auto& f : folders) {
     auto model = LoadAssemblyFolder(f.string(), cache);
     if (!model.ok()) return model.status();
     DEMOCAP_RETURN_IF_ERROR(catalog->Add(*model));
-    SPDLOG_INFO("catalog: assembly '{}' ({} classes, {} parts)", (*model)->name, (*model)->classes.size(),
-                (*model)->instances.size());
+    SPDLOG_INFO("catalog: assembly '{}' ({} classes, {} parts)", (*model)->name,
+                (*model)->classes.size(), (*model)->instances.size());
   }
   return catalog;
 }

@@ -47,6 +47,7 @@ struct MateModel {
   assembly::MateThresholds thresholds;
   bool threaded = false;
   double pitch_m = 0, thread_length_m = 0;  // of B's class, threaded mates
+  Eigen::Vector3d drive_m = Eigen::Vector3d::Zero();  // B's drive point (class frame), threaded mates
 };
 
 class PhysicsAssemblyModel final : public core::AssemblyModel {

@@ -727,30 +727,38 @@ void PhysicsScene::DriveScrews(democap::v1::Frame* frame) {
     const MateModel& m = model_.mates[s.mate];
     const Eigen::Isometry3d T_world_a = PartPose(m.part_a);
     const Eigen::Isometry3d T_world_bolt = PartPose(m.part_b);
+    // The bolt's class y points from its tip to its head; it advances along
+    // −y. Right-hand thread: turning positively about the direction of
+    // advance (clockwise seen from the head) screws it in.
     const Eigen::Vector3d axis = T_world_bolt.rotation().col(1);
-    const Eigen::Vector3d head = T_world_bolt * core::ToEigen(parts_[m.part_b]->cls->spec.assembly_centre().position_m());
+    const Eigen::Vector3d advance_dir = -axis;
+    const Eigen::Vector3d head = T_world_bolt * m.drive_m;
     // What turns it: a screwdriver engaging the head, else the hand on the bolt.
     std::optional<Eigen::Quaterniond> driver;
+    bool ratchet = false;
     for (size_t pi = 0; pi < parts_.size() && !driver; ++pi) {
       const Part& tool = *parts_[pi];
       if (!tool.cls->spec.tool() || !Grasped(*bodies_[tool.body])) continue;
       const Eigen::Isometry3d T_tool = PartPose(static_cast<int>(pi));
       const Eigen::Vector3d tip = T_tool * core::ToEigen(tool.cls->spec.tool_tip().position_m());
       const double angle = std::acos(std::clamp(std::abs(T_tool.rotation().col(1).dot(axis)), 0.0, 1.0));
-      if ((tip - head).norm() <= options_.engage_distance_m && angle <= options_.engage_angle_deg * M_PI / 180)
+      if ((tip - head).norm() <= options_.engage_distance_m && angle <= options_.engage_angle_deg * M_PI / 180) {
         driver = Eigen::Quaterniond(T_tool.rotation());
+        ratchet = tool.cls->spec.ratchet();
+      }
     }
     const Body& bolt_body = *bodies_[parts_[m.part_b]->body];
     if (!driver && bolt_body.driver >= 0 && hands_[bolt_body.driver])
       driver = Eigen::Quaterniond(palm_[bolt_body.driver].rotation());
     double turn = 0;
-    if (driver && s.driver_prev) turn = assembly::TwistAboutAxisDeg(*s.driver_prev, *driver, axis);
+    if (driver && s.driver_prev) turn = assembly::TwistAboutAxisDeg(*s.driver_prev, *driver, advance_dir);
+    if (ratchet && turn < 0) turn = 0;  // turned back, a ratchet slips
     s.driver_prev = driver;
     if (turn != 0) {
       s.joint.Rotate(turn);
       const double theta = s.joint.turns() * 360;
       const Eigen::Isometry3d entry = m.T_a_b * Eigen::Translation3d(0, m.thread_length_m - s.joint.advance_m(), 0) *
-                                      Eigen::AngleAxisd(theta * M_PI / 180, Eigen::Vector3d::UnitY());
+                                      Eigen::AngleAxisd(-theta * M_PI / 180, Eigen::Vector3d::UnitY());
       SetPartPose(m.part_b, T_world_a * entry);
       if (std::abs(theta - s.reported_deg) >= 90 || s.joint.done()) {
         s.reported_deg = theta;
@@ -767,7 +775,7 @@ void PhysicsScene::DriveScrews(democap::v1::Frame* frame) {
     }
     // Done: the bolt at its CAD pose (turned by whole turns only), one body with its target, target freed.
     SetPartPose(m.part_b, T_world_a * m.T_a_b *
-                              Eigen::AngleAxisd(s.joint.turns() * 2 * M_PI, Eigen::Vector3d::UnitY()));
+                              Eigen::AngleAxisd(-s.joint.turns() * 2 * M_PI, Eigen::Vector3d::UnitY()));
     auto* done = AddEvent(frame, democap::v1::EVENT_KIND_SCREW_DONE, m.spec.part_b(),
                           m.spec.part_b() + " screwed home into " + m.spec.part_a());
     done->set_other_part(m.spec.part_a());

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "server/scene/physics_scene.h"
+#include "tests/scene/airplane_script.h"
 #include "tests/scene/scripted_hand.h"
 
 namespace democap::scene {
@@ -211,6 +212,62 @@ void BM_BulletStepOnly(benchmark::State& state) {
   Report(state, std::move(cpu_seconds), "bare_cpu_");
 }
 BENCHMARK(BM_BulletStepOnly)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
+
+// The budget's own scene (DESIGN "Budgets"): the catalog's airplane, six
+// parts with 1000/200-sphere colliders, while the scripted right hand of
+// tests/scene/airplane_script.h assembles the body, wing and cockpit (grasps,
+// carries, merges) and the left hand hovers open over the bolt, so two
+// hands are tracked in every tick. Every tick of the script is timed (about
+// 700 ticks: 3 mates); the script runs as often as needed for 3000 ticks.
+void BM_AirplaneAssemblyTick(benchmark::State& state) {
+  static const std::shared_ptr<PhysicsAssemblyModel> model = [] {
+    auto m = LoadAssemblyFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/airplane",
+                                std::make_shared<physics::PointColliderCache>());
+    if (!m.ok()) {
+      std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
+      std::abort();
+    }
+    return *m;
+  }();
+  const std::vector<democap::v1::Hand> script =
+      testing::ScriptAssembly(*model, {"bu_bl", "wt_bu", "c_wt"});
+  Eigen::Isometry3d hover = Eigen::Isometry3d::Identity();
+  hover.translation() = Eigen::Vector3d(0.09, 0.08, 0.06);
+  const democap::v1::Hand left = testing::ScriptedPinchAt(HAND_SIDE_LEFT, hover, 0.06);
+  std::vector<double> seconds, cpu_seconds;
+  int assembled = 0;
+  auto scene = std::make_unique<PhysicsScene>(*model);
+  size_t i = 0;
+  int64_t tick = 0;
+  for (auto _ : state) {
+    if (i == script.size()) {
+      scene = std::make_unique<PhysicsScene>(*model);
+      i = 0;
+    }
+    core::TickHands hands;
+    hands.left = left;
+    hands.right = script[i++];
+    democap::v1::Frame f;
+    f.set_tick(tick++);
+    *f.add_hands()->mutable_hand() = *hands.left;
+    *f.add_hands()->mutable_hand() = *hands.right;
+    const double c0 = ThreadCpuSeconds();
+    const auto t0 = std::chrono::steady_clock::now();
+    scene->Step(hands, &f);
+    const auto t1 = std::chrono::steady_clock::now();
+    cpu_seconds.push_back(ThreadCpuSeconds() - c0);
+    const double s = std::chrono::duration<double>(t1 - t0).count();
+    state.SetIterationTime(s);
+    seconds.push_back(s);
+    for (const auto& e : f.events()) assembled += e.kind() == democap::v1::EVENT_KIND_ASSEMBLED;
+    benchmark::DoNotOptimize(f);
+  }
+  if (assembled < 3) state.SkipWithError("the script did not assemble the airplane's three mates");
+  state.counters["assembled"] = assembled;
+  Report(state, std::move(seconds), "tick_");
+  Report(state, std::move(cpu_seconds), "tick_cpu_");
+}
+BENCHMARK(BM_AirplaneAssemblyTick)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace democap::scene

@@ -88,7 +88,7 @@ inline std::vector<democap::v1::Hand> ScriptAssembly(const scene::PhysicsAssembl
       for (double deg = 10; deg <= total_deg + 40; deg += 10) {
         const double advance = std::min(m->thread_length_m, m->pitch_m * deg / 360.0);
         pinch(at(axis_point - Eigen::Vector3d(0, advance, 0),
-                 Eigen::AngleAxisd(deg * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * R1),
+                 Eigen::AngleAxisd(-deg * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * R1),
               gap);
       }
       pose[m->part_b] = pose[m->part_a] * m->T_a_b;

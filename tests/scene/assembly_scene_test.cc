@@ -189,9 +189,10 @@ TEST(AssemblyScene, ScrewAdvancesOnePitchPerTurnCompletesAtLengthAndFreesTheTarg
   ASSERT_TRUE(s.ScrewAdvance("bolt").has_value()) << "inserted";
   EXPECT_EQ(*s.ScrewAdvance("bolt"), 0.0);
   const Eigen::Isometry3d base_fixed = s.PartPose(s.PartIndex("base"));
-  // Turn the hand about the bolt axis (y) 10° a tick: 36 ticks = one turn.
+  // Turn the hand clockwise seen from above (about −y, the direction of
+  // advance of a right-hand thread) 10° a tick: 36 ticks = one turn.
   auto grip = [&](double deg) {
-    return At(entry, Eigen::AngleAxisd(testing::Rad(deg), Eigen::Vector3d::UnitY()).toRotationMatrix());
+    return At(entry, Eigen::AngleAxisd(testing::Rad(-deg), Eigen::Vector3d::UnitY()).toRotationMatrix());
   };
   // The hand moves to the inserted bolt's axis first (it was 3 mm above).
   for (int i = 0; i < 3; ++i) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0), 0.039));
@@ -220,6 +221,99 @@ TEST(AssemblyScene, ScrewAdvancesOnePitchPerTurnCompletesAtLengthAndFreesTheTarg
   for (int i = 1; i <= 20; ++i)
     d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, At(entry + Eigen::Vector3d(0, 0.003 * i, 0), grip(deg).rotation()), 0.039));
   EXPECT_GT(s.PartPose(s.PartIndex("base")).translation().y(), base_fixed.translation().y() + 0.04);
+}
+
+// A bolt driven by a ratchet screwdriver (§II-F, Fig. 17): the hand inserts
+// the bolt and lets go; it picks up the screwdriver standing on the table,
+// brings its tip 2 mm over the bolt's head and turns it in 90° wrist strokes,
+// clockwise seen from above, turning back between them. Each stroke advances
+// the bolt a quarter pitch; turning back (the ratchet slips) and turning with
+// the tip away from the head do nothing; it completes at TL and frees the base.
+constexpr char kBoltAndDriver[] = R"pb(
+  name: "driven"
+  classes { name: "base" mesh: "box:0.03,0.01,0.03" }
+  classes {
+    name: "bolt" mesh: "box:0.02,0.01,0.02"
+    thread { pitch_m: 0.0007 length_m: 0.004 }
+  }
+  classes {
+    name: "driver" mesh: "box:0.01,0.05,0.01"
+    tool: true
+    ratchet: true
+    tool_tip { position_m { y: -0.05 } }
+  }
+  instances { name: "base" part_class: "base" initial_pose { position_m { y: 0.01 } } }
+  instances { name: "bolt" part_class: "bolt" initial_pose { position_m { x: 0.15 y: 0.01 } } }
+  instances { name: "driver" part_class: "driver" initial_pose { position_m { x: -0.15 y: 0.05 } } }
+  mates { name: "bolt" part_a: "base" part_b: "bolt" kind: KIND_THREADED b_in_a { position_m { y: 0.016 } } }
+)pb";
+
+TEST(AssemblyScene, RatchetScrewdriverDrivesTheBoltInStrokesOnlyWhenItsTipEngagesTheHead) {
+  auto model = testing::ModelFromText(kBoltAndDriver);
+  ASSERT_TRUE(model);
+  testing::SceneDriver d(*model);
+  auto& s = d.scene();
+  const Eigen::Vector3d entry(0, 0.030, 0);
+  Carry(d, At({0.15, 0.01, 0}), At(entry + Eigen::Vector3d(0, 0.003, 0)), 3);
+  ASSERT_TRUE(s.ScrewAdvance("bolt").has_value()) << "inserted";
+  // Let go of the bolt: the hand leaves; the bolt stays on its hole axis.
+  for (int i = 0; i < 10; ++i) d.StepRight(std::nullopt);
+  const int bolt = s.PartIndex("bolt"), driver = s.PartIndex("driver");
+  ASSERT_EQ(s.Holder(bolt), democap::v1::GRASP_HOLDER_NONE);
+  const Eigen::Isometry3d bolt_inserted = s.PartPose(bolt);
+  // Pick up the screwdriver by its middle (2 cm wide).
+  const Eigen::Isometry3d pick = At({-0.15, 0.05, 0});
+  for (int i = 0; i < 4; ++i) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, pick, 0.04));
+  for (int i = 0; i < 8; ++i) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, pick, 0.019));
+  ASSERT_EQ(s.Holder(driver), democap::v1::GRASP_HOLDER_RIGHT);
+  // Grip pose for a tip `gap` above the head (the bolt's top, y = 0.04), at
+  // `dx` beside its axis, turned by `deg` clockwise seen from above.
+  auto grip = [&](double gap, double deg, double dx = 0) {
+    const double advance = s.ScrewAdvance("bolt").value_or(0.004);
+    return At({dx, 0.040 - advance + gap + 0.05, 0},
+              Eigen::AngleAxisd(testing::Rad(-deg), Eigen::Vector3d::UnitY()).toRotationMatrix());
+  };
+  auto move = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, int n) {
+    for (int i = 1; i <= n; ++i) {
+      const double f = static_cast<double>(i) / n;
+      d.StepRight(ScriptedPinchAt(
+          HAND_SIDE_RIGHT,
+          At(a.translation() + f * (b.translation() - a.translation()),
+             Eigen::Quaterniond(a.rotation()).slerp(f, Eigen::Quaterniond(b.rotation())).toRotationMatrix()),
+          0.019));
+    }
+  };
+  // Held 2 cm beside the head (not engaged), a whole turn does nothing.
+  move(pick, grip(0.002, 0, 0.02), 30);
+  for (int deg = 10; deg <= 360; deg += 10) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0.002, deg, 0.02), 0.019));
+  EXPECT_EQ(*s.ScrewAdvance("bolt"), 0.0) << "a tip 2 cm from the head does not engage";
+  // Engaged: strokes of 90°, 10° a tick, and back.
+  move(grip(0.002, 360, 0.02), grip(0.002, 0), 10);
+  ASSERT_EQ(s.Holder(driver), democap::v1::GRASP_HOLDER_RIGHT);
+  const Eigen::Isometry3d base_fixed = s.PartPose(s.PartIndex("base"));
+  int strokes = 0, done_at_stroke = -1;
+  while (done_at_stroke < 0 && strokes < 40) {
+    ++strokes;
+    for (int deg = 10; deg <= 90 && done_at_stroke < 0; deg += 10) {
+      auto f = d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0.002, deg), 0.019));
+      if (!testing::EventsOf(f, democap::v1::EVENT_KIND_SCREW_DONE).empty()) done_at_stroke = strokes;
+    }
+    if (done_at_stroke >= 0) break;
+    const double after_forward = *s.ScrewAdvance("bolt");
+    if (strokes == 4) {
+      EXPECT_NEAR(after_forward, 0.0007, 0.0007 * 0.02) << "four 90° strokes: one pitch";
+    }
+    for (int deg = 80; deg >= 0; deg -= 10) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0.002, deg), 0.019));
+    EXPECT_EQ(*s.ScrewAdvance("bolt"), after_forward) << "turning back, the ratchet slips (stroke " << strokes << ")";
+    EXPECT_EQ(s.PartPose(s.PartIndex("base")).matrix(), base_fixed.matrix()) << "target held fixed";
+  }
+  // TL/pitch = 5.714 turns = 22.86 strokes: done on the 23rd.
+  EXPECT_EQ(done_at_stroke, 23);
+  EXPECT_FALSE(s.ScrewAdvance("bolt").has_value());
+  EXPECT_EQ(s.BodyOf(s.PartIndex("base")), s.BodyOf(bolt));
+  // The bolt went down by TL along its axis from where it was inserted.
+  EXPECT_NEAR((bolt_inserted.translation() - s.PartPose(bolt).translation()).y(), 0.004, 1e-6);
+  EXPECT_NE(s.BodyOf(driver), s.BodyOf(bolt)) << "the tool is not assembled";
 }
 
 }  // namespace

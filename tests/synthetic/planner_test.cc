@@ -60,13 +60,37 @@ TEST(Planner, AirplaneOrdersRespectPrecedenceAndJoins) {
   }
 }
 
-TEST(Planner, TheUpsideDownBoltNeedsARegraspTheOthersDoNot) {
+// The kit's parts all turn by at most 90° to their mates (the bolt lies on
+// its side: 84°), so none needs a regrasp; the same bolt standing on its
+// head would.
+TEST(Planner, OnlyAnUpsideDownPartNeedsARegrasp) {
   const PlanModel m = Load("airplane");
   for (const auto& mate : m.mates) {
     Eigen::Isometry3d goal = m.Part(mate.part_a)->T_world_initial * mate.T_a_b;
-    EXPECT_EQ(NeedsRegrasp(m.Part(mate.part_b)->T_world_initial, goal), mate.name == "bolt")
-        << mate.name;
+    EXPECT_FALSE(NeedsRegrasp(m.Part(mate.part_b)->T_world_initial, goal)) << mate.name;
   }
+  Eigen::Isometry3d on_its_head = Eigen::Isometry3d::Identity();
+  on_its_head.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  EXPECT_TRUE(NeedsRegrasp(on_its_head, Eigen::Isometry3d::Identity()));
+}
+
+// The bolt lying on its side is pinched by its head across its axis, and
+// horizontally; the screwdriver by the end of its handle, across it.
+TEST(Planner, LyingBoltByItsHeadAndScrewdriverByItsHandle) {
+  const PlanModel m = Load("airplane");
+  const auto& bolt = *m.Part("bolt");
+  const Grip g = PlanGrip(bolt, bolt.T_world_initial, true);
+  const Eigen::Isometry3d grip = bolt.T_world_initial * g.T_part_grip;
+  const Eigen::Vector3d pinch = grip.rotation().col(0);  // the grip frame's x: the pinch axis
+  EXPECT_NEAR(pinch.y(), 0, 1e-9) << "horizontal";
+  EXPECT_NEAR(pinch.dot(bolt.T_world_initial.rotation().col(1)), 0, 1e-6) << "across the axis";
+  EXPECT_NEAR(g.T_part_grip.translation().y(), bolt.hi_m.y() - 0.002, 1e-9) << "at the head";
+  EXPECT_NEAR(g.opening_m, 0.007, 3e-4) << "head 8 mm across (a 16-gon)";
+  const auto& sd = *m.Part("screwdriver");
+  const Grip t = PlanGrip(sd, sd.T_world_initial, false);
+  EXPECT_NEAR(t.T_part_grip.translation().y(), sd.hi_m.y() - 0.015, 1e-9);
+  const Eigen::Vector3d tpinch = (sd.T_world_initial * t.T_part_grip).rotation().col(0);
+  EXPECT_NEAR(tpinch.dot(sd.T_world_initial.rotation().col(1)), 0, 1e-6) << "across the handle";
 }
 
 TEST(Planner, GripPinchesAcrossTheNarrowSideLowOnThePart) {

@@ -1,7 +1,8 @@
 // The synthetic demonstrator through a real server on loopback: it
-// assembles the airplane's three pinch mates closed-loop on the live state
-// (the bolt, standing on its head, needs a regrasp and is reported skipped),
-// and grasps and lifts the cube. Every frame it sends passes validation.
+// assembles the whole airplane closed-loop on the live state — the three
+// pinch mates, then the bolt, picked up lying, turned upright, inserted and
+// driven home with the ratchet screwdriver in wrist strokes — and grasps and
+// lifts the cube. Every frame it sends passes validation.
 #include <gtest/gtest.h>
 
 #include "clients/synthetic/demonstrator.h"
@@ -25,7 +26,7 @@ class SyntheticThroughServer : public ServerFixture {
   }
 };
 
-TEST_F(SyntheticThroughServer, AssemblesTheAirplanesPinchMates) {
+TEST_F(SyntheticThroughServer, AssemblesTheAirplaneAndDrivesItsBoltWithTheScrewdriver) {
   const auto s = Create("airplane");
   synthetic::DemoOptions o;
   o.session_id = s.id();
@@ -37,16 +38,48 @@ TEST_F(SyntheticThroughServer, AssemblesTheAirplanesPinchMates) {
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->rejected, 0) << r->first_rejection;
   EXPECT_EQ(r->order, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt", "bolt"}));
-  EXPECT_EQ(r->assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt"}));
-  ASSERT_EQ(r->skipped.size(), 1u);
-  EXPECT_EQ(r->skipped[0].rfind("bolt:", 0), 0u);
+  EXPECT_EQ(r->assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt", "bolt"}));
+  EXPECT_TRUE(r->skipped.empty()) << r->skipped[0];
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EndSession(s.id());
   std::vector<std::string> assembled;
-  for (const auto& f : Frames(s.id()))
-    for (const auto& e : f.events())
+  int64_t inserted_tick = -1, done_tick = -1;
+  double done_advance = 0, last_progress = 0;
+  bool progress_monotonic = true, tool_held_while_screwing = true;
+  int screwdriver = -1, bolt = -1;
+  for (const auto& f : Frames(s.id())) {
+    for (int i = 0; i < f.parts_size(); ++i) {
+      if (f.parts(i).instance() == "screwdriver") screwdriver = i;
+      if (f.parts(i).instance() == "bolt") bolt = i;
+      // Never below the table nor further than 1 m from it.
+      const auto& p = f.parts(i).pose().position_m();
+      EXPECT_GT(p.y(), -0.001) << f.parts(i).instance() << " at tick " << f.tick();
+      EXPECT_LT(std::hypot(p.x(), p.z()), 1.0) << f.parts(i).instance();
+    }
+    for (const auto& e : f.events()) {
       if (e.kind() == democap::v1::EVENT_KIND_ASSEMBLED) assembled.push_back(e.mate());
-  EXPECT_EQ(assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt"}));
+      if (e.kind() == democap::v1::EVENT_KIND_SCREW_PROGRESS && e.mate() == "bolt") {
+        if (inserted_tick < 0) inserted_tick = f.tick();
+        progress_monotonic &= e.value() >= last_progress;
+        last_progress = e.value();
+        // Every advance is the screwdriver's: it is held, the bolt is not.
+        if (e.value() > 0 && screwdriver >= 0 && bolt >= 0)
+          tool_held_while_screwing &=
+              f.parts(screwdriver).grasped_by() != democap::v1::GRASP_HOLDER_NONE &&
+              f.parts(bolt).grasped_by() == democap::v1::GRASP_HOLDER_NONE;
+      }
+      if (e.kind() == democap::v1::EVENT_KIND_SCREW_DONE && e.mate() == "bolt") {
+        done_tick = f.tick();
+        done_advance = e.value();
+      }
+    }
+  }
+  EXPECT_EQ(assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt", "bolt"}));
+  ASSERT_GT(inserted_tick, 0);
+  ASSERT_GT(done_tick, inserted_tick);
+  EXPECT_NEAR(done_advance, 0.008, 1e-9) << "screwed to the thread length";
+  EXPECT_TRUE(progress_monotonic) << "the ratchet never unscrews";
+  EXPECT_TRUE(tool_held_while_screwing);
 }
 
 // Disabled: known failure, left for the next session (see the issue note):
