@@ -129,10 +129,22 @@ class Session {
   std::map<int64_t, size_t> index_;
 };
 
+void AddSamples(const Trajectory& tr, google::protobuf::RepeatedPtrField<v1::PathSample>* out) {
+  for (const auto& p : tr) {
+    auto* ps = out->Add();
+    ps->set_t_s(p.t_s);
+    *ps->mutable_t_ref_palm() = ToTransform4x4(p.T);
+  }
+}
+
 void FillKeys(const Trajectory& in_ref, const PlanOptions& o, v1::FineMotion* out) {
-  if (in_ref.size() < 2) return;
   auto filtered = LowPassTrajectory(in_ref, o.cutoff_hz);
   const Trajectory& path = filtered.ok() ? *filtered : in_ref;
+  if (o.include_samples) {
+    AddSamples(in_ref, out->mutable_raw());
+    AddSamples(path, out->mutable_filtered());
+  }
+  if (in_ref.size() < 2) return;
   auto resampled = ResampleByArcLength(path, o.arc_length_intervals);
   if (!resampled.ok()) return;  // zero length: no fine motion to keep
   out->set_arc_length_m(resampled->back().s_m);
@@ -148,6 +160,31 @@ void FillKeys(const Trajectory& in_ref, const PlanOptions& o, v1::FineMotion* ou
     kl->set_t_s(k.t_s);
     kl->set_curvature_1_m(k.curvature_1_m);
   }
+}
+
+// The finger's bones as the scene models them (physics_scene.cc, UpdateHand):
+// capsules between the joints, radius max(4 mm, width / 2); the palm box
+// (palm width × 24 mm × 90 mm) as 17 segments along its length across its
+// width, radius 12 mm (a rounded slab: within 0.3 mm of the box on its faces).
+std::vector<Capsule> FingerCapsules(const v1::Hand& h, v1::Finger finger,
+                                    const Isometry3d& T_part_world) {
+  std::vector<Capsule> out;
+  if (finger == v1::FINGER_PALM) {
+    const Isometry3d T = T_part_world * PalmPose(h);
+    const double half_w = (h.palm_width_m() > 0.02 ? h.palm_width_m() : 0.085) / 2;
+    for (int k = 0; k < 17; ++k) {
+      const double x = -half_w + 2 * half_w * k / 16.0;
+      out.push_back({T * Eigen::Vector3d(x, 0, -0.045), T * Eigen::Vector3d(x, 0, 0.045), 0.012});
+    }
+    return out;
+  }
+  const int d = static_cast<int>(finger);
+  if (d >= h.digits_size()) return out;
+  for (const auto& bone : h.digits(d).bones()) {
+    out.push_back({T_part_world * ToVec(bone.prev_joint_m()),
+                   T_part_world * ToVec(bone.next_joint_m()), std::max(0.004, bone.width_m() / 2)});
+  }
+  return out;
 }
 
 // Screwing of a threaded mate: bolt (part_b) in the part_a frame.
@@ -208,7 +245,8 @@ Result<v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
                                            const std::string& assembly,
                                            const std::vector<v1::Frame>& frames,
                                            const std::vector<v1::Event>& events,
-                                           const PlanOptions& o) {
+                                           const PlanOptions& o,
+                                           const std::map<std::string, PartMesh>& part_meshes) {
   if (frames.empty()) return InvalidArgument("plan: session " + session_id + " has no frames");
   for (size_t i = 1; i < frames.size(); ++i) {
     if (frames[i].tick() <= frames[i - 1].tick()) {
@@ -360,8 +398,17 @@ Result<v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
             hs->hand().digits(d).bones_size() == 4) {
           w = ToVec(hs->hand().digits(d).bones(v1::BONE_DISTAL).next_joint_m());
         }
-        const Eigen::Vector3d p = T_part_world * w;
+        Eigen::Vector3d p = T_part_world * w;
         auto* cp = gr->add_contacts();
+        if (auto mesh = part_meshes.find(mv); mesh != part_meshes.end()) {
+          auto on = NearestMeshContact(mesh->second,
+                                       FingerCapsules(hs->hand(), c.finger(), T_part_world));
+          if (on.ok()) {
+            p = on->point_m;
+            cp->set_on_mesh(true);
+            cp->set_gap_m(on->gap_m);
+          }
+        }
         cp->set_finger(c.finger());
         cp->set_point_x_m(p.x());
         cp->set_point_y_m(p.y());

@@ -13,6 +13,7 @@
 // reference part's frame, and for a threaded mate its screwing.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,7 @@
 
 #include "democap/v1/plan.pb.h"
 #include "democap/v1/scene.pb.h"
+#include "server/analysis/contact_points.h"
 #include "server/analysis/key_locations.h"
 #include "server/analysis/lowpass_filter.h"
 #include "server/analysis/segmentation.h"
@@ -32,7 +34,8 @@ struct PlanOptions {
   KeyLocationSettings keys;
   SegmentationSettings segmentation;
   int arc_length_intervals =
-      1000;  // resampling step 0.1 % of the arc length: 10 per finest key gap
+      1000;                      // resampling step 0.1 % of the arc length: 10 per finest key gap
+  bool include_samples = false;  // FineMotion.raw and .filtered (plots, checks)
 };
 
 // Builds the plan from a session's frames (increasing ticks, as stored) and
@@ -41,12 +44,15 @@ struct PlanOptions {
 // the nearest tracked frames. InvalidArgument for no frames, unordered ticks
 // or bad options; FailedPrecondition naming the step and mate when a step's
 // parts are missing from the frames or no GRASP of the moving part precedes
-// its ASSEMBLED event. Pure function; any thread.
-Result<democap::v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
-                                                    const std::string& assembly,
-                                                    const std::vector<democap::v1::Frame>& frames,
-                                                    const std::vector<democap::v1::Event>& events,
-                                                    const PlanOptions& options = {});
+// its ASSEMBLED event. `part_meshes` (instance name → its class's mesh in the
+// part frame) puts each grasp contact on the part's surface, where the
+// finger's capsules come nearest to it (contact_points.h); a part without a
+// mesh (or a bad one) gets the finger tip instead, on_mesh false. Pure
+// function; any thread.
+Result<democap::v1::AssemblyPlan> BuildAssemblyPlan(
+    const std::string& session_id, const std::string& assembly,
+    const std::vector<democap::v1::Frame>& frames, const std::vector<democap::v1::Event>& events,
+    const PlanOptions& options = {}, const std::map<std::string, PartMesh>& part_meshes = {});
 
 // JSON rendering (protobuf's canonical JSON, proto field names) and back.
 Result<std::string> PlanToJson(const democap::v1::AssemblyPlan& plan);

@@ -1,4 +1,4 @@
-foreach(test lowpass_filter arc_length key_locations segmentation assembly_plan)
+foreach(test lowpass_filter arc_length key_locations segmentation contact_points assembly_plan)
   democap_test(analysis_${test}_test
     SOURCES ${test}_test.cc
     DEPS democap_analysis

@@ -301,6 +301,42 @@ TEST_F(AssemblyPlanTest, SegmentsAndFineMotion) {
   }
 }
 
+TEST_F(AssemblyPlanTest, ContactsGoOntoTheMeshAndSamplesOnRequest) {
+  // The peg as a 2 cm cube; each scripted finger a chain of 4 bones ending
+  // at its recorded tip (palm at the origin of the chain: see Script::Tick).
+  PartMesh cube;
+  for (int i = 0; i < 8; ++i)
+    cube.vertices_m.emplace_back(i & 1 ? 0.01 : -0.01, i & 2 ? 0.01 : -0.01, i & 4 ? 0.01 : -0.01);
+  cube.indices = {0, 2, 6, 0, 6, 4, 1, 5, 7, 1, 7, 3, 0, 4, 5, 0, 5, 1,
+                  2, 3, 7, 2, 7, 6, 0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5};
+  PlanOptions o;
+  o.include_samples = true;
+  auto r = BuildAssemblyPlan("s1", "toy", script_.frames, script_.events, o, {{"peg", cube}});
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const auto& g = r->steps(0).grasp();
+  ASSERT_EQ(g.contacts_size(), 3);
+  for (const auto& c : g.contacts()) {
+    EXPECT_TRUE(c.on_mesh()) << c.finger();
+    const Vector3d p(c.point_x_m(), c.point_y_m(), c.point_z_m());
+    EXPECT_NEAR(p.cwiseAbs().maxCoeff(), 0.01, 1e-9) << "on a face of the cube";
+    EXPECT_LE(p.cwiseAbs().maxCoeff(), 0.01 + 1e-9);
+  }
+  // The cap has no mesh: finger tips as before.
+  for (const auto& c : r->steps(1).grasp().contacts()) EXPECT_FALSE(c.on_mesh());
+  for (const auto& fm : r->steps(0).fine()) {
+    EXPECT_EQ(fm.raw_size(), fm.end_tick() - fm.start_tick() + 1);
+    EXPECT_EQ(fm.filtered_size(), fm.raw_size());
+    // The filter keeps the ends (to the rounding of its zero padding).
+    for (int k : {0, fm.raw_size() - 1}) {
+      EXPECT_LT((FromTransform4x4(fm.raw(k).t_ref_palm()).translation() -
+                 FromTransform4x4(fm.filtered(k).t_ref_palm()).translation())
+                    .norm(),
+                1e-6);
+    }
+  }
+  EXPECT_EQ(plan_.steps(0).fine(2).raw_size(), 0);
+}
+
 TEST_F(AssemblyPlanTest, JsonRoundTrip) {
   auto json = PlanToJson(plan_);
   ASSERT_TRUE(json.ok());
