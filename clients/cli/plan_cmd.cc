@@ -11,33 +11,40 @@
 namespace democap::cli {
 
 int RunPlan(int argc, char** argv) {
-  Flags f("democap plan ID -o FILE [--cutoff HZ] [--max-spacing F] [--min-spacing F] [--fine-radius M]",
-          "Extracts the assembly plan of a stored session (workcell paper §4, §5.1): the\n"
-          "sequence performed, per step the grasp, approach and departure transforms, gross\n"
-          "motion start and goal, fine-motion key locations and screw operations, as JSON\n"
-          "(format: docs/plan-format.md). FILE '-' is stdout.");
+  Flags f(
+      "democap plan ID -o FILE [--cutoff HZ] [--max-spacing F] [--min-spacing F] [--fine-radius M] "
+      "[--samples]",
+      "Extracts the assembly plan of a stored session (workcell paper §4, §5.1): the\n"
+      "sequence performed, per step the grasp, approach and departure transforms, gross\n"
+      "motion start and goal, fine-motion key locations and screw operations, as JSON\n"
+      "(format: docs/plan-format.md). FILE '-' is stdout.");
   AddServerFlag(&f);
   f.Add("output", "FILE", "", "where to write the plan JSON (also -o FILE)");
   f.Add("cutoff", "HZ", "0", "fine-motion low-pass cut-off (0: 10 Hz)");
   f.Add("max-spacing", "F", "0", "key spacing on straight parts, fraction of arc length (0: 0.10)");
   f.Add("min-spacing", "F", "0", "key spacing at the highest curvature (0: 0.01)");
   f.Add("fine-radius", "M", "0", "fine motion within this distance of grasp or mate (0: 0.05)");
+  f.Add("samples", "", "",
+        "also the raw and filtered fine-motion paths (for plots: docs/tools/plot_plan.py)");
   for (int i = 2; i < argc; ++i)
     if (std::string(argv[i]) == "-o") argv[i] = const_cast<char*>("--output");
   if (int rc = ParseOrExit("plan", &f, argc, argv, 2); rc >= 0) return rc;
-  if (f.positionals().size() != 1) return Fail("plan", "expects one session ID (see --help)"), kExitUsage;
+  if (f.positionals().size() != 1)
+    return Fail("plan", "expects one session ID (see --help)"), kExitUsage;
   const std::string out = f.Get("output");
   if (out.empty()) return Fail("plan", "-o FILE: required ('-' for stdout)"), kExitUsage;
   democap::v1::ExtractPlanRequest req;
   req.set_session_id(f.positionals()[0]);
-  for (auto [flag, setter] : {std::pair{"cutoff", &democap::v1::ExtractPlanRequest::set_cutoff_hz},
-                              std::pair{"max-spacing", &democap::v1::ExtractPlanRequest::set_max_key_spacing},
-                              std::pair{"min-spacing", &democap::v1::ExtractPlanRequest::set_min_key_spacing},
-                              std::pair{"fine-radius", &democap::v1::ExtractPlanRequest::set_fine_radius_m}}) {
+  for (auto [flag, setter] :
+       {std::pair{"cutoff", &democap::v1::ExtractPlanRequest::set_cutoff_hz},
+        std::pair{"max-spacing", &democap::v1::ExtractPlanRequest::set_max_key_spacing},
+        std::pair{"min-spacing", &democap::v1::ExtractPlanRequest::set_min_key_spacing},
+        std::pair{"fine-radius", &democap::v1::ExtractPlanRequest::set_fine_radius_m}}) {
     auto v = f.GetDouble(flag);
     if (!v.ok()) return Fail("plan", v.status().message()), kExitUsage;
     (req.*setter)(*v);
   }
+  req.set_include_samples(f.GetBool("samples"));
   democap::v1::AssemblyPlan plan;
   grpc::ClientContext ctx;
   auto st = democap::v1::ArchiveService::NewStub(Connect(f))->ExtractPlan(&ctx, req, &plan);

@@ -1,4 +1,8 @@
 #include "server/analysis/assembly_plan.h"
+
+#include <map>
+#include <string>
+
 #include "server/core/csv_export.h"
 #include "server/core/resimulate.h"
 #include "server/rpc/capture_server.h"
@@ -14,16 +18,20 @@ Result<democap::v1::Session> StoredSession(core::SessionManager* m, const std::s
 
 }  // namespace
 
-grpc::Status ArchiveServiceImpl::GetFrames(grpc::ServerContext* ctx, const democap::v1::GetFramesRequest* req,
+grpc::Status ArchiveServiceImpl::GetFrames(grpc::ServerContext* ctx,
+                                           const democap::v1::GetFramesRequest* req,
                                            grpc::ServerWriter<democap::v1::Frame>* writer) {
   auto session = StoredSession(m_, req->session_id());
   if (!session.ok()) return ToGrpc(session.status());
   const int64_t sid = std::stoll(session->id());
   const bool by_time = req->from_time_us() != 0 || req->to_time_us() != 0;
   if (by_time && (req->from_tick() != 0 || req->to_tick() != 0))
-    return ToGrpc(InvalidArgument("from_tick/to_tick and from_time_us/to_time_us: give one range, not both"));
-  if (req->from_tick() < 0 || req->to_tick() < 0 || req->from_time_us() < 0 || req->to_time_us() < 0)
-    return ToGrpc(InvalidArgument(by_time ? "from_time_us/to_time_us: negative" : "from_tick/to_tick: negative"));
+    return ToGrpc(
+        InvalidArgument("from_tick/to_tick and from_time_us/to_time_us: give one range, not both"));
+  if (req->from_tick() < 0 || req->to_tick() < 0 || req->from_time_us() < 0 ||
+      req->to_time_us() < 0)
+    return ToGrpc(InvalidArgument(by_time ? "from_time_us/to_time_us: negative"
+                                          : "from_tick/to_tick: negative"));
   if (req->to_tick() != 0 && req->to_tick() < req->from_tick())
     return ToGrpc(InvalidArgument("to_tick: before from_tick"));
   if (req->to_time_us() != 0 && req->to_time_us() < req->from_time_us())
@@ -32,19 +40,23 @@ grpc::Status ArchiveServiceImpl::GetFrames(grpc::ServerContext* ctx, const democ
   auto emit = [&](const storage::FrameRecord& rec) {
     democap::v1::Frame f;
     if (!f.ParseFromString(rec.data)) {
-      parse_error = Internal("stored frame of tick " + std::to_string(rec.tick) + " does not parse");
+      parse_error =
+          Internal("stored frame of tick " + std::to_string(rec.tick) + " does not parse");
       return false;
     }
     return !ctx->IsCancelled() && writer->Write(f);
   };
-  Status s = by_time ? m_->db().ReadFramesByTime(sid, req->from_time_us(),
-                                                 req->to_time_us() == 0 ? INT64_MAX : req->to_time_us(), emit)
-                     : m_->db().ReadFrames(sid, req->from_tick(), req->to_tick() == 0 ? -1 : req->to_tick(), emit);
+  Status s = by_time ? m_->db().ReadFramesByTime(
+                           sid, req->from_time_us(),
+                           req->to_time_us() == 0 ? INT64_MAX : req->to_time_us(), emit)
+                     : m_->db().ReadFrames(sid, req->from_tick(),
+                                           req->to_tick() == 0 ? -1 : req->to_tick(), emit);
   if (!s.ok()) return ToGrpc(s);
   return ToGrpc(parse_error);
 }
 
-grpc::Status ArchiveServiceImpl::GetEvents(grpc::ServerContext*, const democap::v1::GetEventsRequest* req,
+grpc::Status ArchiveServiceImpl::GetEvents(grpc::ServerContext*,
+                                           const democap::v1::GetEventsRequest* req,
                                            democap::v1::GetEventsResponse* out) {
   auto session = StoredSession(m_, req->session_id());
   if (!session.ok()) return ToGrpc(session.status());
@@ -55,13 +67,15 @@ grpc::Status ArchiveServiceImpl::GetEvents(grpc::ServerContext*, const democap::
                                     std::to_string(req->kinds(i))));
     kinds.push_back(req->kinds(i));
   }
-  Status s = m_->db().ReadEvents(std::stoll(session->id()), kinds, [&](const storage::EventRecord& rec) {
-    return out->add_events()->ParseFromString(rec.data);
-  });
+  Status s =
+      m_->db().ReadEvents(std::stoll(session->id()), kinds, [&](const storage::EventRecord& rec) {
+        return out->add_events()->ParseFromString(rec.data);
+      });
   return ToGrpc(s);
 }
 
-grpc::Status ArchiveServiceImpl::ExportCsv(grpc::ServerContext* ctx, const democap::v1::ExportCsvRequest* req,
+grpc::Status ArchiveServiceImpl::ExportCsv(grpc::ServerContext* ctx,
+                                           const democap::v1::ExportCsvRequest* req,
                                            grpc::ServerWriter<democap::v1::CsvChunk>* writer) {
   auto session = StoredSession(m_, req->session_id());
   if (!session.ok()) return ToGrpc(session.status());
@@ -73,31 +87,34 @@ grpc::Status ArchiveServiceImpl::ExportCsv(grpc::ServerContext* ctx, const democ
   chunk.set_data(csv.Header());
   constexpr size_t kChunkBytes = 64 * 1024;
   bool client_gone = false;
-  Status s = m_->db().ReadFrames(std::stoll(session->id()), 0, -1, [&](const storage::FrameRecord& rec) {
-    democap::v1::Frame f;
-    if (!f.ParseFromString(rec.data)) return true;
-    chunk.mutable_data()->append(csv.Row(f));
-    chunk.set_rows(chunk.rows() + 1);
-    if (chunk.data().size() >= kChunkBytes) {
-      if (ctx->IsCancelled() || !writer->Write(chunk)) {
-        client_gone = true;
-        return false;
-      }
-      chunk.Clear();
-    }
-    return true;
-  });
+  Status s =
+      m_->db().ReadFrames(std::stoll(session->id()), 0, -1, [&](const storage::FrameRecord& rec) {
+        democap::v1::Frame f;
+        if (!f.ParseFromString(rec.data)) return true;
+        chunk.mutable_data()->append(csv.Row(f));
+        chunk.set_rows(chunk.rows() + 1);
+        if (chunk.data().size() >= kChunkBytes) {
+          if (ctx->IsCancelled() || !writer->Write(chunk)) {
+            client_gone = true;
+            return false;
+          }
+          chunk.Clear();
+        }
+        return true;
+      });
   if (!s.ok()) return ToGrpc(s);
   if (!client_gone && !chunk.data().empty()) writer->Write(chunk);
   return grpc::Status::OK;
 }
 
-grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*, const democap::v1::ExtractPlanRequest* req,
+grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*,
+                                             const democap::v1::ExtractPlanRequest* req,
                                              democap::v1::AssemblyPlan* out) {
   auto session = StoredSession(m_, req->session_id());
   if (!session.ok()) return ToGrpc(session.status());
   if (session->status() == democap::v1::SESSION_STATUS_LIVE)
-    return ToGrpc(FailedPrecondition("session " + session->id() + " is live; end it before extracting its plan"));
+    return ToGrpc(FailedPrecondition("session " + session->id() +
+                                     " is live; end it before extracting its plan"));
   analysis::PlanOptions options;
   for (auto [v, name, lo, hi] : {std::tuple{req->cutoff_hz(), "cutoff_hz", 0.5, 24.9},
                                  std::tuple{req->max_key_spacing(), "max_key_spacing", 0.001, 1.0},
@@ -105,7 +122,8 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*, const democap
                                  std::tuple{req->fine_radius_m(), "fine_radius_m", 0.001, 1.0}})
     if (v != 0 && !(v >= lo && v <= hi))
       return ToGrpc(InvalidArgument(std::string(name) + ": " + std::to_string(v) + " outside [" +
-                                    std::to_string(lo) + ", " + std::to_string(hi) + "] (0: default)"));
+                                    std::to_string(lo) + ", " + std::to_string(hi) +
+                                    "] (0: default)"));
   if (req->cutoff_hz() > 0) options.cutoff_hz = req->cutoff_hz();
   if (req->max_key_spacing() > 0) options.keys.max_spacing_fraction = req->max_key_spacing();
   if (req->min_key_spacing() > 0) options.keys.min_spacing_fraction = req->min_key_spacing();
@@ -115,23 +133,40 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*, const democap
   }
   std::vector<democap::v1::Frame> frames;
   Status parse;
-  Status s = m_->db().ReadFrames(std::stoll(session->id()), 0, -1, [&](const storage::FrameRecord& rec) {
-    frames.emplace_back();
-    if (!frames.back().ParseFromString(rec.data)) {
-      parse = Internal("stored frame of tick " + std::to_string(rec.tick) + " does not parse");
-      return false;
-    }
-    return true;
-  });
+  Status s =
+      m_->db().ReadFrames(std::stoll(session->id()), 0, -1, [&](const storage::FrameRecord& rec) {
+        frames.emplace_back();
+        if (!frames.back().ParseFromString(rec.data)) {
+          parse = Internal("stored frame of tick " + std::to_string(rec.tick) + " does not parse");
+          return false;
+        }
+        return true;
+      });
   if (!s.ok()) return ToGrpc(s);
   if (!parse.ok()) return ToGrpc(parse);
-  auto plan = analysis::BuildAssemblyPlan(session->id(), session->assembly(), frames, {}, options);
+  options.include_samples = req->include_samples();
+  // Grasp contacts go onto the parts' meshes, as GetAssembly serves them.
+  std::map<std::string, analysis::PartMesh> meshes;
+  if (auto model = m_->catalog().Find(session->assembly()); model.ok()) {
+    const democap::v1::Assembly& a = (*model)->proto;
+    for (const auto& inst : a.instances()) {
+      for (const auto& cls : a.classes()) {
+        if (cls.name() != inst.part_class()) continue;
+        analysis::PartMesh& mesh = meshes[inst.name()];
+        for (const auto& v : cls.vertices_m()) mesh.vertices_m.emplace_back(v.x(), v.y(), v.z());
+        mesh.indices.assign(cls.indices().begin(), cls.indices().end());
+      }
+    }
+  }
+  auto plan =
+      analysis::BuildAssemblyPlan(session->id(), session->assembly(), frames, {}, options, meshes);
   if (!plan.ok()) return ToGrpc(plan.status());
   *out = std::move(plan).value();
   return grpc::Status::OK;
 }
 
-grpc::Status ArchiveServiceImpl::Resimulate(grpc::ServerContext*, const democap::v1::ResimulateRequest* req,
+grpc::Status ArchiveServiceImpl::Resimulate(grpc::ServerContext*,
+                                            const democap::v1::ResimulateRequest* req,
                                             democap::v1::ResimulateResponse* out) {
   auto r = core::Resimulate(*m_, *req);
   if (!r.ok()) return ToGrpc(r.status());
