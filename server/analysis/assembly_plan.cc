@@ -245,8 +245,8 @@ Result<v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
                                            const std::string& assembly,
                                            const std::vector<v1::Frame>& frames,
                                            const std::vector<v1::Event>& events,
-                                           const PlanOptions& o,
-                                           const std::map<std::string, PartMesh>& part_meshes) {
+                                           const PlanOptions& o, const PlanModel& model) {
+  const std::map<std::string, PartMesh>& part_meshes = model.part_meshes;
   if (frames.empty()) return InvalidArgument("plan: session " + session_id + " has no frames");
   for (size_t i = 1; i < frames.size(); ++i) {
     if (frames[i].tick() <= frames[i - 1].tick()) {
@@ -303,14 +303,22 @@ Result<v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
     const v1::PartState* mating = moving == pa ? pb : pa;
     step->set_moving_part(moving->instance());
     step->set_mating_part(mating->instance());
-    std::set<std::string> moving_set;
+    std::set<std::string> moving_set, fixed_set;
     for (const auto& p : frames[pre].parts()) {
       if (p.body() == moving->body()) {
         step->add_moving_parts(p.instance());
         moving_set.insert(p.instance());
       } else if (p.body() == mating->body()) {
         step->add_fixed_parts(p.instance());
+        fixed_set.insert(p.instance());
       }
+    }
+    if (model.graph) {
+      std::set<std::string> made = moving_set;
+      made.insert(fixed_set.begin(), fixed_set.end());
+      if (const int n = model.graph->FindNode(made); n >= 0) step->set_and_or_node(n);
+      if (const int k = model.graph->FindStep(moving_set, fixed_set); k >= 0)
+        step->set_and_or_step(k);
     }
 
     // The grasp: the latest GRASP of the moving sub-assembly by a hand that holds it.

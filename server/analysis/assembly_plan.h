@@ -25,6 +25,7 @@
 #include "server/analysis/key_locations.h"
 #include "server/analysis/lowpass_filter.h"
 #include "server/analysis/segmentation.h"
+#include "server/assembly/and_or_graph.h"
 #include "server/common/status.h"
 
 namespace democap::analysis {
@@ -38,21 +39,30 @@ struct PlanOptions {
   bool include_samples = false;  // FineMotion.raw and .filtered (plots, checks)
 };
 
+// What the plan takes from the assembly model, both optional.
+struct PlanModel {
+  // Instance name → its class's mesh in the part frame: puts each grasp
+  // contact on the part's surface, where the finger's capsules come nearest
+  // to it (contact_points.h). A part without a mesh (or a bad one) gets the
+  // finger tip instead, on_mesh false.
+  std::map<std::string, PartMesh> part_meshes;
+  // Names each step's And/Or node and AND step (not owned; may be null).
+  const assembly::AndOrGraph* graph = nullptr;
+};
+
 // Builds the plan from a session's frames (increasing ticks, as stored) and
 // its events (empty: the events carried in the frames are used). Palm poses
 // of frames where the operating hand was not tracked are interpolated from
 // the nearest tracked frames. InvalidArgument for no frames, unordered ticks
 // or bad options; FailedPrecondition naming the step and mate when a step's
 // parts are missing from the frames or no GRASP of the moving part precedes
-// its ASSEMBLED event. `part_meshes` (instance name → its class's mesh in the
-// part frame) puts each grasp contact on the part's surface, where the
-// finger's capsules come nearest to it (contact_points.h); a part without a
-// mesh (or a bad one) gets the finger tip instead, on_mesh false. Pure
-// function; any thread.
-Result<democap::v1::AssemblyPlan> BuildAssemblyPlan(
-    const std::string& session_id, const std::string& assembly,
-    const std::vector<democap::v1::Frame>& frames, const std::vector<democap::v1::Event>& events,
-    const PlanOptions& options = {}, const std::map<std::string, PartMesh>& part_meshes = {});
+// its ASSEMBLED event. `model`: see PlanModel. Pure function; any thread.
+Result<democap::v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
+                                                    const std::string& assembly,
+                                                    const std::vector<democap::v1::Frame>& frames,
+                                                    const std::vector<democap::v1::Event>& events,
+                                                    const PlanOptions& options = {},
+                                                    const PlanModel& model = {});
 
 // JSON rendering (protobuf's canonical JSON, proto field names) and back.
 Result<std::string> PlanToJson(const democap::v1::AssemblyPlan& plan);

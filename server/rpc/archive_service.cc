@@ -7,6 +7,7 @@
 #include "server/core/resimulate.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
+#include "server/scene/assembly_model.h"
 
 namespace democap::rpc {
 namespace {
@@ -146,8 +147,14 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*,
   if (!parse.ok()) return ToGrpc(parse);
   options.include_samples = req->include_samples();
   // Grasp contacts go onto the parts' meshes, as GetAssembly serves them.
-  std::map<std::string, analysis::PartMesh> meshes;
+  analysis::PlanModel plan_model;
+  std::map<std::string, analysis::PartMesh>& meshes = plan_model.part_meshes;
+  std::shared_ptr<const core::AssemblyModel> keep;
   if (auto model = m_->catalog().Find(session->assembly()); model.ok()) {
+    keep = *model;
+    if (const auto* physics = dynamic_cast<const scene::PhysicsAssemblyModel*>(keep.get());
+        physics && physics->graph)
+      plan_model.graph = &*physics->graph;
     const democap::v1::Assembly& a = (*model)->proto;
     for (const auto& inst : a.instances()) {
       for (const auto& cls : a.classes()) {
@@ -158,8 +165,8 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*,
       }
     }
   }
-  auto plan =
-      analysis::BuildAssemblyPlan(session->id(), session->assembly(), frames, {}, options, meshes);
+  auto plan = analysis::BuildAssemblyPlan(session->id(), session->assembly(), frames, {}, options,
+                                          plan_model);
   if (!plan.ok()) return ToGrpc(plan.status());
   *out = std::move(plan).value();
   return grpc::Status::OK;

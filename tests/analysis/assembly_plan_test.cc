@@ -311,7 +311,9 @@ TEST_F(AssemblyPlanTest, ContactsGoOntoTheMeshAndSamplesOnRequest) {
                   2, 3, 7, 2, 7, 6, 0, 1, 3, 0, 3, 2, 4, 6, 7, 4, 7, 5};
   PlanOptions o;
   o.include_samples = true;
-  auto r = BuildAssemblyPlan("s1", "toy", script_.frames, script_.events, o, {{"peg", cube}});
+  PlanModel model;
+  model.part_meshes["peg"] = cube;
+  auto r = BuildAssemblyPlan("s1", "toy", script_.frames, script_.events, o, model);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   const auto& g = r->steps(0).grasp();
   ASSERT_EQ(g.contacts_size(), 3);
@@ -335,6 +337,27 @@ TEST_F(AssemblyPlanTest, ContactsGoOntoTheMeshAndSamplesOnRequest) {
     }
   }
   EXPECT_EQ(plan_.steps(0).fine(2).raw_size(), 0);
+}
+
+TEST_F(AssemblyPlanTest, StepsNameTheAndOrNodeTheyReached) {
+  EXPECT_FALSE(plan_.steps(0).has_and_or_node());  // no graph given
+  auto graph = assembly::AndOrGraph::Build(
+      {"base", "peg", "cap"}, {{"peg_in_base", "base", "peg"}, {"cap_on_base", "base", "cap"}}, {});
+  ASSERT_TRUE(graph.ok()) << graph.status().ToString();
+  PlanModel model;
+  model.graph = &*graph;
+  auto r = BuildAssemblyPlan("s1", "toy", script_.frames, script_.events, {}, model);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->steps_size(), 2);
+  const auto& s0 = r->steps(0);
+  ASSERT_TRUE(s0.has_and_or_node() && s0.has_and_or_step());
+  EXPECT_EQ(s0.and_or_node(), graph->FindNode({"base", "peg"}));
+  EXPECT_EQ(s0.and_or_step(), graph->FindStep({"peg"}, {"base"}));
+  EXPECT_EQ(graph->step(s0.and_or_step()).result, s0.and_or_node());
+  const auto& s1 = r->steps(1);
+  EXPECT_EQ(s1.and_or_node(), 0);  // the whole assembly
+  EXPECT_EQ(s1.and_or_step(), graph->FindStep({"cap"}, {"base", "peg"}));
+  EXPECT_NE(s0.and_or_step(), s1.and_or_step());
 }
 
 TEST_F(AssemblyPlanTest, JsonRoundTrip) {

@@ -11,6 +11,8 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <nlohmann/json.hpp>
+#include <set>
 
 #include "clients/synthetic/demonstrator.h"
 #include "tests/e2e/e2e_util.h"
@@ -167,6 +169,38 @@ TEST_F(PlanOfSyntheticCapture, SequenceContactsAndViaPointsMatchTheRecording) {
   for (size_t i = 0; i < assembled.size(); ++i) {
     EXPECT_EQ(plan.steps(static_cast<int>(i)).mate(), assembled[i].first);
     EXPECT_EQ(plan.steps(static_cast<int>(i)).assembled_tick(), assembled[i].second);
+  }
+
+  // Each step names the And/Or node it made and the AND step that joined
+  // its two sub-assemblies (GetAssembly's and_or_graph_json).
+  const auto graph = nlohmann::json::parse(airplane.and_or_graph_json());
+  auto node_parts = [&](int id) {
+    std::set<std::string> out;
+    for (const auto& n : graph.at("nodes"))
+      if (n.at("id").get<int>() == id)
+        for (const auto& p : n.at("parts")) out.insert(p.get<std::string>());
+    return out;
+  };
+  auto set_of = [](const google::protobuf::RepeatedPtrField<std::string>& v) {
+    return std::set<std::string>(v.begin(), v.end());
+  };
+  for (const auto& step : plan.steps()) {
+    SCOPED_TRACE(step.mate());
+    ASSERT_TRUE(step.has_and_or_node() && step.has_and_or_step());
+    std::set<std::string> made = set_of(step.moving_parts());
+    for (const auto& p : step.fixed_parts()) made.insert(p);
+    EXPECT_EQ(node_parts(step.and_or_node()), made);
+    bool found = false;
+    for (const auto& st : graph.at("steps")) {
+      if (st.at("id").get<int>() != step.and_or_step()) continue;
+      found = true;
+      EXPECT_EQ(st.at("result").get<int>(), step.and_or_node());
+      const std::set<std::set<std::string>> children{node_parts(st.at("children")[0].get<int>()),
+                                                     node_parts(st.at("children")[1].get<int>())};
+      EXPECT_EQ(children, (std::set<std::set<std::string>>{set_of(step.moving_parts()),
+                                                           set_of(step.fixed_parts())}));
+    }
+    EXPECT_TRUE(found);
   }
 
   for (const auto& step : plan.steps()) {
