@@ -13,7 +13,7 @@ namespace democap::cli {
 int RunPlan(int argc, char** argv) {
   Flags f(
       "democap plan ID -o FILE [--cutoff HZ] [--max-spacing F] [--min-spacing F] [--fine-radius M] "
-      "[--samples]",
+      "[--straight-turn DEG] [--samples]",
       "Extracts the assembly plan of a stored session (workcell paper §4, §5.1): the\n"
       "sequence performed, per step the grasp, approach and departure transforms, gross\n"
       "motion start and goal, fine-motion key locations and screw operations, as JSON\n"
@@ -24,6 +24,8 @@ int RunPlan(int argc, char** argv) {
   f.Add("max-spacing", "F", "0", "key spacing on straight parts, fraction of arc length (0: 0.10)");
   f.Add("min-spacing", "F", "0", "key spacing at the highest curvature (0: 0.01)");
   f.Add("fine-radius", "M", "0", "fine motion within this distance of grasp or mate (0: 0.05)");
+  f.Add("straight-turn", "DEG", "0",
+        "a path turning less than this per maximal key step is straight (0: 10)");
   f.Add("samples", "", "",
         "also the raw and filtered fine-motion paths (for plots: docs/tools/plot_plan.py)");
   for (int i = 2; i < argc; ++i)
@@ -39,7 +41,8 @@ int RunPlan(int argc, char** argv) {
        {std::pair{"cutoff", &democap::v1::ExtractPlanRequest::set_cutoff_hz},
         std::pair{"max-spacing", &democap::v1::ExtractPlanRequest::set_max_key_spacing},
         std::pair{"min-spacing", &democap::v1::ExtractPlanRequest::set_min_key_spacing},
-        std::pair{"fine-radius", &democap::v1::ExtractPlanRequest::set_fine_radius_m}}) {
+        std::pair{"fine-radius", &democap::v1::ExtractPlanRequest::set_fine_radius_m},
+        std::pair{"straight-turn", &democap::v1::ExtractPlanRequest::set_straight_turn_deg}}) {
     auto v = f.GetDouble(flag);
     if (!v.ok()) return Fail("plan", v.status().message()), kExitUsage;
     (req.*setter)(*v);

@@ -258,6 +258,17 @@ Result<v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
   if (!(o.cutoff_hz > 0) || o.arc_length_intervals < 10) {
     return InvalidArgument("plan: cut-off must be positive and arc_length_intervals at least 10");
   }
+  // Checked here, not left to each fine motion, where a bad setting would
+  // only leave the keys out.
+  if (!(o.keys.min_spacing_fraction > 0 &&
+        o.keys.min_spacing_fraction <= o.keys.max_spacing_fraction &&
+        o.keys.max_spacing_fraction <= 1) ||
+      !(o.keys.straight_turn_rad > 0)) {
+    return InvalidArgument("plan: key spacing fractions must satisfy 0 < min (" +
+                           std::to_string(o.keys.min_spacing_fraction) + ") <= max (" +
+                           std::to_string(o.keys.max_spacing_fraction) +
+                           ") <= 1 and the straight turn be positive");
+  }
   std::vector<v1::Event> ev = events;
   if (ev.empty()) {
     for (const auto& f : frames) ev.insert(ev.end(), f.events().begin(), f.events().end());

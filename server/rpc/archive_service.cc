@@ -1,5 +1,6 @@
 #include "server/analysis/assembly_plan.h"
 
+#include <cmath>
 #include <map>
 #include <string>
 
@@ -117,10 +118,12 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*,
     return ToGrpc(FailedPrecondition("session " + session->id() +
                                      " is live; end it before extracting its plan"));
   analysis::PlanOptions options;
-  for (auto [v, name, lo, hi] : {std::tuple{req->cutoff_hz(), "cutoff_hz", 0.5, 24.9},
-                                 std::tuple{req->max_key_spacing(), "max_key_spacing", 0.001, 1.0},
-                                 std::tuple{req->min_key_spacing(), "min_key_spacing", 0.001, 1.0},
-                                 std::tuple{req->fine_radius_m(), "fine_radius_m", 0.001, 1.0}})
+  for (auto [v, name, lo, hi] :
+       {std::tuple{req->cutoff_hz(), "cutoff_hz", 0.5, 24.9},
+        std::tuple{req->max_key_spacing(), "max_key_spacing", 0.001, 1.0},
+        std::tuple{req->min_key_spacing(), "min_key_spacing", 0.001, 1.0},
+        std::tuple{req->fine_radius_m(), "fine_radius_m", 0.001, 1.0},
+        std::tuple{req->straight_turn_deg(), "straight_turn_deg", 0.1, 90.0}})
     if (v != 0 && !(v >= lo && v <= hi))
       return ToGrpc(InvalidArgument(std::string(name) + ": " + std::to_string(v) + " outside [" +
                                     std::to_string(lo) + ", " + std::to_string(hi) +
@@ -128,6 +131,8 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*,
   if (req->cutoff_hz() > 0) options.cutoff_hz = req->cutoff_hz();
   if (req->max_key_spacing() > 0) options.keys.max_spacing_fraction = req->max_key_spacing();
   if (req->min_key_spacing() > 0) options.keys.min_spacing_fraction = req->min_key_spacing();
+  if (req->straight_turn_deg() > 0)
+    options.keys.straight_turn_rad = req->straight_turn_deg() * M_PI / 180;
   if (req->fine_radius_m() > 0) {
     options.segmentation.grasp_radius_m = req->fine_radius_m();
     options.segmentation.mate_radius_m = req->fine_radius_m();

@@ -380,6 +380,10 @@ TEST(AssemblyPlan, EventsFromFramesAndBadInput) {
   auto swapped = s.frames;
   std::swap(swapped[3], swapped[4]);
   EXPECT_FALSE(BuildAssemblyPlan("s", "toy", swapped, {}).ok());
+  PlanOptions crossed;
+  crossed.keys.min_spacing_fraction = 0.2;  // above the 0.10 maximum: no keys would come out
+  EXPECT_EQ(BuildAssemblyPlan("s", "toy", s.frames, {}, crossed).status().code(),
+            Code::kInvalidArgument);
 }
 
 }  // namespace

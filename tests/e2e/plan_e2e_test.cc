@@ -279,6 +279,35 @@ TEST_F(PlanOfSyntheticCapture, SequenceContactsAndViaPointsMatchTheRecording) {
     EXPECT_EQ(step.approach_b().tick(), step.segments(4).start_tick());
     EXPECT_EQ(step.depart_assembly().tick(), step.segments(5).end_tick());
   }
+
+  // Options: the settings used are in the plan; samples on request; bad
+  // values are refused with the field named.
+  pr.set_straight_turn_deg(20);
+  pr.set_include_samples(true);
+  v1::AssemblyPlan with_samples;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(archive_->ExtractPlan(&ctx, pr, &with_samples).ok());
+  }
+  EXPECT_DOUBLE_EQ(with_samples.settings().straight_turn_deg(), 20);
+  EXPECT_EQ(plan.steps(0).fine(0).raw_size(), 0);
+  for (const auto& fm : with_samples.steps(0).fine()) {
+    EXPECT_EQ(fm.raw_size(), fm.end_tick() - fm.start_tick() + 1);
+    EXPECT_EQ(fm.filtered_size(), fm.raw_size());
+  }
+  for (auto [field, set] :
+       {std::pair{"straight_turn_deg",
+                  +[](v1::ExtractPlanRequest* r) { r->set_straight_turn_deg(200); }},
+        std::pair{"min", +[](v1::ExtractPlanRequest* r) { r->set_min_key_spacing(0.5); }}}) {
+    v1::ExtractPlanRequest bad;
+    bad.set_session_id(s.id());
+    set(&bad);
+    v1::AssemblyPlan unused;
+    grpc::ClientContext ctx;
+    const auto st = archive_->ExtractPlan(&ctx, bad, &unused);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << field;
+    EXPECT_NE(st.error_message().find(field), std::string::npos) << st.error_message();
+  }
 }
 
 }  // namespace
