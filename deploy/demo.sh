@@ -1,16 +1,19 @@
 #!/usr/bin/env bash
 # The main job: a real capture on the embedded SQLite default.
 # Installs the packages, builds, starts democap-server on ./democap.db, creates
-# a session, streams a real Leap Motion recording into it while the terminal
-# viewer watches, ends it, lists the stored sessions and exports the CSV.
+# an airplane session, streams the synthetic demonstrator into it (two scripted
+# Leap-model hands assemble the airplane and drive its bolt with the
+# screwdriver) while the terminal viewer watches, ends it, lists the stored
+# sessions, shows the session, exports its CSV and its assembly plan.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/install-deps.sh
 bash deploy/build.sh
 bin=build
-# The hand source: a real Leap Motion recording, or with
-# DEMOCAP_SOURCE=synthetic:airplane the synthetic demonstrator assembling the airplane.
-source=${DEMOCAP_SOURCE:-leap-json:../shared/data/leap/confidence2.json}
+# The hand source: the synthetic demonstrator assembling the airplane, or e.g.
+# DEMOCAP_SOURCE=leap-json:../shared/data/leap/confidence2.json a real Leap
+# Motion recording (hands only: it assembles nothing).
+source=${DEMOCAP_SOURCE:-synthetic:airplane}
 
 "$bin/server/rpc/democap-server" --db democap.db &
 server=$!
@@ -32,3 +35,6 @@ echo "== session $id"
 "$cli" session show "$id"
 "$cli" export csv "$id" -o "session-$id.csv"
 echo "== CSV: $(wc -l < "session-$id.csv") lines (header + one row per frame) in session-$id.csv"
+if "$cli" plan "$id" -o "plan-$id.json"; then
+  echo "== assembly plan (order, grasps, fine motion, screwing) in plan-$id.json"
+fi

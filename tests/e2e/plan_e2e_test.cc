@@ -127,11 +127,12 @@ TEST_F(PlanOfSyntheticCapture, SequenceContactsAndViaPointsMatchTheRecording) {
   std::vector<std::pair<std::string, int64_t>> assembled;
   for (const auto& e : events.events())
     if (e.kind() == v1::EVENT_KIND_ASSEMBLED) assembled.emplace_back(e.mate(), e.tick());
-  // The demonstrator completes the three pinch mates (the bolt may follow).
-  ASSERT_GE(assembled.size(), 3u);
+  // The demonstrator completes the three pinch mates, then the bolt.
+  ASSERT_EQ(assembled.size(), 4u);
   EXPECT_EQ(assembled[0].first, "bu_bl");
   EXPECT_EQ(assembled[1].first, "wt_bu");
   EXPECT_EQ(assembled[2].first, "c_wt");
+  EXPECT_EQ(assembled[3].first, "bolt");
 
   v1::Assembly airplane;
   {
@@ -169,6 +170,23 @@ TEST_F(PlanOfSyntheticCapture, SequenceContactsAndViaPointsMatchTheRecording) {
   for (size_t i = 0; i < assembled.size(); ++i) {
     EXPECT_EQ(plan.steps(static_cast<int>(i)).mate(), assembled[i].first);
     EXPECT_EQ(plan.steps(static_cast<int>(i)).assembled_tick(), assembled[i].second);
+  }
+
+  // The bolt's screwing, measured from the stored poses in the body's
+  // frame: down its hole axis (the body lower's −y), the thread's turns
+  // (TL / pitch = 8 / 0.7 = 11.43, positive: a right-hand thread), the pitch.
+  for (const auto& step : plan.steps()) {
+    if (step.mate() != "bolt") {
+      EXPECT_EQ(step.screws_size(), 0) << step.mate();
+      continue;
+    }
+    ASSERT_EQ(step.screws_size(), 1);
+    const auto& sc = step.screws(0);
+    EXPECT_GT(-sc.axis_y(), 0.999) << "advance along the hole axis, into the hole";
+    EXPECT_NEAR(sc.turns(), 0.008 / 0.0007, 0.02 * 0.008 / 0.0007);
+    EXPECT_NEAR(sc.pitch_m(), 0.0007, 0.0007 * 0.02);
+    EXPECT_NEAR(sc.advance_m(), 0.008, 1e-9);
+    EXPECT_LT(sc.start_tick(), sc.end_tick());
   }
 
   // Each step names the And/Or node it made and the AND step that joined
