@@ -95,6 +95,16 @@ class LiveState {
     std::lock_guard<std::mutex> lock(mu_);
     return inserted_.count(m.name) > 0;
   }
+  // The other parts of `part`'s rigid body (an assembled sub-assembly).
+  std::vector<std::string> BodyMates(const std::string& part) const {
+    std::lock_guard<std::mutex> lock(mu_);
+    std::vector<std::string> out;
+    auto it = parts_.find(part);
+    if (it == parts_.end() || it->second.body().empty()) return out;
+    for (const auto& [name, state] : parts_)
+      if (name != part && state.body() == it->second.body()) out.push_back(name);
+    return out;
+  }
   double Advance(const Mate& m) const {
     std::lock_guard<std::mutex> lock(mu_);
     auto it = advance_.find(m.name);
@@ -393,7 +403,20 @@ class Run {
     const PartGeometry& part = *model_.Part(m.part_b);
     for (int attempt = 1;; ++attempt) {
       const Eigen::Isometry3d T_world_b = Observed(m.part_b);
-      const Grip grip = PlanGrip(part, T_world_b, m.threaded);
+      // Keep the fingers off the rest of its sub-assembly.
+      std::vector<Eigen::AlignedBox3d> obstacles;
+      for (const auto& other : live_.BodyMates(m.part_b)) {
+        const PartGeometry* o = model_.Part(other);
+        if (!o) continue;
+        const Eigen::Isometry3d T_b_o = T_world_b.inverse() * Observed(other);
+        Eigen::AlignedBox3d box;
+        for (int k = 0; k < 8; ++k)
+          box.extend(T_b_o * Eigen::Vector3d((k & 1) ? o->hi_m.x() : o->lo_m.x(),
+                                             (k & 2) ? o->hi_m.y() : o->lo_m.y(),
+                                             (k & 4) ? o->hi_m.z() : o->lo_m.z()));
+        obstacles.push_back(box);
+      }
+      const Grip grip = PlanGrip(part, T_world_b, m.threaded, obstacles);
       arm.depth_m = grip.palm_depth_m;
       DEMOCAP_RETURN_IF_ERROR(
           Execute(arm, m, PlanPick(arm.grip, T_world_b * grip.T_part_grip, grip.opening_m, p)));

@@ -85,6 +85,8 @@ Result<PlanModel> FromAssemblyProto(const democap::v1::Assembly& a) {
     p.tool_tip_m = Eigen::Vector3d(cls.tool_tip().position_m().x(), cls.tool_tip().position_m().y(),
                                    cls.tool_tip().position_m().z());
     p.drive_m = Eigen::Vector3d(cls.drive_m().x(), cls.drive_m().y(), cls.drive_m().z());
+    for (const auto& v : cls.vertices_m()) p.vertices_m.emplace_back(v.x(), v.y(), v.z());
+    p.indices.assign(cls.indices().begin(), cls.indices().end());
     p.T_world_initial = ToIso(inst.initial_pose());
     p.lo_m = Eigen::Vector3d::Constant(1e9);
     p.hi_m = -p.lo_m;
@@ -169,7 +171,8 @@ Result<std::vector<std::string>> PlanOrder(const PlanModel& model, const OrderRe
   return order;
 }
 
-Grip PlanGrip(const PartGeometry& part, const Eigen::Isometry3d& T_world_part, bool threaded) {
+Grip PlanGrip(const PartGeometry& part, const Eigen::Isometry3d& T_world_part, bool threaded,
+              const std::vector<Eigen::AlignedBox3d>& obstacles) {
   const Eigen::Vector3d ext = part.hi_m - part.lo_m;
   const Eigen::Matrix3d& R = T_world_part.rotation();
   // The class axis nearest the vertical, and which of its ends is down.
@@ -197,6 +200,49 @@ Grip PlanGrip(const PartGeometry& part, const Eigen::Isometry3d& T_world_part, b
     const double rise = std::min(ext[up] / 2, 0.004);
     c[up] = up_positive ? part.lo_m[up] + rise : part.hi_m[up] - rise;
     if (threaded) c.y() = part.hi_m.y() - 0.002;
+    if (!obstacles.empty() && !threaded && !part.tool) {
+      const int along = across == a ? b : a;
+      const double mid = (part.lo_m[along] + part.hi_m[along]) / 2;
+      for (double f : {0.0, 0.15, -0.15, 0.25, -0.25, 0.33, -0.33, 0.4, -0.4, 0.45, -0.45}) {
+        const double at = mid + f * ext[along];
+        Eigen::AlignedBox3d slab;
+        slab.min()[along] = at - 0.03;
+        slab.max()[along] = at + 0.03;
+        slab.min()[across] = part.lo_m[across] - 0.02;
+        slab.max()[across] = part.hi_m[across] + 0.02;
+        slab.min()[up] = up_positive ? c[up] - 0.01 : -1e9;
+        slab.max()[up] = up_positive ? 1e9 : c[up] + 0.01;
+        if (std::any_of(obstacles.begin(), obstacles.end(),
+                        [&](const Eigen::AlignedBox3d& o) { return o.intersects(slab); }))
+          continue;
+        c[along] = at;
+        // The part's width across the pinch there, at the grip's height: the
+        // mesh sliced by the plane `along = at`, then by the line `up = c[up]`.
+        double lo = 1e9, hi = -1e9;
+        const auto& V = part.vertices_m;
+        for (size_t t = 0; t + 2 < part.indices.size(); t += 3) {
+          std::vector<Eigen::Vector3d> cut;
+          for (int e = 0; e < 3; ++e) {
+            const uint32_t i = part.indices[t + e], j = part.indices[t + (e + 1) % 3];
+            if (i >= V.size() || j >= V.size()) continue;
+            const double di = V[i][along] - at, dj = V[j][along] - at;
+            if ((di < 0) == (dj < 0) || di == dj) continue;
+            cut.push_back(V[i] + (V[j] - V[i]) * (di / (di - dj)));
+          }
+          if (cut.size() != 2) continue;
+          const double ui = cut[0][up] - c[up], uj = cut[1][up] - c[up];
+          if ((ui < 0) == (uj < 0) || ui == uj) continue;
+          const double x = cut[0][across] + (cut[1][across] - cut[0][across]) * (ui / (ui - uj));
+          lo = std::min(lo, x);
+          hi = std::max(hi, x);
+        }
+        if (hi > lo) {
+          g.opening_m = std::max(hi - lo - 0.001, 0.0);
+          c[across] = (lo + hi) / 2;  // a tapered part's section is off its centre
+        }
+        break;
+      }
+    }
     // A tool by the end of its handle (class +y), 15 mm in, at the height
     // of its axis, where a handle lying on a flat is widest: held there, the
     // hand stays well above the work while the tip is on a bolt.

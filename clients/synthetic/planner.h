@@ -29,6 +29,8 @@ struct PartGeometry {
   bool ratchet = false;                                  // a ratchet tool
   Eigen::Vector3d tool_tip_m = Eigen::Vector3d::Zero();  // a tool's tip, class frame
   Eigen::Vector3d drive_m = Eigen::Vector3d::Zero();     // a bolt's drive point, class frame
+  std::vector<Eigen::Vector3d> vertices_m;               // the mesh's vertices, class frame
+  std::vector<uint32_t> indices;                         // 3 per triangle
 };
 
 struct Mate {
@@ -85,7 +87,14 @@ struct Grip {
 // the end of its handle; the hand
 // upright (palm above), fingers pointing away from the operator (-z) as far
 // as the pinch axis allows.
-Grip PlanGrip(const PartGeometry& part, const Eigen::Isometry3d& T_world_part, bool threaded);
+//
+// `obstacles`: boxes in the part's frame (the other parts of its rigid body,
+// an assembled sub-assembly). With any, the pinch moves along the part's
+// longer horizontal axis to the place nearest its middle where the fingers
+// (a 60 mm wide slab through the pinch, from the grip upwards) clear them,
+// and the opening is the part's width there, from its mesh.
+Grip PlanGrip(const PartGeometry& part, const Eigen::Isometry3d& T_world_part, bool threaded,
+              const std::vector<Eigen::AlignedBox3d>& obstacles = {});
 
 // True when the part must turn by more than 90° between where it lies and
 // its mate pose (the airplane's bolt standing on its head): one pinch from
