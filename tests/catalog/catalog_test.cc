@@ -63,7 +63,7 @@ TEST(CatalogMeshes, GeneratorReproducesTheCommittedFilesByteForByte) {
     EXPECT_TRUE(Slurp(e.path()) == Slurp(kCatalog / rel))
         << rel << " differs from the generator's output: run democap-make-catalog server/catalog";
   }
-  EXPECT_EQ(generated.size(), 11u);
+  EXPECT_EQ(generated.size(), 12u);
   // And no committed mesh is stale (left over from a part that is gone).
   for (const char* folder : {"airplane", "cassette"}) {
     for (const auto& e : fs::directory_iterator(kCatalog / folder)) {

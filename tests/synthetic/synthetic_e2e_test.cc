@@ -5,6 +5,9 @@
 // lifts the cube. Every frame it sends passes validation.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <map>
+
 #include "clients/synthetic/demonstrator.h"
 #include "tests/e2e/e2e_util.h"
 
@@ -80,6 +83,45 @@ TEST_F(SyntheticThroughServer, AssemblesTheAirplaneAndDrivesItsBoltWithTheScrewd
   EXPECT_NEAR(done_advance, 0.008, 1e-9) << "screwed to the thread length";
   EXPECT_TRUE(progress_monotonic) << "the ratchet never unscrews";
   EXPECT_TRUE(tool_held_while_screwing);
+}
+
+// The cassette: shells, two locks, the release (after both locks) and three
+// screws of one class (each after the shells are joined), each screw picked
+// up lying, inserted and driven home with the screwdriver.
+TEST_F(SyntheticThroughServer, AssemblesTheCassetteInAnOrderItsPrecedenceAllows) {
+  const auto s = Create("cassette");
+  synthetic::DemoOptions o;
+  o.session_id = s.id();
+  o.speed = 3;
+  o.tremor_m = 0.0005;
+  o.step_timeout_s = 10;
+  o.log = [](const std::string& l) { std::fprintf(stderr, "  %s\n", l.c_str()); };
+  auto r = synthetic::RunDemonstration(channel_, o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->rejected, 0) << r->first_rejection;
+  EXPECT_TRUE(r->skipped.empty());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EndSession(s.id());
+  std::vector<std::string> assembled;
+  std::map<std::string, double> screwed;
+  for (const auto& f : Frames(s.id()))
+    for (const auto& e : f.events()) {
+      if (e.kind() == democap::v1::EVENT_KIND_ASSEMBLED) assembled.push_back(e.mate());
+      if (e.kind() == democap::v1::EVENT_KIND_SCREW_DONE) screwed[e.mate()] = e.value();
+      EXPECT_NE(e.kind(), democap::v1::EVENT_KIND_REFUSED) << e.detail();
+    }
+  EXPECT_EQ(assembled.size(), 7u);
+  EXPECT_EQ(assembled, r->assembled);
+  // Precedence, checked here rather than with the planner's own CheckOrder.
+  auto pos = [&](const std::string& m) {
+    return std::find(assembled.begin(), assembled.end(), m) - assembled.begin();
+  };
+  EXPECT_LT(pos("lock_l"), pos("release"));
+  EXPECT_LT(pos("lock_r"), pos("release"));
+  for (const char* screw : {"screw_1", "screw_2", "screw_3"}) {
+    EXPECT_LT(pos("top_bottom"), pos(screw)) << screw;
+    EXPECT_NEAR(screwed[screw], 0.003, 1e-9) << screw << " to its 3 mm thread length";
+  }
 }
 
 // Disabled: known failure, left for the next session (see the issue note):

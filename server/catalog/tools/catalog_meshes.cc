@@ -183,6 +183,8 @@ std::vector<CatalogMesh> CatalogMeshes() {
       {"airplane/bolt.obj", "toy airplane: M4-like bolt, head 8 x 5, shank 4 x 20", Bolt()},
       {"airplane/screwdriver.obj", "toy airplane: screwdriver (tool), hexagonal, 120 long",
        Screwdriver()},
+      {"cassette/screwdriver.obj",
+       "cassette: the airplane's screwdriver (tool), hexagonal, 120 long", Screwdriver()},
       {"cassette/shell_bottom.obj", "cassette: bottom shell with three tapped holes",
        ShellBottom()},
       {"cassette/shell_top.obj", "cassette: top shell with three clearance holes", ShellTop()},
