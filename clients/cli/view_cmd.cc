@@ -1,11 +1,14 @@
 // democap view: the live state of a session in the terminal.
+#include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <deque>
+#include <filesystem>
 
 #include "clients/cli/cli_common.h"
+#include "clients/web/web_bridge.h"
 #include "democap/v1/viewer.grpc.pb.h"
 
 namespace democap::cli {
@@ -17,18 +20,92 @@ std::string KindName(democap::v1::EventKind k) {
   return n;
 }
 
+// `democap view --web [ADDR]`: serves the browser viewer until SIGINT/SIGTERM.
+int RunWeb(const Flags& f) {
+  std::string addr = f.positionals().empty() ? "127.0.0.1" : f.positionals()[0];
+  if (f.positionals().size() > 1)
+    return Fail("view", "--web takes one address, got more"), kExitUsage;
+  web::WebBridgeConfig config;
+  config.capture_server = f.Get("server");
+  config.port = web::kDefaultPort;
+  // HOST, HOST:PORT, [V6]:PORT or :PORT
+  std::string host = addr;
+  if (const size_t colon = addr.rfind(':');
+      colon != std::string::npos &&
+      (addr.find(':') == colon || (addr[0] == '[' && addr[colon - 1] == ']'))) {
+    host = addr.substr(0, colon);
+    char* end = nullptr;
+    const long port = std::strtol(addr.c_str() + colon + 1, &end, 10);
+    if (colon + 1 == addr.size() || *end || port < 0 || port > 65535)
+      return Fail("view", "--web: '" + addr + "': port must be an integer in 0..65535"), kExitUsage;
+    config.port = static_cast<int>(port);
+  }
+  if (host.size() > 1 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
+  config.host = host.empty() ? "127.0.0.1" : host;
+  const bool loopback =
+      config.host == "localhost" || config.host.rfind("127.", 0) == 0 || config.host == "::1";
+  if (!loopback && !f.GetBool("insecure-remote"))
+    return Fail("view", "--web: '" + config.host +
+                            "' is not loopback; the viewer has no TLS or login, pass "
+                            "--insecure-remote to allow it"),
+           kExitUsage;
+  if (f.IsSet("web-root")) {
+    config.web_root = f.Get("web-root");
+  } else {
+    std::error_code ec;
+    const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    std::string looked;
+    for (const auto& dir : web::WebRootCandidates(exe.string())) {
+      if (std::filesystem::is_regular_file(std::filesystem::path(dir) / "index.html")) {
+        config.web_root = dir;
+        break;
+      }
+      looked += (looked.empty() ? "" : ", ") + dir;
+    }
+    if (config.web_root.empty())
+      return Fail("view", "no web viewer assets next to this binary (looked in " + looked +
+                              "); pass --web-root DIR");
+  }
+  // Block the stop signals before any thread starts, so sigwait() gets them.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  auto bridge = web::WebBridge::Start(config);
+  if (!bridge.ok()) return Fail("view", "--web: " + bridge.status().message());
+  std::printf("web viewer at %s (capture server %s, assets %s)\n", (*bridge)->url().c_str(),
+              config.capture_server.c_str(), config.web_root.c_str());
+  std::fflush(stdout);
+  int sig = 0;
+  sigwait(&stop_signals, &sig);
+  (*bridge)->Stop();
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunView(int argc, char** argv) {
-  Flags f("democap view --session ID [--once] [--json]",
-          "Subscribes to a live session and shows its state: tick, tick rate, hands tracked,\n"
-          "parts, grasps and the last events, refreshed in place (one line a second when\n"
-          "stdout is not a terminal). Ends when the session ends.");
+  Flags f(
+      "democap view --session ID [--once] [--json] | democap view --web [ADDR] [--web-root DIR]",
+      "Subscribes to a live session and shows its state: tick, tick rate, hands tracked,\n"
+      "parts, grasps and the last events, refreshed in place (one line a second when\n"
+      "stdout is not a terminal). Ends when the session ends.\n"
+      "With --web it serves the browser viewer instead (live and replay; docs/web-viewer.md)\n"
+      "at http://ADDR/ (default 127.0.0.1:8087) until interrupted.");
   AddServerFlag(&f);
-  f.Add("session", "ID", "", "live session to watch (required)");
+  f.Add("session", "ID", "", "live session to watch (required without --web)");
   f.Add("once", "", "", "print one state and exit");
   f.Add("decimation", "N", "1", "ask for every Nth tick only (1..50)");
+  f.Add("web", "", "",
+        "serve the web viewer at ADDR (HOST[:PORT], default 127.0.0.1:8087; port 0: any)");
+  f.Add("web-root", "DIR", "", "the viewer's assets (default: found next to the binary)");
+  f.Add("insecure-remote", "", "", "allow --web off loopback (no TLS, no login)");
   if (int rc = ParseOrExit("view", &f, argc, argv, 2); rc >= 0) return rc;
+  if (f.GetBool("web")) return RunWeb(f);
+  if (!f.positionals().empty())
+    return Fail("view", "unexpected argument '" + f.positionals()[0] + "'"), kExitUsage;
   if (f.Get("session").empty()) return Fail("view", "--session: required"), kExitUsage;
   auto decimation = f.GetInt("decimation");
   if (!decimation.ok() || *decimation < 1 || *decimation > 50)
@@ -63,7 +140,9 @@ int RunView(int argc, char** argv) {
       rate_window.pop_front();
     double rate = 0;
     if (rate_window.size() > 1) {
-      double dt = std::chrono::duration<double>(rate_window.back().first - rate_window.front().first).count();
+      double dt =
+          std::chrono::duration<double>(rate_window.back().first - rate_window.front().first)
+              .count();
       if (dt > 0) rate = (rate_window.back().second - rate_window.front().second) / dt;
     }
     const bool ended = u.session_status() == democap::v1::SESSION_STATUS_ENDED;
@@ -73,7 +152,8 @@ int RunView(int argc, char** argv) {
       if (once) break;
       continue;
     }
-    if (!once && !ended && now - last_print < (tty ? std::chrono::milliseconds(100) : std::chrono::seconds(1)))
+    if (!once && !ended &&
+        now - last_print < (tty ? std::chrono::milliseconds(100) : std::chrono::seconds(1)))
       continue;
     last_print = now;
     std::string hands;
@@ -83,16 +163,18 @@ int RunView(int argc, char** argv) {
     int grasped = 0;
     for (const auto& p : fr.parts()) grasped += p.grasped_by() != democap::v1::GRASP_HOLDER_NONE;
     char line[256];
-    std::snprintf(line, sizeof line,
-                  "session %s  tick %lld  t %.2f s  %.1f Hz  hands %s  parts %d (grasped %d)  dropped %lld",
-                  f.Get("session").c_str(), static_cast<long long>(fr.tick()), fr.time_us() / 1e6, rate,
-                  hands.empty() ? "none" : hands.c_str(), fr.parts_size(), grasped,
-                  static_cast<long long>(u.dropped_total()));
+    std::snprintf(
+        line, sizeof line,
+        "session %s  tick %lld  t %.2f s  %.1f Hz  hands %s  parts %d (grasped %d)  dropped %lld",
+        f.Get("session").c_str(), static_cast<long long>(fr.tick()), fr.time_us() / 1e6, rate,
+        hands.empty() ? "none" : hands.c_str(), fr.parts_size(), grasped,
+        static_cast<long long>(u.dropped_total()));
     if (tty) {
       std::printf("\033[H\033[J%s\n", line);
       for (const auto& e : last_events) std::printf("  %s\n", e.c_str());
     } else {
-      std::printf("%s%s\n", line, last_events.empty() ? "" : ("  last: " + last_events.back()).c_str());
+      std::printf("%s%s\n", line,
+                  last_events.empty() ? "" : ("  last: " + last_events.back()).c_str());
     }
     std::fflush(stdout);
     if (once) break;
@@ -101,8 +183,9 @@ int RunView(int argc, char** argv) {
   grpc::Status st = reader->Finish();
   if (!once && !st.ok()) return FailRpc("view", st, f);
   if (once && updates == 0 && !st.ok()) return FailRpc("view", st, f);
-  if (!json && !once) std::printf("session %s ended after %lld updates\n", f.Get("session").c_str(),
-                                  static_cast<long long>(updates));
+  if (!json && !once)
+    std::printf("session %s ended after %lld updates\n", f.Get("session").c_str(),
+                static_cast<long long>(updates));
   return kExitOk;
 }
 

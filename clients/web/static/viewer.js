@@ -1,0 +1,286 @@
+// The page: Live (follow a live session) and Replay (browse stored sessions,
+// scrub their timeline). URL parameters: mode=live|replay, session=ID (live
+// also "latest": the newest live session, followed from one to the next),
+// tick=N (replay). window.democapViewer exposes the shown state to tests.
+import { SceneView } from './scene.js';
+import { LiveClient } from './live.js';
+import { Replay } from './replay.js';
+import { getJson } from './api.js';
+
+const $ = (id) => document.getElementById(id);
+const params = new URLSearchParams(location.search);
+const view = new SceneView($('canvas'));
+let mode = null, live = null, replay = null, shownTick = null, shownFrame = null;
+const eventLog = [];
+const MAX_LOG = 300;
+
+function showError(text) {
+  const div = document.createElement('div');
+  div.textContent = text;
+  $('errors').prepend(div);
+  while ($('errors').children.length > 3) $('errors').lastChild.remove();
+}
+
+function clearErrors() { $('errors').replaceChildren(); }
+
+function setBanner(state, text) {
+  const b = $('banner');
+  b.hidden = !text;
+  b.dataset.state = text ? state : 'ok';
+  b.textContent = text || '';
+}
+
+// Events from the archive use protobuf's enum names; live ones the short form.
+function normEvent(e) {
+  const short = (v, prefix) => (typeof v === 'string' && v.startsWith(prefix) ? v.slice(prefix.length).toLowerCase() : v);
+  const hand = short(e.hand, 'HAND_SIDE_');
+  return { ...e, tick: Number(e.tick), kind: short(e.kind, 'EVENT_KIND_'), hand: hand === 'unspecified' ? undefined : hand };
+}
+
+function eventText(e) {
+  return `t${e.tick} ${e.kind}` + (e.hand ? ` ${e.hand}` : '') + (e.part ? ` ${e.part}` : '') +
+    (e.other_part ? ` + ${e.other_part}` : '') + (e.mate ? ` (${e.mate})` : '') + (e.detail ? ` — ${e.detail}` : '');
+}
+
+function logEvents(events, clickable) {
+  const ol = $('events');
+  for (const raw of events) {
+    const e = normEvent(raw);
+    eventLog.push(e);
+    const li = document.createElement('li');
+    li.className = e.kind;
+    li.textContent = eventText(e);
+    if (clickable) {
+      li.style.cursor = 'pointer';
+      li.onclick = () => replay && replay.seek(e.tick);
+    }
+    ol.prepend(li);
+  }
+  while (eventLog.length > MAX_LOG) eventLog.shift();
+  while (ol.children.length > MAX_LOG) ol.lastChild.remove();
+}
+
+function resetLog() {
+  eventLog.length = 0;
+  $('events').replaceChildren();
+}
+
+function showTutorial(frame) {
+  const t = frame && frame.tutorial;
+  $('tutorial').hidden = !t;
+  if (!t) return;
+  const p = $('tutorial-text');
+  p.replaceChildren(`Join ${t.part_a} and ${t.part_b}. `);
+  if (t.media) {
+    const a = document.createElement('a');
+    a.href = t.media;
+    a.textContent = t.media;
+    a.target = '_blank';
+    p.append('Cue: ', a);
+  }
+}
+
+function setTabs() {
+  for (const b of document.querySelectorAll('header nav button')) b.classList.toggle('active', b.dataset.mode === mode);
+  $('browser').hidden = mode !== 'replay';
+  $('timeline').hidden = mode !== 'replay' || !replay;
+}
+
+function setUrl(p) {
+  const q = new URLSearchParams(p);
+  history.replaceState(null, '', `${location.pathname}?${q}`);
+}
+
+function stopAll() {
+  if (live) live.close();
+  live = null;
+  replay = null;
+  shownTick = null;
+  shownFrame = null;
+  resetLog();
+  clearErrors();
+  setBanner('ok', '');
+  showTutorial(null);
+}
+
+function liveStatus() {
+  if (!live) return;
+  const id = live.sessionInfo ? live.sessionInfo.id : live.session;
+  if (!live.bridgeUp) setBanner('down', 'Viewer bridge (democap view --web) unreachable — reconnecting…');
+  else if (live.serverUp === false)
+    setBanner('down', `Capture server ${live.captureServer} unreachable — reconnecting… (${live.serverError})`);
+  else if (live.state === 'waiting') setBanner('info', 'Connected to the capture server; waiting for a live session…');
+  else if (live.state === 'ended') setBanner('info', `Session ${id} ended; its record is in Replay.`);
+  else if (live.state === 'not-live')
+    setBanner('info', `Session ${id} is not live (${live.sessionInfo.status}); its record is in Replay.`);
+  else setBanner('ok', '');
+  if (live.sessionInfo)
+    $('session-label').textContent = `session ${live.sessionInfo.id} · ${live.sessionInfo.assembly || 'hands-only'}`;
+}
+
+function startLive(session) {
+  stopAll();
+  mode = 'live';
+  setTabs();
+  setUrl({ mode, session: session || 'latest' });
+  $('session-label').textContent = session && session !== 'latest' ? `session ${session}` : 'newest live session';
+  live = new LiveClient(session, {
+    onAssembly: (asm) => view.setAssembly(asm),
+    onSession: () => { resetLog(); liveStatus(); },
+    onEvents: (events) => logEvents(events, false),
+    onStatus: liveStatus,
+    onError: showError,
+  });
+}
+
+async function startReplay(id, tick) {
+  stopAll();
+  mode = 'replay';
+  setUrl(id ? { mode, session: id, tick: tick || 0 } : { mode });
+  setTabs();
+  listSessions();
+  if (!id) {
+    $('session-label').textContent = 'choose a stored session';
+    return;
+  }
+  const r = new Replay(id, {
+    onAssembly: (asm) => view.setAssembly(asm),
+    onFrame: (f) => {
+      view.apply(f);
+      shownFrame = f;
+      shownTick = f.tick;
+      showTutorial(f);
+      $('scrub').value = f.tick;
+      $('tick-label').textContent = `tick ${f.tick} / ${r.lastTick} · t ${(f.time_us / 1e6).toFixed(2)} s`;
+      setUrl({ mode, session: id, tick: f.tick });
+    },
+    onEvents: (events) => { logEvents(events, true); drawMarkers(events, r); },
+    onError: showError,
+  });
+  replay = r;
+  setTabs();
+  try {
+    await r.load(tick);
+    $('scrub').max = r.lastTick;
+    $('session-label').textContent = `session ${id} · ${r.session.assembly || 'hands-only'} · ${r.session.status.replace('SESSION_STATUS_', '').toLowerCase()}`;
+    drawMarkers(r.events, r);
+  } catch (e) {
+    showError(`session ${id}: ${e.message}`);
+  }
+}
+
+function drawMarkers(events, r) {
+  const box = $('markers');
+  box.replaceChildren();
+  if (!r.lastTick) return;
+  for (const raw of events) {
+    const e = normEvent(raw);
+    if (!['grasp', 'release', 'assembled', 'screw_done', 'refused', 'tutorial'].includes(e.kind)) continue;
+    const s = document.createElement('span');
+    s.className = e.kind;
+    s.style.left = `${(100 * e.tick) / r.lastTick}%`;
+    s.title = eventText(e);
+    s.onclick = () => r.seek(e.tick);
+    box.append(s);
+  }
+}
+
+async function listSessions() {
+  const form = new FormData($('filters'));
+  const q = new URLSearchParams();
+  for (const [k, v] of form) if (v) q.set(k, v);
+  const tbody = $('sessions').querySelector('tbody');
+  try {
+    const r = await getJson(`/api/sessions?${q}`);
+    tbody.replaceChildren();
+    for (const s of r.sessions || []) {
+      const tr = document.createElement('tr');
+      const status = s.status.replace('SESSION_STATUS_', '').toLowerCase();
+      for (const v of [s.id, status, s.assembly || '-', (s.created || '').replace('T', ' ').replace(/\..*Z|Z/, ''), s.frame_count]) {
+        const td = document.createElement('td');
+        td.textContent = v;
+        tr.append(td);
+      }
+      if (replay && replay.id === s.id) tr.classList.add('selected');
+      tr.title = status === 'live' ? 'watch live' : 'replay';
+      tr.onclick = () => (status === 'live' ? startLive(s.id) : startReplay(s.id, 0));
+      tbody.append(tr);
+    }
+  } catch (e) {
+    showError(`sessions: ${e.message}`);
+  }
+}
+
+$('filters').addEventListener('submit', (e) => { e.preventDefault(); listSessions(); });
+$('tab-live').onclick = () => startLive('latest');
+$('tab-replay').onclick = () => startReplay(null);
+$('follow').onchange = (e) => { view.follow = e.target.checked; };
+$('play').onclick = () => {
+  if (!replay) return;
+  if (!replay.playing && replay.tick >= replay.lastTick) replay.seek(0);
+  replay.playing = !replay.playing;
+};
+$('step-back').onclick = () => replay && replay.step(-1);
+$('step-fwd').onclick = () => replay && replay.step(1);
+$('speed').onchange = (e) => { if (replay) replay.speed = Number(e.target.value); };
+$('scrub').addEventListener('input', (e) => {
+  if (!replay) return;
+  replay.playing = false;
+  replay.seek(Number(e.target.value));
+});
+
+function counters() {
+  if (live) {
+    const c = live.counters;
+    if (c.tick === null) return live.bridgeUp ? 'no state yet' : '';
+    const lat = c.latency_ms === null ? '-' : c.latency_ms.toFixed(1);
+    return `tick ${c.tick} · ${c.rate.toFixed(1)} Hz · latency ${lat} ms · dropped ${c.dropped} (bridge ${c.bridge_dropped}) · late ${c.lateness_ms.toFixed(1)} ms`;
+  }
+  if (replay && shownTick !== null) return `tick ${shownTick} · ${replay.playing ? `playing ${replay.speed}×` : 'paused'}`;
+  return '';
+}
+
+let lastT = performance.now(), lastCounters = 0;
+function frameLoop(t) {
+  const dt = Math.min(0.1, (t - lastT) / 1000);
+  lastT = t;
+  if (live) {
+    const cur = live.current(performance.now());
+    if (cur) {
+      view.apply(cur.frame);
+      shownFrame = cur.frame;
+      shownTick = cur.shownTick;
+      showTutorial(cur.frame);
+    }
+  }
+  if (replay) replay.update(dt);
+  $('play').innerHTML = replay && replay.playing ? '&#x23F8;' : '&#x25B6;';
+  if (t - lastCounters > 100) {
+    $('counters').textContent = counters();
+    lastCounters = t;
+  }
+  view.render(dt);
+  requestAnimationFrame(frameLoop);
+}
+requestAnimationFrame(frameLoop);
+
+window.democapViewer = {
+  mode: () => mode,
+  tick: () => shownTick,
+  parts: () => view.partsSnapshot(),
+  arrows: () => view.arrowsSnapshot(),
+  hands: () => view.handsSnapshot(),
+  tutorial: () => (shownFrame && shownFrame.tutorial) || null,
+  events: () => eventLog.slice(),
+  errors: () => [...$('errors').children].map((e) => e.textContent),
+  banner: () => ($('banner').hidden ? '' : $('banner').textContent),
+  status: () => (live ? { bridge: live.bridgeUp, server: live.serverUp, state: live.state,
+    session: live.sessionInfo ? live.sessionInfo.id : null } : null),
+  counters: () => (live ? { ...live.counters } : null),
+  camera: () => ({ zoomedIn: !!view.zoomedIn, target: view.controls.target.toArray() }),
+  replay: () => (replay ? { id: replay.id, tick: replay.tick, lastTick: replay.lastTick, playing: replay.playing } : null),
+  seek: (n) => (replay ? replay.seek(n) : Promise.reject(new Error('not in replay mode'))),
+};
+
+if (params.get('mode') === 'replay') startReplay(params.get('session'), Number(params.get('tick') || 0));
+else startLive(params.get('session') || 'latest');
