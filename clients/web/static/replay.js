@@ -29,7 +29,9 @@ export class Replay {
     const ev = await getJson(`/api/events?session=${encodeURIComponent(this.id)}`);
     this.events = (ev.events || []).map((e) => ({ ...e, tick: Number(e.tick) }));
     this.h.onEvents(this.events);
-    await this.seek(startTick || 0);
+    // A seek asked for while loading (the user scrubbed) wins over the start tick.
+    if (this.want === undefined) await this.seek(startTick || 0);
+    this.loaded = true;
   }
 
   chunk(k) {

@@ -93,7 +93,7 @@ class HandView {
         const k = (d * 5 + j) * 3;
         const m = this.joints[d * 5 + j];
         m.position.set(J[k], J[k + 1], J[k + 2]);
-        m.scale.setScalar(w * 0.32);
+        m.scale.setScalar(w * 0.26);
       }
       for (let b = 0; b < 4; ++b) {
         const a = this.joints[d * 5 + b].position, c = this.joints[d * 5 + b + 1].position;
@@ -104,7 +104,7 @@ class HandView {
         if (!m.visible) continue;
         m.position.copy(a).addScaledVector(dir, 0.5);
         m.quaternion.setFromUnitVectors(up, dir.divideScalar(len));
-        m.scale.set(w * 0.22, len, w * 0.22);
+        m.scale.set(w * 0.17, len, w * 0.17);
       }
     }
     this.palm.position.set(...h.palm);

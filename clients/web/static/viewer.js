@@ -150,6 +150,7 @@ async function startReplay(id, tick) {
       shownFrame = f;
       shownTick = f.tick;
       showTutorial(f);
+      $('scrub').max = r.lastTick;
       $('scrub').value = f.tick;
       $('tick-label').textContent = `tick ${f.tick} / ${r.lastTick} · t ${(f.time_us / 1e6).toFixed(2)} s`;
       setUrl({ mode, session: id, tick: f.tick });
@@ -254,7 +255,7 @@ function frameLoop(t) {
     }
   }
   if (replay) replay.update(dt);
-  $('play').innerHTML = replay && replay.playing ? '&#x23F8;' : '&#x25B6;';
+  $('play').textContent = replay && replay.playing ? 'pause' : 'play';
   if (t - lastCounters > 100) {
     $('counters').textContent = counters();
     lastCounters = t;
@@ -278,7 +279,8 @@ window.democapViewer = {
     session: live.sessionInfo ? live.sessionInfo.id : null } : null),
   counters: () => (live ? { ...live.counters } : null),
   camera: () => ({ zoomedIn: !!view.zoomedIn, target: view.controls.target.toArray() }),
-  replay: () => (replay ? { id: replay.id, tick: replay.tick, lastTick: replay.lastTick, playing: replay.playing } : null),
+  replay: () => (replay ? { id: replay.id, loaded: !!replay.loaded, tick: replay.tick, lastTick: replay.lastTick,
+    playing: replay.playing } : null),
   seek: (n) => (replay ? replay.seek(n) : Promise.reject(new Error('not in replay mode'))),
 };
 

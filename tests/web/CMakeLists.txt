@@ -1,0 +1,21 @@
+# The web viewer in Debian's chromium (headless, driven by playwright-core
+# from clients/web/package.json) against real democap-server processes.
+add_executable(web_probe web_probe.cc)
+target_link_libraries(web_probe PRIVATE democap_proto gRPC::grpc++)
+democap_warnings(web_probe)
+
+find_program(DEMOCAP_NODE node REQUIRED)
+find_program(DEMOCAP_CHROMIUM chromium PATHS /usr/bin)
+if(NOT DEMOCAP_CHROMIUM)
+  message(WARNING "chromium not found: the web tests will fail (deploy/install-deps.sh installs it)")
+  set(DEMOCAP_CHROMIUM /usr/bin/chromium)
+endif()
+
+foreach(t viewer bad_input)
+  add_test(NAME web_${t} COMMAND ${DEMOCAP_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${t}.test.mjs)
+  set_tests_properties(web_${t} PROPERTIES LABELS web TIMEOUT 300
+    ENVIRONMENT "DEMOCAP_SOURCE_DIR=${PROJECT_SOURCE_DIR};DEMOCAP_BINARY_DIR=${PROJECT_BINARY_DIR};DEMOCAP_NODE_MODULES=${DEMOCAP_WEB_NPM_DIR}/node_modules;DEMOCAP_CHROMIUM=${DEMOCAP_CHROMIUM}")
+endforeach()
+# Live timing (50 Hz ticks, the synthetic hands' closed loop) with a browser
+# on 2 cores: run alone rather than beside the other suites.
+set_tests_properties(web_viewer PROPERTIES RUN_SERIAL TRUE)

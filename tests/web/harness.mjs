@@ -1,0 +1,160 @@
+// Helpers of the web viewer tests: real processes (democap-server on a temp
+// SQLite file, `democap view --web`, `democap record`) on free loopback
+// ports, Debian's chromium driven headless by playwright-core, and a reader
+// of stored frames that goes straight to gRPC (web_probe), not through the
+// bridge under test. Paths come from ctest's environment (tests/web/CMakeLists.txt).
+import { spawn, execFile } from 'node:child_process';
+import { createRequire } from 'node:module';
+import fs from 'node:fs';
+import net from 'node:net';
+import os from 'node:os';
+import path from 'node:path';
+import { promisify } from 'node:util';
+
+const env = (name) => {
+  const v = process.env[name];
+  if (!v) throw new Error(`${name} is not set (run through ctest)`);
+  return v;
+};
+export const BIN = env('DEMOCAP_BINARY_DIR');
+export const SRC = env('DEMOCAP_SOURCE_DIR');
+const NODE_MODULES = env('DEMOCAP_NODE_MODULES');
+const CHROMIUM = process.env.DEMOCAP_CHROMIUM || '/usr/bin/chromium';
+export const DEMOCAP = path.join(BIN, 'clients/cli/democap');
+const SERVER = path.join(BIN, 'server/rpc/democap-server');
+const PROBE = path.join(BIN, 'tests/web/web_probe');
+
+export function tempDir(tag) {
+  return fs.mkdtempSync(path.join(os.tmpdir(), `democap-web-${tag}-`));
+}
+
+export function freePort() {
+  return new Promise((resolve, reject) => {
+    const s = net.createServer();
+    s.once('error', reject);
+    s.listen(0, '127.0.0.1', () => {
+      const { port } = s.address();
+      s.close(() => resolve(port));
+    });
+  });
+}
+
+export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// Polls fn() until it returns a truthy value; throws `what` after timeoutMs.
+export async function until(what, fn, timeoutMs = 15000, everyMs = 50) {
+  const end = Date.now() + timeoutMs;
+  let last;
+  for (;;) {
+    try {
+      last = await fn();
+      if (last) return last;
+    } catch (e) {
+      last = e;
+    }
+    if (Date.now() > end) throw new Error(`timed out after ${timeoutMs} ms waiting for ${what} (last: ${last})`);
+    await sleep(everyMs);
+  }
+}
+
+function portOpen(port) {
+  return new Promise((resolve) => {
+    const s = net.connect(port, '127.0.0.1');
+    s.once('connect', () => { s.destroy(); resolve(true); });
+    s.once('error', () => resolve(false));
+  });
+}
+
+// A child process whose output is kept; stop() kills exactly this process.
+class Proc {
+  constructor(file, args, name) {
+    this.name = name;
+    this.out = '';
+    this.child = spawn(file, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+    this.child.stdout.on('data', (d) => { this.out += d; });
+    this.child.stderr.on('data', (d) => { this.out += d; });
+    this.exited = new Promise((resolve) => this.child.once('exit', (code, sig) => resolve({ code, sig })));
+  }
+  async stop(signal = 'SIGTERM') {
+    if (this.child.exitCode === null && this.child.signalCode === null) this.child.kill(signal);
+    return this.exited;
+  }
+}
+
+export async function startServer(dir, port) {
+  const p = new Proc(SERVER, ['--listen', `127.0.0.1:${port}`, '--db', path.join(dir, 'democap.db'),
+    '--catalog', path.join(SRC, 'server/catalog'), '--log-level', 'warn'], 'democap-server');
+  await until(`democap-server on port ${port}`, () => portOpen(port), 15000);
+  return p;
+}
+
+export async function startBridge(serverPort, webPort) {
+  const p = new Proc(DEMOCAP, ['view', '--web', `127.0.0.1:${webPort}`, '--server', `127.0.0.1:${serverPort}`],
+    'democap view --web');
+  await until('the web viewer bridge', () => p.out.includes('web viewer at'), 15000);
+  return p;
+}
+
+// `democap record` of the synthetic airplane; resolves to the session id.
+export function record(serverPort, extra = []) {
+  const p = new Proc(DEMOCAP, ['record', '--assembly', 'airplane', '--source', 'synthetic:airplane',
+    '--server', `127.0.0.1:${serverPort}`, ...extra], 'democap record');
+  p.done = p.exited.then(({ code }) => {
+    if (code !== 0) throw new Error(`democap record exited ${code}: ${p.out}`);
+    const lines = p.out.trim().split('\n');
+    return lines[lines.length - 1].trim();
+  });
+  return p;
+}
+
+const execFileP = promisify(execFile);
+
+export async function probe(serverPort, ...args) {
+  const { stdout } = await execFileP(PROBE, [`127.0.0.1:${serverPort}`, ...args], { maxBuffer: 256 << 20 });
+  return stdout.trim().split('\n').filter(Boolean).map((l) => JSON.parse(l));
+}
+
+export async function launchBrowser() {
+  const require = createRequire(path.join(NODE_MODULES, 'noop.js'));
+  const { chromium } = require('playwright-core');
+  return chromium.launch({
+    executablePath: CHROMIUM,
+    headless: true,
+    // Root in CI has no user namespace sandbox; WebGL through SwiftShader.
+    args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  });
+}
+
+// Capture framework §II-D: c' = c + 128 if c <= 127 else c - 128, per channel.
+export const arrowColor = (rgb) => rgb.map((c) => (c <= 127 ? c + 128 : c - 128));
+
+// Pixels of a PNG (decoded by the browser) whose colour is a shade of each of
+// `colors`: same direction in RGB within `maxAngle` rad, brighter than 40.
+export async function countShades(browser, png, colors, maxAngle = 0.06) {
+  const page = await browser.newPage();
+  try {
+    return await page.evaluate(async ({ b64, colors, maxAngle }) => {
+      const img = new Image();
+      img.src = `data:image/png;base64,${b64}`;
+      await img.decode();
+      const c = document.createElement('canvas');
+      c.width = img.width;
+      c.height = img.height;
+      const ctx = c.getContext('2d');
+      ctx.drawImage(img, 0, 0);
+      const d = ctx.getImageData(0, 0, c.width, c.height).data;
+      const units = colors.map((k) => { const n = Math.hypot(...k); return k.map((v) => v / n); });
+      const counts = colors.map(() => 0);
+      const cosMax = Math.cos(maxAngle);
+      for (let i = 0; i < d.length; i += 4) {
+        const r = d[i], g = d[i + 1], b = d[i + 2];
+        if (Math.max(r, g, b) <= 40) continue;
+        const n = Math.hypot(r, g, b);
+        units.forEach((u, j) => { if ((r * u[0] + g * u[1] + b * u[2]) / n >= cosMax) counts[j]++; });
+      }
+      return counts;
+    }, { b64: png.toString('base64'), colors, maxAngle });
+  } finally {
+    await page.close();
+  }
+}

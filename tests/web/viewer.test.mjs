@@ -1,0 +1,189 @@
+// The web viewer in a real browser against a real capture server: a live
+// synthetic airplane session (every part shown, the tick advances, part
+// colours on screen, guidance arrows by the colour rule while a part is held
+// and gone once released), replay of the stored session scrubbed to a tick
+// (scene graph poses equal GetFrames), and the capture server stopped and
+// restarted (the page says so and follows the next session). Writes
+// docs/img/web-live.png and docs/img/web-replay.png.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import {
+  SRC, arrowColor, countShades, freePort, launchBrowser, probe, record, sleep, startBridge, startServer,
+  tempDir, until,
+} from './harness.mjs';
+
+let dir, serverPort, webPort, server, bridge, browser, page, assembly, recorded;
+const procs = [];
+const colorOf = new Map();  // instance -> [r, g, b] of its class
+const imgDir = path.join(SRC, 'docs/img');
+
+const viewer = (fn, arg) => page.evaluate(fn, arg);
+
+before(async () => {
+  dir = tempDir('viewer');
+  serverPort = await freePort();
+  webPort = await freePort();
+  server = await startServer(dir, serverPort);
+  bridge = await startBridge(serverPort, webPort);
+  [assembly] = await probe(serverPort, 'assembly', 'airplane');
+  const classes = new Map(assembly.classes.map((c) => [c.name, c]));
+  for (const i of assembly.instances) {
+    const c = classes.get(i.part_class).color || {};
+    colorOf.set(i.name, [c.r || 0, c.g || 0, c.b || 0]);
+  }
+  browser = await launchBrowser();
+  page = await browser.newPage({ viewport: { width: 1280, height: 760 } });
+  page.on('pageerror', (e) => console.log(`page error: ${e.message}`));
+  fs.mkdirSync(imgDir, { recursive: true });
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  for (const p of [...procs, bridge, server]) if (p) await p.stop('SIGKILL');
+  fs.rmSync(dir, { recursive: true, force: true });
+});
+
+test('live: every part of the airplane shown, the tick advances, part colours on screen, arrows by the colour rule while held', async () => {
+  await page.goto(`http://127.0.0.1:${webPort}/?mode=live`);
+  await until('the page to wait for a live session', async () => (await viewer(() => democapViewer.status()))?.state === 'waiting');
+  const rec = record(serverPort, ['--speed', '2', '--hands', 'both']);
+  procs.push(rec);
+
+  const parts = await until('every part drawn', async () => {
+    const p = await viewer(() => democapViewer.parts());
+    return p.length === assembly.instances.length && p.every((x) => x.visible) && p;
+  });
+  assert.deepEqual(parts.map((p) => p.name).sort(), assembly.instances.map((i) => i.name).sort());
+  await until('a first tick', () => viewer(() => democapViewer.tick()));
+  // The rate counter measures arrivals over the last second: past the burst
+  // that queues up while the page builds the meshes.
+  await sleep(1200);
+  const t1 = await viewer(() => democapViewer.tick());
+  await sleep(1000);
+  const t2 = await viewer(() => democapViewer.tick());
+  assert.ok(t2 - t1 >= 35 && t2 - t1 <= 65, `tick went from ${t1} to ${t2} in 1 s (50 Hz)`);
+  const counters = await viewer(() => democapViewer.counters());
+  assert.ok(counters.rate > 40 && counters.rate < 60, `rate ${counters.rate} Hz`);
+  assert.ok(counters.latency_ms >= 0 && counters.latency_ms < 200, `latency ${counters.latency_ms} ms`);
+
+  const shot = await page.screenshot();
+  const chromatic = [...colorOf.entries()].filter(([, c]) => Math.max(...c) - Math.min(...c) > 60);
+  const counts = await countShades(browser, shot, chromatic.map(([, c]) => c));
+  const present = chromatic.filter((_, i) => counts[i] >= 200).map(([n]) => n);
+  assert.ok(present.length >= 3, `part colours on screen: ${JSON.stringify(Object.fromEntries(chromatic.map(([n], i) => [n, counts[i]])))}`);
+
+  // Sample the shown state through the demonstration: arrows only while a
+  // part is held, each from a held part in the rule's colour at alpha 0.5.
+  let withArrows = 0, releasedClear = 0, sawRelease = false, liveShot = false;
+  const samples = [];
+  const recDone = rec.done.then((id) => { recorded = id; });
+  while (recorded === undefined) {
+    const s = await viewer(() => ({ parts: democapViewer.parts(), arrows: democapViewer.arrows(),
+      events: democapViewer.events().map((e) => e.kind) }));
+    samples.push(s);
+    const held = s.parts.filter((p) => p.grasped !== 'none');
+    sawRelease ||= s.events.includes('release');
+    if (s.arrows.length) {
+      ++withArrows;
+      assert.ok(held.length > 0, 'arrows shown while no part is held');
+      for (const a of s.arrows) {
+        assert.deepEqual(a.color, arrowColor(colorOf.get(a.from)), `arrow ${a.from}->${a.to} colour`);
+        assert.equal(a.opacity, 0.5);
+        assert.equal(a.transparent, true);
+        const body = s.parts.find((p) => p.name === a.from).body;
+        assert.ok(held.some((p) => p.body === body), `arrow from ${a.from}, which no hand holds`);
+      }
+      if (!liveShot && withArrows >= 12) {  // some way into the carry
+        await page.screenshot({ path: path.join(imgDir, 'web-live.png') });
+        liveShot = true;
+      }
+    } else if (sawRelease && held.length === 0) {
+      ++releasedClear;
+    }
+    await sleep(40);
+  }
+  await recDone;
+  assert.ok(withArrows >= 10, `states with arrows: ${withArrows}`);
+  assert.ok(releasedClear >= 5, `states after a release without arrows: ${releasedClear}`);
+  const kinds = samples[samples.length - 1].events;
+  assert.ok(kinds.includes('grasp') && kinds.includes('release'), `event log: ${kinds}`);
+  assert.ok(liveShot, 'a live screenshot with arrows was taken');
+});
+
+test('replay: the session browser lists the stored session; scrubbing to tick N shows the stored poses', async () => {
+  assert.ok(recorded, 'a recorded session');
+  await page.goto(`http://127.0.0.1:${webPort}/?mode=replay`);
+  const row = page.locator('#sessions tbody tr', { hasText: 'ended' }).first();
+  await row.waitFor({ timeout: 10000 });
+  await row.click();
+  await until('the replay to load', async () => (await viewer(() => democapViewer.replay()))?.loaded);
+  const info = await viewer(() => democapViewer.replay());
+  assert.equal(info.id, recorded);
+  // A tick where a part is held and moving: the middle of the second grasp.
+  const events = (await viewer(() => democapViewer.events())).filter((e) => e.kind === 'grasp').map((e) => e.tick).sort((a, b) => a - b);
+  assert.ok(events.length >= 2, `grasps in the record: ${events}`);
+  const N = events[1] + 17;
+  await page.$eval('#scrub', (el, n) => { el.value = String(n); el.dispatchEvent(new Event('input', { bubbles: true })); }, N);
+  await until(`tick ${N} shown`, async () => (await viewer(() => democapViewer.tick())) === N);
+  const compare = async (n) => {
+    const [stored] = await probe(serverPort, 'frames', recorded, String(n), String(n));
+    assert.equal(Number(stored.tick), n);
+    const shown = new Map((await viewer(() => democapViewer.parts())).map((p) => [p.name, p]));
+    let worst = 0;
+    for (const sp of stored.parts) {
+      const p = shown.get(sp.instance);
+      assert.ok(p, `part ${sp.instance} in the scene`);
+      const pos = sp.pose.position_m, q = sp.pose.orientation;
+      const want = [pos.x || 0, pos.y || 0, pos.z || 0, q.w || 0, q.x || 0, q.y || 0, q.z || 0];
+      const got = [...p.position, ...p.quaternion];
+      want.forEach((w, i) => { worst = Math.max(worst, Math.abs(w - got[i])); });
+      assert.equal(p.grasped, (sp.grasped_by || 'GRASP_HOLDER_NONE').replace('GRASP_HOLDER_', '').toLowerCase());
+    }
+    assert.ok(worst <= 1e-6, `tick ${n}: largest pose difference ${worst}`);
+    return worst;
+  };
+  const worst = await compare(N);
+  console.log(`tick ${N}: largest difference from GetFrames ${worst}`);
+  await page.click('#step-fwd');
+  await until(`tick ${N + 1} shown`, async () => (await viewer(() => democapViewer.tick())) === N + 1);
+  await compare(N + 1);
+  // A tick in a later chunk of frames (chunks are 500 ticks) and back.
+  await viewer((n) => democapViewer.seek(n), info.lastTick);
+  await compare(info.lastTick);
+  await viewer((n) => democapViewer.seek(n), N);
+  await page.screenshot({ path: path.join(imgDir, 'web-replay.png') });
+  // Play advances the shown tick.
+  await page.click('#play');
+  await sleep(500);
+  assert.ok((await viewer(() => democapViewer.tick())) > N + 5, 'play advances');
+  await page.click('#play');
+});
+
+test('capture server stopped: the page says so, and reconnects when it returns', async () => {
+  await page.goto(`http://127.0.0.1:${webPort}/?mode=live`);
+  await until('connected, waiting', async () => (await viewer(() => democapViewer.status()))?.state === 'waiting');
+  await server.stop('SIGKILL');
+  const banner = await until('the disconnected banner', async () => {
+    const b = await viewer(() => democapViewer.banner());
+    return b.includes('unreachable') && b;
+  }, 10000);
+  assert.match(banner, new RegExp(`Capture server 127.0.0.1:${serverPort} unreachable`));
+  assert.equal((await viewer(() => democapViewer.status())).server, false);
+  server = await startServer(dir, serverPort);
+  await until('the banner to clear after the restart', async () => {
+    const s = await viewer(() => democapViewer.status());
+    return s.server === true && !(await viewer(() => democapViewer.banner())).includes('unreachable');
+  }, 10000);
+  const rec = record(serverPort, ['--speed', '4']);
+  procs.push(rec);
+  const id = await until('the next live session followed', async () => {
+    const s = await viewer(() => democapViewer.status());
+    return s.state === 'live' && s.session !== recorded && s.session;
+  }, 15000);
+  const t1 = await until('its ticks', () => viewer(() => democapViewer.tick()));
+  await sleep(600);
+  assert.ok((await viewer(() => democapViewer.tick())) > t1, 'the tick advances after reconnecting');
+  assert.equal(await rec.done, id);
+});
