@@ -8,7 +8,16 @@ packages=(
   protobuf-compiler protobuf-compiler-grpc libprotobuf-dev libgrpc++-dev
   libsqlite3-dev sqlite3 libspdlog-dev libeigen3-dev libbullet-dev libassimp-dev
   nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libboost-dev chromium
 )
+# Node.js and npm: the web viewer's npm packages (npm ci at build time) and
+# its browser tests (playwright-core needs Node.js >= 20). Debian's nodejs
+# and npm packages unless a node with npm is already installed (this
+# machine image's NodeSource nodejs 20 bundles npm and conflicts with
+# Debian's npm package).
+if ! command -v node >/dev/null || ! command -v npm >/dev/null; then
+  packages+=(nodejs npm)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -19,4 +28,8 @@ if ((${#missing[@]})); then
   apt-get install -y -qq --no-install-recommends "${missing[@]}"
 else
   echo "all ${#packages[@]} packages already installed"
+fi
+node_major=$(node -p 'process.versions.node.split(".")[0]' 2>/dev/null || echo 0)
+if ((node_major < 20)); then
+  echo "warning: Node.js $(node --version 2>/dev/null) is older than 20: the web viewer's browser tests (playwright-core) need 20" >&2
 fi
