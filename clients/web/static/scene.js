@@ -201,7 +201,7 @@ export class SceneView {
     if (box.isEmpty()) return;
     const center = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3()).length();
-    this.followDistance = Math.max(0.25, size * 1.6);
+    this.followDistance = Math.max(0.25, size * 1.1);
     this.controls.target.copy(center);
     this.camera.position.copy(center).add(new THREE.Vector3(0.5, 0.55, 0.85).normalize().multiplyScalar(this.followDistance));
     this.camera.lookAt(center);
