@@ -44,6 +44,7 @@ constexpr int64_t kMaxFramesPerRequest = 1000;
 // that reads slowly loses old states, never slows the bridge: DESIGN.md).
 constexpr size_t kMaxQueuedUpdates = 8;
 constexpr auto kRetryDelay = std::chrono::milliseconds(500);
+constexpr int kPreconditionRetries = 30;  // of 100 ms each
 
 void NameThisThread(const char* name) { pthread_setname_np(pthread_self(), name); }
 
@@ -568,6 +569,7 @@ class LiveSocket : public std::enable_shared_from_this<LiveSocket> {
 void LiveSocket::Run() {
   const bool latest = session_ == "latest";
   bool waiting_sent = false;
+  int precondition_retries = 0;
   while (!Stopped()) {
     std::string id = session_;
     if (latest) {
@@ -647,7 +649,10 @@ void LiveSocket::Run() {
     req.set_decimation(decimation_);
     auto reader = backend_->viewer().Subscribe(&ctx, req);
     democap::v1::SceneUpdate u;
+    bool got_update = false;
     while (reader->Read(&u)) {
+      got_update = true;
+      precondition_retries = 0;
       const bool droppable =
           u.frame().events_size() == 0 && u.session_status() != democap::v1::SESSION_STATUS_ENDED;
       Send(UpdateToJson(u, bridge_dropped_.load()), droppable);
@@ -663,6 +668,12 @@ void LiveSocket::Run() {
       if (!latest) break;
     } else if (st.error_code() == grpc::StatusCode::UNAVAILABLE) {
       SetServerUp(false, GrpcCodeName(st.error_code()) + ": " + st.error_message());
+    } else if (st.error_code() == grpc::StatusCode::FAILED_PRECONDITION && !got_update &&
+               ++precondition_retries <= kPreconditionRetries) {
+      // A session is stored as live a moment before it ticks, and stays so a
+      // moment after its last tick: look again shortly, quietly.
+      WaitOrStop(std::chrono::milliseconds(100));
+      continue;
     } else {
       SendError("session", st);
     }

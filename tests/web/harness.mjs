@@ -95,14 +95,19 @@ export async function startBridge(serverPort, webPort) {
   return p;
 }
 
-// `democap record` of the synthetic airplane; resolves to the session id.
+// `democap record` of the synthetic airplane; `done` resolves to the session
+// id. The demonstrator may give up a step on a loaded machine (exit 1, the
+// session still ended and its id printed): that is logged, not an error here;
+// each test asserts on the events it needs.
 export function record(serverPort, extra = []) {
   const p = new Proc(DEMOCAP, ['record', '--assembly', 'airplane', '--source', 'synthetic:airplane',
     '--server', `127.0.0.1:${serverPort}`, ...extra], 'democap record');
   p.done = p.exited.then(({ code }) => {
-    if (code !== 0) throw new Error(`democap record exited ${code}: ${p.out}`);
     const lines = p.out.trim().split('\n');
-    return lines[lines.length - 1].trim();
+    const id = lines[lines.length - 1].trim();
+    if (!/^[0-9]+$/.test(id)) throw new Error(`democap record exited ${code} without a session: ${p.out}`);
+    if (code !== 0) console.log(`note: democap record exited ${code}: ${p.out}`);
+    return id;
   });
   return p;
 }

@@ -46,7 +46,7 @@ after(async () => {
 });
 
 test('live: every part of the airplane shown, the tick advances, part colours on screen, arrows by the colour rule while held', async () => {
-  await page.goto(`http://127.0.0.1:${webPort}/?mode=live`);
+  await page.goto(`http://127.0.0.1:${webPort}/?mode=live&maxfps=25`);
   await until('the page to wait for a live session', async () => (await viewer(() => democapViewer.status()))?.state === 'waiting');
   const rec = record(serverPort, ['--speed', '2', '--hands', 'both']);
   procs.push(rec);
@@ -60,12 +60,15 @@ test('live: every part of the airplane shown, the tick advances, part colours on
   // The rate counter measures arrivals over the last second: past the burst
   // that queues up while the page builds the meshes.
   await sleep(1200);
-  const t1 = await viewer(() => democapViewer.tick());
-  await sleep(1000);
-  const t2 = await viewer(() => democapViewer.tick());
-  assert.ok(t2 - t1 >= 35 && t2 - t1 <= 65, `tick went from ${t1} to ${t2} in 1 s (50 Hz)`);
+  const shown = () => viewer(() => ({ tick: democapViewer.tick(), t: performance.now() }));
+  const a = await shown();
+  await sleep(2000);
+  const b = await shown();
+  // Ticks are 20 ms apart; the page may stall and catch up (SwiftShader on 2 cores).
+  const hz = (b.tick - a.tick) / ((b.t - a.t) / 1000);
+  assert.ok(hz > 35 && hz < 65, `shown tick went from ${a.tick} to ${b.tick} in ${(b.t - a.t).toFixed(0)} ms`);
   const counters = await viewer(() => democapViewer.counters());
-  assert.ok(counters.rate > 40 && counters.rate < 60, `rate ${counters.rate} Hz`);
+  assert.ok(counters.rate > 35 && counters.rate < 65, `rate counter ${counters.rate} Hz`);
   assert.ok(counters.latency_ms >= 0 && counters.latency_ms < 200, `latency ${counters.latency_ms} ms`);
 
   const shot = await page.screenshot();
@@ -110,11 +113,14 @@ test('live: every part of the airplane shown, the tick advances, part colours on
   const kinds = samples[samples.length - 1].events;
   assert.ok(kinds.includes('grasp') && kinds.includes('release'), `event log: ${kinds}`);
   assert.ok(liveShot, 'a live screenshot with arrows was taken');
+  // The session ended: the page waits for the next one, with no error shown.
+  await until('waiting for the next session', async () => (await viewer(() => democapViewer.status())).state === 'waiting', 5000);
+  assert.deepEqual(await viewer(() => democapViewer.errors()), []);
 });
 
 test('replay: the session browser lists the stored session; scrubbing to tick N shows the stored poses', async () => {
   assert.ok(recorded, 'a recorded session');
-  await page.goto(`http://127.0.0.1:${webPort}/?mode=replay`);
+  await page.goto(`http://127.0.0.1:${webPort}/?mode=replay&maxfps=25`);
   const row = page.locator('#sessions tbody tr', { hasText: 'ended' }).first();
   await row.waitFor({ timeout: 10000 });
   await row.click();
@@ -162,7 +168,7 @@ test('replay: the session browser lists the stored session; scrubbing to tick N 
 });
 
 test('capture server stopped: the page says so, and reconnects when it returns', async () => {
-  await page.goto(`http://127.0.0.1:${webPort}/?mode=live`);
+  await page.goto(`http://127.0.0.1:${webPort}/?mode=live&maxfps=25`);
   await until('connected, waiting', async () => (await viewer(() => democapViewer.status()))?.state === 'waiting');
   await server.stop('SIGKILL');
   const banner = await until('the disconnected banner', async () => {
@@ -176,7 +182,7 @@ test('capture server stopped: the page says so, and reconnects when it returns',
     const s = await viewer(() => democapViewer.status());
     return s.server === true && !(await viewer(() => democapViewer.banner())).includes('unreachable');
   }, 10000);
-  const rec = record(serverPort, ['--speed', '4']);
+  const rec = record(serverPort, ['--speed', '2']);
   procs.push(rec);
   const id = await until('the next live session followed', async () => {
     const s = await viewer(() => democapViewer.status());

@@ -140,7 +140,7 @@ export class LiveClient {
     if (this.offsets.length > 100) this.offsets.shift();
     this.offset = Math.min(...this.offsets);
     this.arrivals.push({ t: now, tick: f.tick });
-    while (this.arrivals.length > 2 && now - this.arrivals[0].t > 1000) this.arrivals.shift();
+    while (this.arrivals.length > 2 && now - this.arrivals[0].t > 2000) this.arrivals.shift();
     const first = this.arrivals[0], last = this.arrivals[this.arrivals.length - 1];
     const span = (last.t - first.t) / 1000;
     if (span > 0) this.counters.rate = (last.tick - first.tick) / span;

@@ -1,7 +1,7 @@
 // The page: Live (follow a live session) and Replay (browse stored sessions,
 // scrub their timeline). URL parameters: mode=live|replay, session=ID (live
 // also "latest": the newest live session, followed from one to the next),
-// tick=N (replay). window.democapViewer exposes the shown state to tests.
+// tick=N (replay), maxfps=N (cap the drawing rate). window.democapViewer exposes the shown state to tests.
 import { SceneView } from './scene.js';
 import { LiveClient } from './live.js';
 import { Replay } from './replay.js';
@@ -19,6 +19,7 @@ function showError(text) {
   div.textContent = text;
   $('errors').prepend(div);
   while ($('errors').children.length > 3) $('errors').lastChild.remove();
+  setTimeout(() => div.remove(), 30000);
 }
 
 function clearErrors() { $('errors').replaceChildren(); }
@@ -241,8 +242,15 @@ function counters() {
   return '';
 }
 
+// maxfps=N caps the drawing rate (a software-rendered page on a small
+// machine competes with the capture for the CPU).
+const minFrameMs = params.get('maxfps') > 0 ? 1000 / Number(params.get('maxfps')) : 0;
 let lastT = performance.now(), lastCounters = 0;
 function frameLoop(t) {
+  if (t - lastT < minFrameMs - 1) {
+    requestAnimationFrame(frameLoop);
+    return;
+  }
   const dt = Math.min(0.1, (t - lastT) / 1000);
   lastT = t;
   if (live) {
