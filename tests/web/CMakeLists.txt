@@ -19,3 +19,5 @@ endforeach()
 # Live timing (50 Hz ticks, the synthetic hands' closed loop) with a browser
 # on 2 cores: run alone rather than beside the other suites.
 set_tests_properties(web_viewer PROPERTIES RUN_SERIAL TRUE)
+
+democap_test(frame_json_test SOURCES frame_json_test.cc DEPS democap_web LABELS web)
