@@ -108,11 +108,10 @@ Reply RpcError(const std::string& param, const grpc::Status& st) {
       break;
   }
   const std::string code = GrpcCodeName(st.error_code());
-  return JsonReply(
-      json{{"error", (param.empty() ? "" : param + ": ") + code + ": " + st.error_message()},
-           {"param", param},
-           {"grpc_code", code}},
-      status);
+  json body{{"error", (param.empty() ? "" : param + ": ") + code + ": " + st.error_message()},
+            {"grpc_code", code}};
+  if (!param.empty()) body["param"] = param;
+  return JsonReply(body, status);
 }
 
 int HexValue(char c) {

@@ -21,3 +21,8 @@ endforeach()
 set_tests_properties(web_viewer PROPERTIES RUN_SERIAL TRUE)
 
 democap_test(frame_json_test SOURCES frame_json_test.cc DEPS democap_web LABELS web)
+
+# Both hands holding a part at once (the tutorial cue), open loop.
+add_executable(two_hand_pick two_hand_pick.cc)
+target_link_libraries(two_hand_pick PRIVATE democap_synthetic gRPC::grpc++)
+democap_warnings(two_hand_pick)

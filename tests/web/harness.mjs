@@ -114,6 +114,26 @@ export function record(serverPort, extra = []) {
 
 const execFileP = promisify(execFile);
 
+// `democap session new`: a live session of the airplane; resolves to its id.
+export async function newSession(serverPort) {
+  const { stdout } = await execFileP(DEMOCAP, ['session', 'new', '--assembly', 'airplane', '--server',
+    `127.0.0.1:${serverPort}`]);
+  return stdout.trim();
+}
+
+export async function endSession(serverPort, id) {
+  await execFileP(DEMOCAP, ['session', 'end', id, '--server', `127.0.0.1:${serverPort}`]);
+}
+
+// Both hands pick a part each and hold them up (tests/web/two_hand_pick.cc).
+export function twoHandPick(serverPort, id) {
+  const p = new Proc(path.join(BIN, 'tests/web/two_hand_pick'), [`127.0.0.1:${serverPort}`, id], 'two_hand_pick');
+  p.done = p.exited.then(({ code }) => {
+    if (code !== 0) throw new Error(`two_hand_pick exited ${code}: ${p.out}`);
+  });
+  return p;
+}
+
 export async function probe(serverPort, ...args) {
   const { stdout } = await execFileP(PROBE, [`127.0.0.1:${serverPort}`, ...args], { maxBuffer: 256 << 20 });
   return stdout.trim().split('\n').filter(Boolean).map((l) => JSON.parse(l));

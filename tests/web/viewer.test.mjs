@@ -3,15 +3,16 @@
 // colours on screen, guidance arrows by the colour rule while a part is held
 // and gone once released), replay of the stored session scrubbed to a tick
 // (scene graph poses equal GetFrames), and the capture server stopped and
-// restarted (the page says so and follows the next session). Writes
-// docs/img/web-live.png and docs/img/web-replay.png.
+// restarted (the page says so and follows the next session), and the
+// tutorial cue panel while both hands hold a part. Writes docs/img/web-live.png,
+// docs/img/web-replay.png and docs/img/web-tutorial.png.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import {
-  SRC, arrowColor, countShades, freePort, launchBrowser, probe, record, sleep, startBridge, startServer,
-  tempDir, until,
+  SRC, arrowColor, countShades, endSession, freePort, launchBrowser, newSession, probe, record, sleep,
+  startBridge, startServer, tempDir, twoHandPick, until,
 } from './harness.mjs';
 
 let dir, serverPort, webPort, server, bridge, browser, page, assembly, recorded;
@@ -192,4 +193,34 @@ test('capture server stopped: the page says so, and reconnects when it returns',
   await sleep(600);
   assert.ok((await viewer(() => democapViewer.tick())) > t1, 'the tick advances after reconnecting');
   assert.equal(await rec.done, id);
+});
+
+test('tutorial cue: shown in its panel while two parts are held, gone after a release', async () => {
+  const id = await newSession(serverPort);
+  await page.goto(`http://127.0.0.1:${webPort}/?mode=live&session=${id}&maxfps=25`);
+  await until('the session shown', async () => (await viewer(() => democapViewer.status()))?.state === 'live');
+  const pick = twoHandPick(serverPort, id);
+  procs.push(pick);
+  const shown = await until('a tutorial cue', async () => {
+    const s = await viewer(() => ({ cue: democapViewer.tutorial(), parts: democapViewer.parts(),
+      panel: !document.getElementById('tutorial').hidden, text: document.getElementById('tutorial').textContent }));
+    return s.cue && s;
+  }, 20000);
+  assert.deepEqual([shown.cue.part_a, shown.cue.part_b].sort(), ['body_lower', 'body_upper']);
+  assert.equal(shown.cue.media, 'tutorials/airplane_bu_bl.mp4');
+  assert.ok(shown.panel, 'the tutorial panel is visible');
+  assert.match(shown.text, /Join body_lower and body_upper/);
+  assert.match(shown.text, /tutorials\/airplane_bu_bl\.mp4/);
+  const held = Object.fromEntries(shown.parts.map((p) => [p.name, p.grasped]));
+  assert.equal(held.body_lower, 'left');
+  assert.equal(held.body_upper, 'right');
+  await sleep(300);
+  await page.screenshot({ path: path.join(imgDir, 'web-tutorial.png') });
+  await until('the cue gone after a release', async () => {
+    const s = await viewer(() => ({ cue: democapViewer.tutorial(), panel: !document.getElementById('tutorial').hidden,
+      events: democapViewer.events().map((e) => e.kind) }));
+    return s.events.includes('release') && !s.cue && !s.panel;
+  }, 20000);
+  await pick.done;
+  await endSession(serverPort, id);
 });
