@@ -80,7 +80,7 @@ test('live: every part of the airplane shown, the tick advances, part colours on
 
   // Sample the shown state through the demonstration: arrows only while a
   // part is held, each from a held part in the rule's colour at alpha 0.5.
-  let withArrows = 0, releasedClear = 0, sawRelease = false, liveShot = false;
+  let withArrows = 0, releasedClear = 0, sawRelease = false, liveShot = false, shotCandidates = 0;
   const samples = [];
   const recDone = rec.done.then((id) => { recorded = id; });
   while (recorded === undefined) {
@@ -99,7 +99,10 @@ test('live: every part of the airplane shown, the tick advances, part colours on
         const body = s.parts.find((p) => p.name === a.from).body;
         assert.ok(held.some((p) => p.body === body), `arrow from ${a.from}, which no hand holds`);
       }
-      if (!liveShot && withArrows >= 12) {  // some way into the carry
+      // The screenshot: some way into carrying a part while an assembled
+      // sub-assembly (one merged body) lies on the table.
+      if (held.length && s.parts.some((p) => p.body !== p.name && p.grasped === 'none')) ++shotCandidates;
+      if (!liveShot && shotCandidates >= 10) {
         await page.screenshot({ path: path.join(imgDir, 'web-live.png') });
         liveShot = true;
       }
