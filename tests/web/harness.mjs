@@ -103,6 +103,7 @@ export function record(serverPort, extra = []) {
   const p = new Proc(DEMOCAP, ['record', '--assembly', 'airplane', '--source', 'synthetic:airplane',
     '--server', `127.0.0.1:${serverPort}`, ...extra], 'democap record');
   p.done = p.exited.then(({ code }) => {
+    p.code = code;
     const lines = p.out.trim().split('\n');
     const id = lines[lines.length - 1].trim();
     if (!/^[0-9]+$/.test(id)) throw new Error(`democap record exited ${code} without a session: ${p.out}`);

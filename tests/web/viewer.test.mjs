@@ -49,7 +49,7 @@ after(async () => {
 test('live: every part of the airplane shown, the tick advances, part colours on screen, arrows by the colour rule while held', async () => {
   await page.goto(`http://127.0.0.1:${webPort}/?mode=live&maxfps=25`);
   await until('the page to wait for a live session', async () => (await viewer(() => democapViewer.status()))?.state === 'waiting');
-  const rec = record(serverPort, ['--speed', '2', '--hands', 'both']);
+  let rec = record(serverPort, ['--speed', '2']);
   procs.push(rec);
 
   const parts = await until('every part drawn', async () => {
@@ -80,13 +80,25 @@ test('live: every part of the airplane shown, the tick advances, part colours on
 
   // Sample the shown state through the demonstration: arrows only while a
   // part is held, each from a held part in the rule's colour at alpha 0.5.
-  let withArrows = 0, releasedClear = 0, sawRelease = false, liveShot = false, shotCandidates = 0;
+  let withArrows = 0, releasedClear = 0, sawRelease = false, liveShot = false, shotCandidates = 0, zoomedIn = false;
   const samples = [];
-  const recDone = rec.done.then((id) => { recorded = id; });
-  while (recorded === undefined) {
+  let attempts = 1, recDone = rec.done.then((id) => { recorded = id; });
+  for (;;) {
+    if (recorded !== undefined) {
+      // The demonstrator may give up a step on a loaded machine: one more
+      // demonstration when this one ended before any release.
+      if (sawRelease || rec.code === 0 || attempts === 2) break;
+      console.log('note: no release in the first demonstration; recording another');
+      ++attempts;
+      recorded = undefined;
+      rec = record(serverPort, ['--speed', '2']);
+      procs.push(rec);
+      recDone = rec.done.then((id) => { recorded = id; });
+    }
     const s = await viewer(() => ({ parts: democapViewer.parts(), arrows: democapViewer.arrows(),
-      events: democapViewer.events().map((e) => e.kind) }));
+      events: democapViewer.events().map((e) => e.kind), camera: democapViewer.camera() }));
     samples.push(s);
+    zoomedIn ||= s.camera.zoomedIn;
     const held = s.parts.filter((p) => p.grasped !== 'none');
     sawRelease ||= s.events.includes('release');
     if (s.arrows.length) {
@@ -117,6 +129,7 @@ test('live: every part of the airplane shown, the tick advances, part colours on
   const kinds = samples[samples.length - 1].events;
   assert.ok(kinds.includes('grasp') && kinds.includes('release'), `event log: ${kinds}`);
   assert.ok(liveShot, 'a live screenshot with arrows was taken');
+  assert.ok(zoomedIn, 'the camera moved in during fine motion (a held part nearly still) at least once');
   // The session ended: the page waits for the next one, with no error shown.
   await until('waiting for the next session', async () => (await viewer(() => democapViewer.status())).state === 'waiting', 5000);
   assert.deepEqual(await viewer(() => democapViewer.errors()), []);

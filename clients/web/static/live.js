@@ -40,8 +40,9 @@ export function interpolate(a, b, t) {
 
 export class LiveClient {
   // handlers: onAssembly(asm), onSession(s), onEvents(list), onStatus(), onError(text)
-  constructor(session, handlers) {
+  constructor(session, handlers, decimation) {
     this.session = session || 'latest';
+    this.decimation = decimation || 1;
     this.h = handlers;
     this.buffer = [];  // {frame, arrival_ms}
     this.bridgeUp = false;
@@ -60,7 +61,7 @@ export class LiveClient {
   open() {
     if (this.closed) return;
     const proto = location.protocol === 'https:' ? 'wss:' : 'ws:';
-    const url = `${proto}//${location.host}/api/live?session=${encodeURIComponent(this.session)}`;
+    const url = `${proto}//${location.host}/api/live?session=${encodeURIComponent(this.session)}&decimation=${this.decimation}`;
     const ws = new WebSocket(url);
     this.ws = ws;
     ws.onopen = () => {

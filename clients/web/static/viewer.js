@@ -1,7 +1,8 @@
 // The page: Live (follow a live session) and Replay (browse stored sessions,
 // scrub their timeline). URL parameters: mode=live|replay, session=ID (live
 // also "latest": the newest live session, followed from one to the next),
-// tick=N (replay), maxfps=N (cap the drawing rate). window.democapViewer exposes the shown state to tests.
+// tick=N (replay), maxfps=N (cap the drawing rate), decimation=N (live: every
+// Nth tick only, for a slow link). window.democapViewer exposes the shown state to tests.
 import { SceneView } from './scene.js';
 import { LiveClient } from './live.js';
 import { Replay } from './replay.js';
@@ -131,7 +132,7 @@ function startLive(session) {
     onEvents: (events) => logEvents(events, false),
     onStatus: liveStatus,
     onError: showError,
-  });
+  }, Number(params.get('decimation')) || 1);
 }
 
 async function startReplay(id, tick) {
