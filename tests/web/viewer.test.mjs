@@ -57,48 +57,46 @@ test('live: every part of the airplane shown, the tick advances, part colours on
     return p.length === assembly.instances.length && p.every((x) => x.visible) && p;
   });
   assert.deepEqual(parts.map((p) => p.name).sort(), assembly.instances.map((i) => i.name).sort());
-  await until('a first tick', () => viewer(() => democapViewer.tick()));
-  // The rate counter measures arrivals over the last second: past the burst
-  // that queues up while the page builds the meshes.
-  await sleep(1200);
-  const shown = () => viewer(() => ({ tick: democapViewer.tick(), t: performance.now() }));
-  const a = await shown();
-  await sleep(2000);
-  const b = await shown();
-  // Ticks are 20 ms apart; the page may stall and catch up (SwiftShader on 2 cores).
-  const hz = (b.tick - a.tick) / ((b.t - a.t) / 1000);
-  assert.ok(hz > 35 && hz < 65, `shown tick went from ${a.tick} to ${b.tick} in ${(b.t - a.t).toFixed(0)} ms`);
-  const counters = await viewer(() => democapViewer.counters());
-  assert.ok(counters.rate > 35 && counters.rate < 65, `rate counter ${counters.rate} Hz`);
-  assert.ok(counters.latency_ms >= 0 && counters.latency_ms < 200, `latency ${counters.latency_ms} ms`);
+  const first = await until('a first tick', () => viewer(() => democapViewer.tick() !== null && performance.now()));
 
-  const shot = await page.screenshot();
-  const chromatic = [...colorOf.entries()].filter(([, c]) => Math.max(...c) - Math.min(...c) > 60);
-  const counts = await countShades(browser, shot, chromatic.map(([, c]) => c));
-  const present = chromatic.filter((_, i) => counts[i] >= 200).map(([n]) => n);
-  assert.ok(present.length >= 3, `part colours on screen: ${JSON.stringify(Object.fromEntries(chromatic.map(([n], i) => [n, counts[i]])))}`);
-
-  // Sample the shown state through the demonstration: arrows only while a
-  // part is held, each from a held part in the rule's colour at alpha 0.5.
-  let withArrows = 0, releasedClear = 0, sawRelease = false, liveShot = false, shotCandidates = 0, zoomedIn = false;
+  // Sample the shown state every 40 ms through the demonstration: arrows
+  // only while a part is held, each from a held body in the rule's colour at
+  // alpha 0.5, gone after a release. Along the way: the tick rate over 2 s
+  // of page time, and a screenshot for the part colours.
+  let withArrows = 0, releasedClear = 0, sawRelease = false, liveShot = false, shotCandidates = 0;
+  let zoomedIn = false, colours = null, rate = null;
   const samples = [];
+  const enough = () => sawRelease && withArrows >= 10 && releasedClear >= 5 && liveShot;
   let attempts = 1, recDone = rec.done.then((id) => { recorded = id; });
   for (;;) {
     if (recorded !== undefined) {
-      // The demonstrator may give up a step on a loaded machine: one more
-      // demonstration when this one ended before any release.
-      if (sawRelease || rec.code === 0 || attempts === 2) break;
-      console.log('note: no release in the first demonstration; recording another');
+      // The demonstrator may give up a step on a loaded machine (the session
+      // ends early): then one more demonstration, at most twice.
+      if (enough() || attempts === 3) break;
+      console.log(`note: demonstration ${attempts} ended before the states needed; recording another`);
       ++attempts;
       recorded = undefined;
       rec = record(serverPort, ['--speed', '2']);
       procs.push(rec);
       recDone = rec.done.then((id) => { recorded = id; });
     }
-    const s = await viewer(() => ({ parts: democapViewer.parts(), arrows: democapViewer.arrows(),
-      events: democapViewer.events().map((e) => e.kind), camera: democapViewer.camera() }));
+    const s = await viewer(() => ({ t: performance.now(), tick: democapViewer.tick(), parts: democapViewer.parts(),
+      arrows: democapViewer.arrows(), events: democapViewer.events().map((e) => e.kind),
+      camera: democapViewer.camera(), counters: democapViewer.counters() }));
     samples.push(s);
     zoomedIn ||= s.camera.zoomedIn;
+    // Rate: from 1.2 s after the first state (past the burst queued while the
+    // page built the meshes) over 2 s; the page may stall and catch up.
+    if (!rate && s.t > first + 3200 && attempts === 1) {
+      const a = samples.find((x) => x.t >= first + 1200 && x.tick !== null);
+      rate = { hz: (s.tick - a.tick) / ((s.t - a.t) / 1000), from: a.tick, to: s.tick, ms: s.t - a.t, counters: s.counters };
+    }
+    if (!colours && s.t > first + 1500) {
+      const shot = await page.screenshot();
+      const chromatic = [...colorOf.entries()].filter(([, c]) => Math.max(...c) - Math.min(...c) > 60);
+      const counts = await countShades(browser, shot, chromatic.map(([, c]) => c));
+      colours = Object.fromEntries(chromatic.map(([n], i) => [n, counts[i]]));
+    }
     const held = s.parts.filter((p) => p.grasped !== 'none');
     sawRelease ||= s.events.includes('release');
     if (s.arrows.length) {
@@ -111,8 +109,8 @@ test('live: every part of the airplane shown, the tick advances, part colours on
         const body = s.parts.find((p) => p.name === a.from).body;
         assert.ok(held.some((p) => p.body === body), `arrow from ${a.from}, which no hand holds`);
       }
-      // The screenshot: some way into carrying a part while an assembled
-      // sub-assembly (one merged body) lies on the table.
+      // The screenshot for the docs: some way into carrying a part while an
+      // assembled sub-assembly (one merged body) lies on the table.
       if (held.length && s.parts.some((p) => p.body !== p.name && p.grasped === 'none')) ++shotCandidates;
       if (!liveShot && shotCandidates >= 10) {
         await page.screenshot({ path: path.join(imgDir, 'web-live.png') });
@@ -124,6 +122,12 @@ test('live: every part of the airplane shown, the tick advances, part colours on
     await sleep(40);
   }
   await recDone;
+  assert.ok(rate, 'the first demonstration lasted 3.2 s');
+  assert.ok(rate.hz > 35 && rate.hz < 65, `shown tick went from ${rate.from} to ${rate.to} in ${rate.ms.toFixed(0)} ms`);
+  assert.ok(rate.counters.rate > 35 && rate.counters.rate < 65, `rate counter ${rate.counters.rate} Hz`);
+  assert.ok(rate.counters.latency_ms >= 0 && rate.counters.latency_ms < 200, `latency ${rate.counters.latency_ms} ms`);
+  const present = Object.entries(colours).filter(([, n]) => n >= 200);
+  assert.ok(present.length >= 3, `pixels of shades of the part colours on screen: ${JSON.stringify(colours)}`);
   assert.ok(withArrows >= 10, `states with arrows: ${withArrows}`);
   assert.ok(releasedClear >= 5, `states after a release without arrows: ${releasedClear}`);
   const kinds = samples[samples.length - 1].events;
