@@ -26,3 +26,4 @@ democap_test(frame_json_test SOURCES frame_json_test.cc DEPS democap_web LABELS 
 add_executable(two_hand_pick two_hand_pick.cc)
 target_link_libraries(two_hand_pick PRIVATE democap_synthetic gRPC::grpc++)
 democap_warnings(two_hand_pick)
+democap_test(bridge_api_test SOURCES bridge_api_test.cc DEPS democap_web LABELS web)

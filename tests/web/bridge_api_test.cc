@@ -1,0 +1,59 @@
+// The bridge's request parsing: percent-decoding, repeated and unknown
+// parameters, integers; errors name the parameter.
+#include <gtest/gtest.h>
+
+#include "clients/web/bridge_api.h"
+
+namespace democap::web::internal {
+namespace {
+
+nlohmann::json Body(const Reply& r) { return nlohmann::json::parse(r.body); }
+
+TEST(ParseTarget, DecodesPathAndQuery) {
+  std::string path;
+  Params params;
+  ASSERT_FALSE(
+      ParseTarget("/api/sessions?operator=Ann+Lee&assembly=air%70lane&empty=", &path, &params));
+  EXPECT_EQ(path, "/api/sessions");
+  EXPECT_EQ(params.at("operator"), "Ann Lee");
+  EXPECT_EQ(params.at("assembly"), "airplane");
+  EXPECT_EQ(params.at("empty"), "");
+}
+
+TEST(ParseTarget, RefusesBrokenEscapesAndRepeats) {
+  std::string path;
+  Params params;
+  auto bad = ParseTarget("/api/session?id=%4", &path, &params);
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400);
+  EXPECT_EQ(Body(*bad)["param"], "id");
+  params.clear();
+  bad = ParseTarget("/api/sessions?limit=1&limit=2", &path, &params);
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(Body(*bad)["error"], "limit: given more than once");
+  params.clear();
+  EXPECT_TRUE(ParseTarget("/a%zz", &path, &params));
+}
+
+TEST(CheckParams, NamesTheUnknownOrMissingParameter) {
+  auto bad = CheckParams({{"sesion", "1"}}, {"session", "from", "to"}, {"session"});
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(Body(*bad)["param"], "sesion");
+  EXPECT_EQ(Body(*bad)["error"], "sesion: unknown parameter (this path takes: from, session, to)");
+  bad = CheckParams({{"session", ""}}, {"session"}, {"session"});
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(Body(*bad)["error"], "session: required");
+  EXPECT_FALSE(CheckParams({{"session", "3"}}, {"session"}, {"session"}));
+}
+
+TEST(ParseInt, WholeStringOnly) {
+  EXPECT_EQ(ParseInt("250"), 250);
+  EXPECT_EQ(ParseInt("-3"), -3);
+  EXPECT_FALSE(ParseInt(""));
+  EXPECT_FALSE(ParseInt("12a"));
+  EXPECT_FALSE(ParseInt(" 1"));
+  EXPECT_FALSE(ParseInt("99999999999999999999"));
+}
+
+}  // namespace
+}  // namespace democap::web::internal
