@@ -1,5 +1,6 @@
-# The web viewer in Debian's chromium (headless, driven by playwright-core
-# from clients/web/package.json) against real democap-server processes.
+# The web viewer in Debian's chromium (headless, driven by playwright-core)
+# and firefox-esr (on Xvfb, driven by puppeteer-core), both from
+# clients/web/package.json, against real democap-server processes.
 add_executable(web_probe web_probe.cc)
 target_link_libraries(web_probe PRIVATE democap_proto gRPC::grpc++)
 democap_warnings(web_probe)
@@ -11,14 +12,20 @@ if(NOT DEMOCAP_CHROMIUM)
   set(DEMOCAP_CHROMIUM /usr/bin/chromium)
 endif()
 
-foreach(t viewer bad_input)
+find_program(DEMOCAP_FIREFOX firefox-esr PATHS /usr/bin)
+if(NOT DEMOCAP_FIREFOX)
+  message(WARNING "firefox-esr not found: web_firefox will fail (deploy/install-deps.sh installs it)")
+  set(DEMOCAP_FIREFOX /usr/bin/firefox-esr)
+endif()
+
+foreach(t viewer bad_input firefox)
   add_test(NAME web_${t} COMMAND ${DEMOCAP_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${t}.test.mjs)
   set_tests_properties(web_${t} PROPERTIES LABELS web TIMEOUT 300
-    ENVIRONMENT "DEMOCAP_SOURCE_DIR=${PROJECT_SOURCE_DIR};DEMOCAP_BINARY_DIR=${PROJECT_BINARY_DIR};DEMOCAP_NODE_MODULES=${DEMOCAP_WEB_NPM_DIR}/node_modules;DEMOCAP_CHROMIUM=${DEMOCAP_CHROMIUM}")
+    ENVIRONMENT "DEMOCAP_SOURCE_DIR=${PROJECT_SOURCE_DIR};DEMOCAP_BINARY_DIR=${PROJECT_BINARY_DIR};DEMOCAP_NODE_MODULES=${DEMOCAP_WEB_NPM_DIR}/node_modules;DEMOCAP_CHROMIUM=${DEMOCAP_CHROMIUM};DEMOCAP_FIREFOX=${DEMOCAP_FIREFOX}")
 endforeach()
 # Live timing (50 Hz ticks, the synthetic hands' closed loop) with a browser
 # on 2 cores: run alone rather than beside the other suites.
-set_tests_properties(web_viewer PROPERTIES RUN_SERIAL TRUE)
+set_tests_properties(web_viewer web_firefox PROPERTIES RUN_SERIAL TRUE)
 
 democap_test(frame_json_test SOURCES frame_json_test.cc DEPS democap_web LABELS web)
 

@@ -20,6 +20,7 @@ export const BIN = env('DEMOCAP_BINARY_DIR');
 export const SRC = env('DEMOCAP_SOURCE_DIR');
 const NODE_MODULES = env('DEMOCAP_NODE_MODULES');
 const CHROMIUM = process.env.DEMOCAP_CHROMIUM || '/usr/bin/chromium';
+const FIREFOX = process.env.DEMOCAP_FIREFOX || '/usr/bin/firefox-esr';
 export const DEMOCAP = path.join(BIN, 'clients/cli/democap');
 const SERVER = path.join(BIN, 'server/rpc/democap-server');
 const PROBE = path.join(BIN, 'tests/web/web_probe');
@@ -149,6 +150,40 @@ export async function launchBrowser() {
     // Root in CI has no user namespace sandbox; WebGL through SwiftShader.
     args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
   });
+}
+
+// Debian's firefox-esr through WebDriver BiDi (puppeteer-core; playwright-core
+// needs its own patched Firefox) in a windowed session on its own Xvfb
+// display: headless Firefox gets no WebGL without a GPU. close() ends both.
+export async function launchFirefox() {
+  const xvfb = spawn('Xvfb', ['-displayfd', '3', '-screen', '0', '1400x900x24', '-nolisten', 'tcp'],
+    { stdio: ['ignore', 'ignore', 'pipe', 'pipe'] });
+  const display = await new Promise((resolve, reject) => {
+    let text = '';
+    xvfb.stdio[3].on('data', (d) => {
+      text += d;
+      if (text.includes('\n')) resolve(`:${text.trim()}`);
+    });
+    xvfb.once('exit', (code) => reject(new Error(`Xvfb exited ${code}`)));
+  });
+  const require = createRequire(path.join(NODE_MODULES, 'noop.js'));
+  const puppeteer = require('puppeteer-core');
+  let browser;
+  try {
+    browser = await puppeteer.launch({ browser: 'firefox', executablePath: FIREFOX, headless: false,
+      env: { ...process.env, DISPLAY: display } });
+  } catch (e) {
+    xvfb.kill('SIGKILL');
+    throw e;
+  }
+  return {
+    browser,
+    display,
+    async close() {
+      await browser.close().catch(() => {});
+      xvfb.kill('SIGTERM');
+    },
+  };
 }
 
 // Capture framework §II-D: c' = c + 128 if c <= 127 else c - 128, per channel.
