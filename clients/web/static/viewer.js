@@ -10,7 +10,19 @@ import { getJson } from './api.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
-const view = new SceneView($('canvas'));
+// Without WebGL (no GPU and no software GL) the rest of the page still
+// works: counters, banner, event log, timeline, with an error in the strip.
+function makeView() {
+  try {
+    return new SceneView($('canvas'));
+  } catch (e) {
+    setTimeout(() => showError(`3D view unavailable: ${e.message}`), 0);
+    const none = () => [];
+    return { setAssembly() {}, apply() {}, render() {}, partsSnapshot: none, arrowsSnapshot: none,
+      handsSnapshot: none, parts: new Map(), controls: { target: { toArray: () => [0, 0, 0] } } };
+  }
+}
+const view = makeView();
 let mode = null, live = null, replay = null, shownTick = null, shownFrame = null;
 const eventLog = [];
 const MAX_LOG = 300;
