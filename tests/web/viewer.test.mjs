@@ -19,6 +19,7 @@ let dir, serverPort, webPort, server, bridge, browser, page, assembly, recorded;
 const procs = [];
 const colorOf = new Map();  // instance -> [r, g, b] of its class
 const imgDir = path.join(SRC, 'docs/img');
+const HAND_OUTLINE = { left: '#ff8c1a', right: '#d03cff', both: '#ffffff' };  // scene.js HAND_COLORS
 
 const viewer = (fn, arg) => page.evaluate(fn, arg);
 
@@ -64,7 +65,7 @@ test('live: every part of the airplane shown, the tick advances, part colours on
   // alpha 0.5, gone after a release. Along the way: the tick rate over 2 s
   // of page time, and a screenshot for the part colours.
   let withArrows = 0, releasedClear = 0, sawRelease = false, liveShot = false, shotCandidates = 0;
-  let zoomedIn = false, colours = null, rate = null;
+  let zoomedIn = false, colours = null, rate = null, contactStates = 0, mergedStates = 0;
   const samples = [];
   const enough = () => sawRelease && withArrows >= 10 && releasedClear >= 5 && liveShot;
   let attempts = 1, recDone = rec.done.then((id) => { recorded = id; });
@@ -82,7 +83,8 @@ test('live: every part of the airplane shown, the tick advances, part colours on
     }
     const s = await viewer(() => ({ t: performance.now(), tick: democapViewer.tick(), parts: democapViewer.parts(),
       arrows: democapViewer.arrows(), events: democapViewer.events().map((e) => e.kind),
-      camera: democapViewer.camera(), counters: democapViewer.counters() }));
+      camera: democapViewer.camera(), counters: democapViewer.counters(), hands: democapViewer.hands(),
+      bodies: democapViewer.bodies() }));
     samples.push(s);
     zoomedIn ||= s.camera.zoomedIn;
     // Rate: from 1.2 s after the first state (past the burst queued while the
@@ -99,6 +101,16 @@ test('live: every part of the airplane shown, the tick advances, part colours on
     }
     const held = s.parts.filter((p) => p.grasped !== 'none');
     sawRelease ||= s.events.includes('release');
+    // Held parts outlined in the holding hand's colour; fingers touching a
+    // part highlighted; every merged body (parts sharing `body`) in one box.
+    for (const p of held) assert.equal(p.outline, HAND_OUTLINE[p.grasped], `${p.name} outline`);
+    for (const p of s.parts) if (p.grasped === 'none') assert.equal(p.outline, null, `${p.name} not held, outlined`);
+    if (held.length && s.hands.some((h) => h.contacts.length >= 2)) ++contactStates;
+    const groups = new Map();
+    for (const p of s.parts) groups.set(p.body, [...(groups.get(p.body) || []), p.name]);
+    const merged = [...groups.values()].filter((g) => g.length > 1).map((g) => g.sort().join('+')).sort();
+    assert.deepEqual(s.bodies.map((b) => b.members.join('+')).sort(), merged, 'one box per merged body');
+    if (merged.length) ++mergedStates;
     if (s.arrows.length) {
       ++withArrows;
       assert.ok(held.length > 0, 'arrows shown while no part is held');
@@ -129,6 +141,8 @@ test('live: every part of the airplane shown, the tick advances, part colours on
   const present = Object.entries(colours).filter(([, n]) => n >= 200);
   assert.ok(present.length >= 3, `pixels of shades of the part colours on screen: ${JSON.stringify(colours)}`);
   assert.ok(withArrows >= 10, `states with arrows: ${withArrows}`);
+  assert.ok(contactStates >= 5, `states with a held part and two fingers highlighted: ${contactStates}`);
+  assert.ok(mergedStates >= 5, `states with a merged body: ${mergedStates}`);
   assert.ok(releasedClear >= 5, `states after a release without arrows: ${releasedClear}`);
   const kinds = samples[samples.length - 1].events;
   assert.ok(kinds.includes('grasp') && kinds.includes('release'), `event log: ${kinds}`);
@@ -234,6 +248,7 @@ test('tutorial cue: shown in its panel while two parts are held, gone after a re
   const held = Object.fromEntries(shown.parts.map((p) => [p.name, p.grasped]));
   assert.equal(held.body_lower, 'left');
   assert.equal(held.body_upper, 'right');
+  assert.deepEqual((await viewer(() => democapViewer.hands())).map((h) => h.side).sort(), ['left', 'right']);
   await sleep(300);
   await page.screenshot({ path: path.join(imgDir, 'web-tutorial.png') });
   await until('the cue gone after a release', async () => {

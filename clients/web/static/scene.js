@@ -249,7 +249,7 @@ export class SceneView {
   // Merged rigid bodies (parts that share a `body`) get one box around them.
   updateBodies(bodies) {
     let i = 0;
-    for (const [, meshes] of bodies) {
+    for (const [body, meshes] of bodies) {
       if (meshes.length < 2) continue;
       if (i >= this.bodyBoxes.length) {
         const helper = new THREE.Box3Helper(new THREE.Box3(), BODY_BOX_COLOR);
@@ -261,6 +261,7 @@ export class SceneView {
       for (const m of meshes) box.box.expandByObject(m);
       box.box.expandByScalar(0.003);
       box.visible = true;
+      box.userData = { body, members: meshes.map((m) => m.name) };
     }
     for (; i < this.bodyBoxes.length; ++i) this.bodyBoxes[i].visible = false;
   }
@@ -324,6 +325,10 @@ export class SceneView {
         transparent: a.material.transparent,
       };
     });
+  }
+
+  bodiesSnapshot() {
+    return this.bodyBoxes.filter((b) => b.visible).map((b) => ({ body: b.userData.body, members: [...b.userData.members].sort() }));
   }
 
   handsSnapshot() {

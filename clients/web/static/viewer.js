@@ -292,6 +292,7 @@ window.democapViewer = {
   parts: () => view.partsSnapshot(),
   arrows: () => view.arrowsSnapshot(),
   hands: () => view.handsSnapshot(),
+  bodies: () => (view.bodiesSnapshot ? view.bodiesSnapshot() : []),
   tutorial: () => (shownFrame && shownFrame.tutorial) || null,
   events: () => eventLog.slice(),
   errors: () => [...$('errors').children].map((e) => e.textContent),
