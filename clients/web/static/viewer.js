@@ -126,7 +126,7 @@ function liveStatus() {
   else if (live.state === 'waiting') setBanner('info', 'Connected to the capture server; waiting for a live session…');
   else if (live.state === 'ended') setBanner('info', `Session ${id} ended; its record is in Replay.`);
   else if (live.state === 'not-live')
-    setBanner('info', `Session ${id} is not live (${live.sessionInfo.status}); its record is in Replay.`);
+    setBanner('info', `Session ${id} is not live (${String(live.sessionInfo.status).replace('SESSION_STATUS_', '').toLowerCase()}); its record is in Replay.`);
   else setBanner('ok', '');
   if (live.sessionInfo)
     $('session-label').textContent = `session ${live.sessionInfo.id} · ${live.sessionInfo.assembly || 'hands-only'}`;
