@@ -4,13 +4,15 @@ import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import http from 'node:http';
-import { freePort, launchBrowser, startBridge, startServer, tempDir, until } from './harness.mjs';
+import {
+  endSession, freePort, launchBrowser, newSession, startBridge, startServer, tempDir, until,
+} from './harness.mjs';
 
-let dir, server, bridge, base;
+let dir, server, bridge, base, serverPort;
 
 before(async () => {
   dir = tempDir('bad-input');
-  const serverPort = await freePort();
+  serverPort = await freePort();
   server = await startServer(dir, serverPort);
   bridge = await startBridge(serverPort, await freePort());
   base = bridge.out.match(/web viewer at (http:\/\/\S+\/)/)[1];
@@ -82,6 +84,29 @@ test('the page shows a gRPC error: replay of an unknown session', async () => {
     });
     assert.match(errors[0], /session 424242: HTTP 404: id: NOT_FOUND/);
     assert.ok(await page.locator('#errors').isVisible());
+  } finally {
+    await browser.close();
+  }
+});
+
+test('live view of an ended session says so; of an unknown one shows the gRPC error', async () => {
+  const id = await newSession(serverPort);
+  await endSession(serverPort, id);
+  const browser = await launchBrowser();
+  try {
+    const page = await browser.newPage();
+    await page.goto(`${base}?mode=live&session=${id}`);
+    const banner = await until('the not-live banner', async () => {
+      const b = await page.evaluate(() => democapViewer.banner());
+      return b.includes('not live') && b;
+    });
+    assert.equal(banner, `Session ${id} is not live (ended); its record is in Replay.`);
+    await page.goto(`${base}?mode=live&session=424242`);
+    const errors = await until('an error shown', async () => {
+      const e = await page.evaluate(() => democapViewer.errors());
+      return e.length && e;
+    });
+    assert.match(errors[0], /capture server: NOT_FOUND: session 424242 does not exist/);
   } finally {
     await browser.close();
   }
