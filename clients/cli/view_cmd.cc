@@ -106,7 +106,8 @@ int RunView(int argc, char** argv) {
   if (f.GetBool("web")) return RunWeb(f);
   if (!f.positionals().empty())
     return Fail("view", "unexpected argument '" + f.positionals()[0] + "'"), kExitUsage;
-  if (f.Get("session").empty()) return Fail("view", "--session: required"), kExitUsage;
+  if (f.Get("session").empty())
+    return Fail("view", "--session: required (or --web for the browser viewer)"), kExitUsage;
   auto decimation = f.GetInt("decimation");
   if (!decimation.ok() || *decimation < 1 || *decimation > 50)
     return Fail("view", "--decimation: must be an integer in 1..50"), kExitUsage;
