@@ -4,21 +4,24 @@
 // and gone once released), replay of the stored session scrubbed to a tick
 // (scene graph poses equal GetFrames), and the capture server stopped and
 // restarted (the page says so and follows the next session), and the
-// tutorial cue panel while both hands hold a part. Writes docs/img/web-live.png,
-// docs/img/web-replay.png and docs/img/web-tutorial.png.
+// tutorial cue panel while both hands hold a part. Writes web-live.png,
+// web-replay.png and web-tutorial.png into the build tree (web-screenshots/),
+// or into docs/img/ with DEMOCAP_UPDATE_DOCS_IMG=1 (how the docs' are made).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import {
-  SRC, arrowColor, countShades, endSession, freePort, launchBrowser, newSession, probe, record, sleep,
+  BIN, SRC, arrowColor, countShades, endSession, freePort, launchBrowser, newSession, probe, record, sleep,
   startBridge, startServer, tempDir, twoHandPick, until,
 } from './harness.mjs';
 
 let dir, serverPort, webPort, server, bridge, browser, page, assembly, recorded;
 const procs = [];
 const colorOf = new Map();  // instance -> [r, g, b] of its class
-const imgDir = path.join(SRC, 'docs/img');
+const imgDir = process.env.DEMOCAP_UPDATE_DOCS_IMG === '1'
+  ? path.join(SRC, 'docs/img')
+  : path.join(BIN, 'web-screenshots');
 const HAND_OUTLINE = { left: '#ff8c1a', right: '#d03cff', both: '#ffffff' };  // scene.js HAND_COLORS
 
 const viewer = (fn, arg) => page.evaluate(fn, arg);
