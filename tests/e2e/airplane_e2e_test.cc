@@ -1,6 +1,7 @@
-// The airplane assembled by scripted hands through the real server on
-// loopback: the stored events, frames and CSV agree, and re-simulating the
-// session gives identical frames.
+// The whole airplane, bolt included (turned home by the scripted hand),
+// assembled by scripted hands through the real server on loopback: the
+// stored events, frames and CSV agree, and re-simulating the session gives
+// identical frames.
 #include "e2e_util.h"
 #include "server/scene/assembly_model.h"
 #include "tests/scene/airplane_script.h"
@@ -10,14 +11,17 @@ namespace {
 
 class AirplaneThroughServer : public ServerFixture {
  protected:
-  void ConfigHook(rpc::ServerConfig* c) override { c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog"; }
+  void ConfigHook(rpc::ServerConfig* c) override {
+    c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
+  }
 };
 
 TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates) {
-  auto model = scene::LoadAssemblyFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/airplane",
-                                         std::make_shared<physics::PointColliderCache>());
+  auto model =
+      scene::LoadAssemblyFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/airplane",
+                                std::make_shared<physics::PointColliderCache>());
   ASSERT_TRUE(model.ok()) << model.status().ToString();
-  const auto script = testing::ScriptAssembly(**model, {"bu_bl", "wt_bu", "c_wt"});
+  const auto script = testing::ScriptAssembly(**model, {"bu_bl", "wt_bu", "c_wt", "bolt"});
 
   democap::v1::CreateSessionRequest req;
   req.set_assembly("airplane");
@@ -60,7 +64,7 @@ TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates)
       from_frames.emplace_back(e.tick(), e.kind());
       if (e.kind() == democap::v1::EVENT_KIND_ASSEMBLED) assembled.push_back(e.mate());
     }
-  EXPECT_EQ(assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt"}));
+  EXPECT_EQ(assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt", "bolt"}));
   democap::v1::GetEventsRequest er;
   er.set_session_id(s.id());
   democap::v1::GetEventsResponse events;
@@ -88,7 +92,8 @@ TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates)
   auto cells = [](const std::string& line) {
     std::vector<std::string> out;
     size_t pos = 0;
-    for (size_t c; (c = line.find(',', pos)) != std::string::npos; pos = c + 1) out.push_back(line.substr(pos, c - pos));
+    for (size_t c; (c = line.find(',', pos)) != std::string::npos; pos = c + 1)
+      out.push_back(line.substr(pos, c - pos));
     out.push_back(line.substr(pos));
     return out;
   };
@@ -100,7 +105,8 @@ TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates)
     const auto row = cells(lines[i + 1]);
     std::string expect = "none";
     for (const auto& p : frames[i].parts())
-      if (p.instance() == "wing_top" && p.grasped_by() == democap::v1::GRASP_HOLDER_RIGHT) expect = "right";
+      if (p.instance() == "wing_top" && p.grasped_by() == democap::v1::GRASP_HOLDER_RIGHT)
+        expect = "right";
     ASSERT_EQ(row[col], expect) << "tick " << i;
     grasped_rows += expect == "right";
   }
@@ -114,6 +120,25 @@ TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates)
   EXPECT_TRUE(resim.identical());
   EXPECT_EQ(resim.frames(), static_cast<int64_t>(frames.size()));
 
+  // Re-simulated with a stricter radius (0.5 mm: the script lets go of each
+  // part 4 mm above its mate pose), the same inputs assemble nothing: the
+  // new session differs, and none of its frames carries an ASSEMBLED event.
+  {
+    democap::v1::ResimulateRequest strict;
+    strict.set_session_id(s.id());
+    strict.set_radius_m(0.0005);
+    democap::v1::ResimulateResponse out;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(archive_->Resimulate(&ctx, strict, &out).ok());
+    EXPECT_FALSE(out.identical());
+    EXPECT_NE(out.new_session_id(), resim.new_session_id());
+    int assembled_strict = 0;
+    for (const auto& f : Frames(out.new_session_id()))
+      for (const auto& e : f.events())
+        assembled_strict += e.kind() == democap::v1::EVENT_KIND_ASSEMBLED;
+    EXPECT_EQ(assembled_strict, 0);
+  }
+
   // The plan's sequence is the session's ASSEMBLED events in order.
   democap::v1::ExtractPlanRequest pr;
   pr.set_session_id(s.id());
@@ -124,7 +149,8 @@ TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates)
   std::vector<std::string> planned;
   for (const auto& step : plan.steps()) planned.push_back(step.mate());
   EXPECT_EQ(planned, assembled);
-  for (const auto& step : plan.steps()) EXPECT_EQ(step.hand(), democap::v1::HAND_SIDE_RIGHT) << step.mate();
+  for (const auto& step : plan.steps())
+    EXPECT_EQ(step.hand(), democap::v1::HAND_SIDE_RIGHT) << step.mate();
 }
 
 }  // namespace

@@ -1,9 +1,10 @@
 // The catalog's airplane assembled by a scripted hand in a valid order,
-// directly on the physical scene: the body, wing and cockpit mates ASSEMBLED
-// in order, nothing refused, nothing below the table; the same script twice
-// gives identical frames. (The bolt stands on its head on the table: turning
-// it upright needs a re-grasp, which the synthetic demonstrator's two hands
-// will do; screwing itself is tested in assembly_scene_test.)
+// directly on the physical scene: the body, wing and cockpit mates, then the
+// bolt (picked up lying by its head, turned upright, inserted and turned home
+// by the hand, 10° a tick) ASSEMBLED in order, nothing refused, nothing below
+// the table; the same script twice gives identical frames. (The ratchet
+// screwdriver is tested in assembly_scene_test and, through the server, by
+// the synthetic demonstrator's tests.)
 #include <gtest/gtest.h>
 
 #include "airplane_script.h"
@@ -19,7 +20,8 @@ std::shared_ptr<PhysicsAssemblyModel> Airplane() {
   return m.ok() ? *m : nullptr;
 }
 
-std::vector<democap::v1::Frame> RunScript(const PhysicsAssemblyModel& model, const std::vector<democap::v1::Hand>& script) {
+std::vector<democap::v1::Frame> RunScript(const PhysicsAssemblyModel& model,
+                                          const std::vector<democap::v1::Hand>& script) {
   testing::SceneDriver d(model);
   std::vector<democap::v1::Frame> frames;
   for (const auto& h : script) frames.push_back(d.StepRight(h));
@@ -27,10 +29,10 @@ std::vector<democap::v1::Frame> RunScript(const PhysicsAssemblyModel& model, con
   return frames;
 }
 
-TEST(AirplaneScene, ScriptedHandAssemblesBodyWingAndCockpit) {
+TEST(AirplaneScene, ScriptedHandAssemblesTheWholeAirplaneBoltIncluded) {
   auto model = Airplane();
   ASSERT_TRUE(model);
-  const auto script = testing::ScriptAssembly(*model, {"bu_bl", "wt_bu", "c_wt"});
+  const auto script = testing::ScriptAssembly(*model, {"bu_bl", "wt_bu", "c_wt", "bolt"});
   auto frames = RunScript(*model, script);
   std::vector<std::string> assembled;
   for (const auto& f : frames) {
@@ -39,15 +41,16 @@ TEST(AirplaneScene, ScriptedHandAssemblesBodyWingAndCockpit) {
       EXPECT_NE(e.kind(), democap::v1::EVENT_KIND_REFUSED) << e.detail();
     }
     for (const auto& p : f.parts()) {
-      EXPECT_GT(p.pose().position_m().y(), -0.001) << p.instance() << " below the table at tick " << f.tick();
+      EXPECT_GT(p.pose().position_m().y(), -0.001)
+          << p.instance() << " below the table at tick " << f.tick();
       EXPECT_LT(std::abs(p.pose().position_m().x()) + std::abs(p.pose().position_m().z()), 1.0);
     }
   }
-  EXPECT_EQ(assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt"}));
+  EXPECT_EQ(assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt", "bolt"}));
   // Body, wing and cockpit are one body at the end.
   const auto& last = frames.back();
   for (const auto& p : last.parts()) {
-    if (p.instance() != "screwdriver" && p.instance() != "bolt") {
+    if (p.instance() != "screwdriver") {
       EXPECT_EQ(p.body(), last.parts(0).body()) << p.instance();
     }
   }

@@ -53,7 +53,7 @@ inline std::vector<democap::v1::Hand> ScriptAssembly(const scene::PhysicsAssembl
     const bool across_z = ext.z() < ext.x();
     const Eigen::Matrix3d R = across_z ? Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix()
                                        : Eigen::Matrix3d::Identity();
-    const double gap = (across_z ? ext.z() : ext.x()) - 0.001;
+    const double gap = (across_z && !m->threaded ? ext.z() : ext.x()) - 0.001;
     // Low on the part, where tapered parts are widest; a bolt by its head.
     Eigen::Vector3d grip_local = (lo + hi) / 2;
     grip_local.y() = m->threaded ? hi.y() - 0.002 : lo.y() + std::min(ext.y() / 2, 0.004);
@@ -65,6 +65,9 @@ inline std::vector<democap::v1::Hand> ScriptAssembly(const scene::PhysicsAssembl
     // The hand starts upright (palm above), pinching across the part's axis
     // as seen from above; it ends turned as the part turns.
     Eigen::Vector3d axis = start.rotation() * (R * Eigen::Vector3d::UnitX());
+    // A bolt lying on its side: across its axis, horizontally, by the head.
+    const bool lying = m->threaded && std::abs(start.rotation()(1, 1)) < 0.7;
+    if (lying) axis = Eigen::Vector3d::UnitY().cross(start.rotation().col(1));
     axis.y() = 0;
     const Eigen::Matrix3d R0 =
         Eigen::AngleAxisd(std::atan2(-axis.z(), axis.x()), Eigen::Vector3d::UnitY()).toRotationMatrix();
