@@ -50,10 +50,12 @@ function(democap_library name)
 endfunction()
 
 enable_testing()
-# democap_test(NAME SOURCES... [DEPS ...] [LABELS ...]): one gtest binary, registered with ctest.
+# democap_test(NAME SOURCES... [DEPS ...] [LABELS ...] [TIMEOUT S] [SERIAL]): one gtest
+# binary, registered with ctest. SERIAL: its tests run alone (RUN_SERIAL), for
+# real-time demonstrations whose hands a loaded machine would make late.
 include(GoogleTest)
 function(democap_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "SERIAL" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main GTest::gmock)
   target_compile_definitions(${name} PRIVATE
@@ -63,8 +65,12 @@ function(democap_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
+  set(serial FALSE)
+  if(ARG_SERIAL)
+    set(serial TRUE)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
-    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}")
+    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}" RUN_SERIAL ${serial})
 endfunction()
 
 function(democap_benchmark name)

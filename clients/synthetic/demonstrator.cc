@@ -326,7 +326,15 @@ class Run {
       if (wp.wait == Wait::kNone) continue;
       const auto deadline =
           Clock::now() + std::chrono::milliseconds(static_cast<int64_t>(o_.step_timeout_s * 1e3));
+      auto next_nudge = Clock::now() + std::chrono::seconds(1);
       while (!Waited(arm, m, wp.wait)) {
+        // A hand that does not come free opens wider and rises a little, as
+        // a person's would: every second, 1 cm wider (to 10 cm) and 3 mm up.
+        if (wp.wait == Wait::kReleased && Clock::now() > next_nudge) {
+          next_nudge = Clock::now() + std::chrono::seconds(1);
+          arm.opening = std::min(arm.opening + 0.01, 0.10);
+          arm.grip.translation().y() += 0.003;
+        }
         if (std::string r = live_.TakeRefusal(); !r.empty())
           return FailedPrecondition("mate " + m.name + ", " + PhaseName(wp.phase) +
                                     ": the server REFUSED the join (" + r + ")");
@@ -465,6 +473,15 @@ class Run {
         T_tool_grip;
     DEMOCAP_RETURN_IF_ERROR(Execute(arm, use, PlanCarry(arm.grip, engaged, grip.opening_m, p)));
     DEMOCAP_RETURN_IF_ERROR(Execute(arm, use, {{Phase::kAlign, engaged, grip.opening_m, 0.8}}));
+    {
+      // Re-aim from what the server shows: the tip where it should be, on
+      // the head (the tool may have shifted in the hand when grasped).
+      for (int i = 0; i < static_cast<int>(0.1 * o_.rate_hz); ++i) Emit();
+      const Eigen::Vector3d tip = Observed(tool.name) * tool.tool_tip_m;
+      Eigen::Isometry3d aimed = arm.grip;
+      aimed.translation() += drive + p.tip_gap_m * axis - tip;
+      DEMOCAP_RETURN_IF_ERROR(Execute(arm, use, {{Phase::kAlign, aimed, grip.opening_m, 0.3}}));
+    }
     Mate screw = m;  // SCREW_DONE is the bolt mate's
     std::vector<Waypoint> strokes =
         PlanDrive(arm.grip, drive, axis, m.pitch_m, m.thread_length_m, grip.opening_m, p);
@@ -476,11 +493,19 @@ class Run {
       // Let the last stroke's SCREW_PROGRESS / SCREW_DONE arrive first.
       for (int i = 0; i < static_cast<int>(0.06 * o_.rate_hz); ++i) Emit();
       if (live_.ScrewDone(m)) break;
-      if (extra > 16)
+      if (extra > 16) {
+        const Eigen::Vector3d tip_now = Observed(tool.name) * tool.tool_tip_m;
+        const Eigen::Vector3d drive_now = Observed(m.part_b) * model_.Part(m.part_b)->drive_m;
+        char buf[160];
+        std::snprintf(buf, sizeof buf,
+                      "advance %.2f of %.2f mm; the %s's tip is %.1f mm from the head, %s",
+                      1e3 * live_.Advance(m), 1e3 * m.thread_length_m, tool.name.c_str(),
+                      1e3 * (tip_now - drive_now).norm(),
+                      live_.HeldBy(tool.name, arm.side) ? "held" : "not held");
         return FailedPrecondition("mate " + m.name + ", turn: " + m.part_b + " not home after " +
-                                  std::to_string(extra - 1) + " extra strokes (advance " +
-                                  std::to_string(1e3 * live_.Advance(m)) + " of " +
-                                  std::to_string(1e3 * m.thread_length_m) + " mm); giving up");
+                                  std::to_string(extra - 1) + " extra strokes (" + buf +
+                                  "); giving up");
+      }
       if (extra == 1) Log("  " + m.part_b + " not home yet; more strokes");
       // Back to the stroke's start at the depth reached, then one more stroke
       // about the bolt's axis line.
