@@ -122,7 +122,10 @@ void Session::CollectInputs(int64_t tick, int64_t now_us, TickHands* hands,
       s.announced = true;
     }
     for (size_t i = 0; i < s.pending.size(); ++i) {
-      const bool applied = i + 1 == s.pending.size();
+      // A stream that closed before this tick has its hands removed now, so
+      // not even its newest sample is applied (it was acked APPLIED without
+      // reaching a frame when the last sample and the close met in one tick).
+      const bool applied = i + 1 == s.pending.size() && !s.closed;
       auto& [sample, received_us] = s.pending[i];
       s.acks->Push(MakeAck(sample.sequence(),
                            applied ? HandAck::RESULT_APPLIED : HandAck::RESULT_SUPERSEDED, tick));
