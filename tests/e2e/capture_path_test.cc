@@ -1,6 +1,7 @@
 // The whole capture path through a real server on loopback and a real
 // SQLite file: tracker stream -> 50 Hz ticks -> viewers -> storage -> export.
 #include <cmath>
+#include <map>
 #include <set>
 
 #include "e2e_util.h"
@@ -67,10 +68,20 @@ TEST_F(CapturePathPatient, PinchAtSpeedOneStoresEveryTickWithTheRightHand) {
   EXPECT_EQ(last - first + 1, with_right) << "the right hand's frames are consecutive";
   EXPECT_EQ(HandOf(frames.back(), HAND_SIDE_RIGHT), nullptr) << "closed stream removes the hand";
 
-  int applied = 0;
-  for (const auto& a : acks_) applied += a.result() == democap::v1::HandAck::RESULT_APPLIED;
+  // Every sample acked APPLIED is the one a frame shows, first in the tick
+  // the ack names, and every sample a frame shows was acked APPLIED. (A tick
+  // that got no new sample, as under load, shows the previous one again, so
+  // frames with the hand can outnumber APPLIED acks.)
+  std::map<uint64_t, int64_t> applied_tick;
+  for (const auto& a : acks_)
+    if (a.result() == democap::v1::HandAck::RESULT_APPLIED) applied_tick[a.sequence()] = a.tick();
   EXPECT_EQ(static_cast<size_t>(acks_.size()), rec->frames.size()) << "one ack per sample";
-  EXPECT_EQ(applied, with_right);
+  std::map<uint64_t, int64_t> shown_first;
+  for (const auto& f : frames)
+    if (const auto* h = HandOf(f, HAND_SIDE_RIGHT))
+      shown_first.emplace(h->input_sequence(), f.tick());
+  EXPECT_EQ(shown_first, applied_tick);
+  EXPECT_GE(applied_tick.size(), 100u) << "most ticks get a new sample";
 }
 
 TEST_F(CapturePath, Confidence2GivesLeftAndRightInEveryFrame) {
@@ -103,7 +114,8 @@ TEST_F(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
       args.SetInt(GRPC_ARG_HTTP2_BDP_PROBE, 0);
       args.SetInt(GRPC_ARG_HTTP2_STREAM_LOOKAHEAD_BYTES, 8192);
     }
-    auto channel = grpc::CreateCustomChannel(server_->address(), grpc::InsecureChannelCredentials(), args);
+    auto channel =
+        grpc::CreateCustomChannel(server_->address(), grpc::InsecureChannelCredentials(), args);
     auto stub = democap::v1::ViewerService::NewStub(channel);
     grpc::ClientContext ctx;
     democap::v1::SubscribeRequest req;
@@ -129,7 +141,8 @@ TEST_F(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
   b.join();
   ASSERT_GT(fast.size(), 50u);
   for (size_t i = 1; i < fast.size(); ++i)
-    ASSERT_EQ(fast[i].frame().tick(), fast[i - 1].frame().tick() + 1) << "fast viewer missed a tick";
+    ASSERT_EQ(fast[i].frame().tick(), fast[i - 1].frame().tick() + 1)
+        << "fast viewer missed a tick";
   EXPECT_EQ(fast.back().dropped_total(), 0);
   EXPECT_EQ(fast.back().session_status(), democap::v1::SESSION_STATUS_ENDED);
   EXPECT_EQ(fast.back().frame().tick() + 1, ended.frame_count());
@@ -191,7 +204,8 @@ TEST_F(CapturePath, CsvHasOneRowPerFrameAndAHeaderNamingEveryColumn) {
   int right_rows = 0;
   for (size_t i = 1; i < lines.size(); ++i) {
     ASSERT_EQ(count(lines[i]), columns) << "row " << i;
-    right_rows += lines[i].find(",1,", lines[i].find(',', lines[i].find(',') + 1)) != std::string::npos;
+    right_rows +=
+        lines[i].find(",1,", lines[i].find(',', lines[i].find(',') + 1)) != std::string::npos;
   }
   EXPECT_GT(right_rows, 0);
 }
