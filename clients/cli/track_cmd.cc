@@ -26,6 +26,9 @@ void AddSourceFlags(Flags* f) {
          "leap-json: stop after S seconds of streaming (0: at the source's end)");
   f->Add("order", "LIST", "",
          "synthetic: mates in order, comma-separated, or 'random' (default: the planner's)");
+  f->Add("unchecked-order", "", "",
+         "synthetic, test hook: perform --order without checking its precedence, to see the "
+         "server refuse a wrong one");
   f->Add("seed", "N", "1", "synthetic: seed of the random order and the tremor");
   f->Add("tremor", "MM", "0",
          "synthetic: physiological tremor (8-12 Hz), RMS millimetres per axis");
@@ -81,6 +84,9 @@ int StreamSynthetic(const std::string& command, const Flags& f, const std::strin
       pos = c + 1;
     }
   }
+  o.unchecked_order = f.GetBool("unchecked-order");
+  if (o.unchecked_order && o.order.empty())
+    return Fail(command, "--unchecked-order: needs --order LIST"), kExitUsage;
   const bool json = f.GetBool("json");
   if (!json)
     o.log = [&](const std::string& line) {

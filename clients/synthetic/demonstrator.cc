@@ -190,6 +190,7 @@ class Run {
     oreq.given = o_.order;
     oreq.random = o_.random_order;
     oreq.seed = o_.seed;
+    oreq.unchecked = o_.unchecked_order;
     auto order = PlanOrder(model_, oreq);
     if (!order.ok()) return order.status();
     report_.order = *order;

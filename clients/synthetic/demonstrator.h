@@ -24,6 +24,10 @@ struct DemoOptions {
   std::string assembly;            // must be the session's; empty: the session's
   std::vector<std::string> order;  // empty: the planner's (random if `random_order`)
   bool random_order = false;
+  // Test hook: perform `order` without checking it against the assembly's
+  // precedence, to see the server refuse a wrong one (the run then ends
+  // with FAILED_PRECONDITION naming the mate and the server's reason).
+  bool unchecked_order = false;
   uint64_t seed = 1;     // order and tremor
   double speed = 1;      // motion time scale (2: twice as fast)
   double tremor_m = 0;   // RMS tremor per axis

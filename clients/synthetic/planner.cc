@@ -138,6 +138,13 @@ Status CheckOrder(const PlanModel& model, const std::vector<std::string>& order)
 
 Result<std::vector<std::string>> PlanOrder(const PlanModel& model, const OrderRequest& req) {
   if (!req.given.empty()) {
+    if (req.unchecked) {
+      for (size_t i = 0; i < req.given.size(); ++i)
+        if (!model.FindMate(req.given[i]))
+          return InvalidArgument("order[" + std::to_string(i) + "] '" + req.given[i] +
+                                 "': no such mate in assembly " + model.name);
+      return req.given;
+    }
     DEMOCAP_RETURN_IF_ERROR(CheckOrder(model, req.given));
     return req.given;
   }

@@ -65,6 +65,10 @@ struct OrderRequest {
   std::vector<std::string> given;  // non-empty: use this order (checked)
   bool random = false;             // else: a random valid order drawn with `seed`
   uint64_t seed = 1;
+  // Test hook: `given` is used as it is, its mates only looked up, not
+  // checked against the precedence and the joins, so that a wrong order can
+  // be shown to the server (which refuses it).
+  bool unchecked = false;
 };
 // Without `given` or `random`: the first valid order in the spec's mate
 // order. Every mate is in the result (a mate whose parts are already joined

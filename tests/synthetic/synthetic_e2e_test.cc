@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <map>
+#include <set>
 
 #include "clients/synthetic/demonstrator.h"
 #include "tests/e2e/e2e_util.h"
@@ -83,6 +84,75 @@ TEST_F(SyntheticThroughServer, AssemblesTheAirplaneAndDrivesItsBoltWithTheScrewd
   EXPECT_NEAR(done_advance, 0.008, 1e-9) << "screwed to the thread length";
   EXPECT_TRUE(progress_monotonic) << "the ratchet never unscrews";
   EXPECT_TRUE(tool_held_while_screwing);
+
+  // Re-simulating the synthetic capture gives it back bit for bit: the
+  // server says so, and the new session's stored frames are the same bytes.
+  democap::v1::ResimulateRequest rr;
+  rr.set_session_id(s.id());
+  democap::v1::ResimulateResponse resim;
+  grpc::ClientContext rctx;
+  auto rst = archive_->Resimulate(&rctx, rr, &resim);
+  ASSERT_TRUE(rst.ok()) << rst.error_message();
+  EXPECT_TRUE(resim.identical());
+  const auto original = Frames(s.id()), again = Frames(resim.new_session_id());
+  ASSERT_EQ(again.size(), original.size());
+  ASSERT_GT(original.size(), 500u);
+  size_t differing = 0;
+  for (size_t i = 0; i < original.size(); ++i)
+    differing += original[i].SerializeAsString() != again[i].SerializeAsString();
+  EXPECT_EQ(differing, 0u) << "of " << original.size() << " frames";
+}
+
+// A wrong order: the bolt before the two body halves are joined (the
+// airplane's precedence puts it after bu_bl). The planner will not perform
+// it; forced through the test hook, the server REFUSES the insertion, the
+// demonstrator stops and says so, and nothing is joined.
+TEST_F(SyntheticThroughServer, AWrongOrderForcedThroughTheHookIsRefusedAndReported) {
+  const auto s = Create("airplane");
+  synthetic::DemoOptions o;
+  o.session_id = s.id();
+  o.speed = 2;
+  o.step_timeout_s = 10;
+  o.order = {"bolt", "bu_bl", "wt_bu", "c_wt"};
+  auto checked = synthetic::RunDemonstration(channel_, o);
+  ASSERT_FALSE(checked.ok());
+  EXPECT_EQ(checked.status().code(), Code::kInvalidArgument);
+  EXPECT_NE(checked.status().message().find("order[0] 'bolt': must come after mate 'bu_bl'"),
+            std::string::npos)
+      << checked.status().message();
+
+  o.unchecked_order = true;
+  o.log = [](const std::string& l) { std::fprintf(stderr, "  %s\n", l.c_str()); };
+  auto r = synthetic::RunDemonstration(channel_, o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), Code::kFailedPrecondition);
+  const std::string& msg = r.status().message();
+  EXPECT_NE(msg.find("mate bolt"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("the server REFUSED the join"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not allowed yet by the assembly order"), std::string::npos) << msg;
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EndSession(s.id());
+
+  int refused = 0, joined = 0;
+  const auto frames = Frames(s.id());
+  ASSERT_FALSE(frames.empty());
+  for (const auto& f : frames)
+    for (const auto& e : f.events()) {
+      if (e.kind() == democap::v1::EVENT_KIND_REFUSED) {
+        ++refused;
+        EXPECT_EQ(e.mate(), "bolt");
+        EXPECT_EQ(e.part(), "bolt");
+        EXPECT_EQ(e.other_part(), "body_lower");
+      }
+      joined += e.kind() == democap::v1::EVENT_KIND_ASSEMBLED ||
+                e.kind() == democap::v1::EVENT_KIND_SCREW_PROGRESS;
+    }
+  EXPECT_GE(refused, 1);
+  EXPECT_EQ(joined, 0) << "the refused bolt was neither inserted nor assembled";
+  // Every part ends as its own body.
+  std::set<std::string> bodies;
+  for (const auto& p : frames.back().parts()) bodies.insert(p.body());
+  EXPECT_EQ(bodies.size(), static_cast<size_t>(frames.back().parts_size()));
 }
 
 // The cassette: shells, two locks, the release (after both locks) and three
