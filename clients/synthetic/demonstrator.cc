@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -150,6 +151,12 @@ struct Arm {
   Eigen::Vector3d last_palm = Eigen::Vector3d::Zero();
   Tremor tremor;
   double depth_m = 0.05;  // palm centre above the tips
+  // While letting go the palm stays where it is and only the fingers open,
+  // as a person's hand does (the pinch solver would otherwise move the palm
+  // to keep the tips centred on the grip, dragging the held part with it).
+  std::optional<Eigen::Vector3d> fixed_palm;                 // world, while releasing
+  Eigen::Vector3d palm_shift = Eigen::Vector3d::Zero();      // fixed_palm - solved palm
+  Eigen::Vector3d released_shift = Eigen::Vector3d::Zero();  // the grip's, by the last release
 };
 
 class Run {
@@ -246,7 +253,11 @@ class Run {
           {},
           false,
           Eigen::Vector3d::Zero(),
-          Tremor(o_.tremor_m, o_.seed * 7919 + salt)};
+          Tremor(o_.tremor_m, o_.seed * 7919 + salt),
+          0.05,
+          std::nullopt,
+          Eigen::Vector3d::Zero(),
+          Eigen::Vector3d::Zero()};
     a.grip.translation() = Home(side);
     return a;
   }
@@ -271,6 +282,10 @@ class Run {
     for (auto& arm : arms_) {
       PinchSolution s = SolvePinch(arm.side, arm.grip, arm.opening,
                                    arm.has_warm ? &arm.warm : nullptr, arm.depth_m);
+      if (arm.fixed_palm) {
+        arm.palm_shift = *arm.fixed_palm - s.pose.T_world_palm.translation();
+        s.pose.T_world_palm.translation() = *arm.fixed_palm;
+      }
       arm.warm = s.pose;
       arm.has_warm = true;
       HandPose p = s.pose;
@@ -313,75 +328,100 @@ class Run {
 
   Status Execute(Arm& arm, const Mate& m, const std::vector<Waypoint>& path) {
     for (const auto& wp : path) {
-      const Eigen::Isometry3d from = arm.grip;
-      const double o0 = arm.opening;
-      const int n =
-          std::max(1, static_cast<int>(std::lround(wp.duration_s / o_.speed * o_.rate_hz)));
-      for (int i = 1; i <= n; ++i) {
-        const double tau = static_cast<double>(i) / n;
-        arm.grip = MinimumJerkPose(from, wp.T_world_grip, tau);
-        arm.opening = o0 + MinimumJerk(tau) * (wp.opening_m - o0);
-        Emit();
-        if (!ok_stream_) return Unavailable("StreamHands: the server closed the stream");
+      DEMOCAP_RETURN_IF_ERROR(Step(arm, m, wp));
+    }
+    return Status::Ok();
+  }
+
+  // One waypoint; a release keeps the palm still while the fingers open,
+  // and hands the grip on where the fingers ended up.
+  Status Step(Arm& arm, const Mate& m, const Waypoint& wp) {
+    if (wp.phase == Phase::kDepart && arm.released_shift != Eigen::Vector3d::Zero()) {
+      // The departure planned from the grip before letting go, moved with it.
+      Waypoint shifted = wp;
+      shifted.T_world_grip.translation() += arm.released_shift;
+      arm.released_shift.setZero();
+      return Move(arm, m, shifted);
+    }
+    arm.released_shift.setZero();
+    if (wp.phase != Phase::kRelease || !arm.has_warm) return Move(arm, m, wp);
+    arm.fixed_palm = arm.warm.T_world_palm.translation();
+    Status st = Move(arm, m, wp);
+    arm.grip.translation() += arm.palm_shift;
+    arm.released_shift = arm.palm_shift;
+    arm.fixed_palm.reset();
+    arm.palm_shift.setZero();
+    return st;
+  }
+
+  Status Move(Arm& arm, const Mate& m, const Waypoint& wp) {
+    const Eigen::Isometry3d from = arm.grip;
+    const double o0 = arm.opening;
+    const int n = std::max(1, static_cast<int>(std::lround(wp.duration_s / o_.speed * o_.rate_hz)));
+    for (int i = 1; i <= n; ++i) {
+      const double tau = static_cast<double>(i) / n;
+      arm.grip = MinimumJerkPose(from, wp.T_world_grip, tau);
+      arm.opening = o0 + MinimumJerk(tau) * (wp.opening_m - o0);
+      Emit();
+      if (!ok_stream_) return Unavailable("StreamHands: the server closed the stream");
+    }
+    if (wp.wait == Wait::kNone) return Status::Ok();
+    const auto deadline =
+        Clock::now() + std::chrono::milliseconds(static_cast<int64_t>(o_.step_timeout_s * 1e3));
+    auto next_nudge = Clock::now() + std::chrono::seconds(1);
+    while (!Waited(arm, m, wp.wait)) {
+      // A hand that does not come free opens wider and rises a little, as
+      // a person's would: every second, 1 cm wider (to 10 cm) and 3 mm up.
+      if (wp.wait == Wait::kReleased && Clock::now() > next_nudge) {
+        next_nudge = Clock::now() + std::chrono::seconds(1);
+        arm.opening = std::min(arm.opening + 0.01, 0.10);
+        arm.grip.translation().y() += 0.003;
+        if (arm.fixed_palm) arm.fixed_palm->y() += 0.003;
       }
-      if (wp.wait == Wait::kNone) continue;
-      const auto deadline =
-          Clock::now() + std::chrono::milliseconds(static_cast<int64_t>(o_.step_timeout_s * 1e3));
-      auto next_nudge = Clock::now() + std::chrono::seconds(1);
-      while (!Waited(arm, m, wp.wait)) {
-        // A hand that does not come free opens wider and rises a little, as
-        // a person's would: every second, 1 cm wider (to 10 cm) and 3 mm up.
-        if (wp.wait == Wait::kReleased && Clock::now() > next_nudge) {
-          next_nudge = Clock::now() + std::chrono::seconds(1);
-          arm.opening = std::min(arm.opening + 0.01, 0.10);
-          arm.grip.translation().y() += 0.003;
+      if (std::string r = live_.TakeRefusal(); !r.empty())
+        return FailedPrecondition("mate " + m.name + ", " + PhaseName(wp.phase) +
+                                  ": the server REFUSED the join (" + r + ")");
+      if (Clock::now() > deadline) {
+        static const char* kWhat[] = {"",           "GRASP of ",
+                                      "ASSEMBLED",  "release of ",
+                                      "SCREW_DONE", "insertion (SCREW_PROGRESS)"};
+        std::string what = kWhat[static_cast<int>(wp.wait)];
+        if (wp.wait == Wait::kGrasp || wp.wait == Wait::kReleased) what += m.part_b;
+        std::string where;
+        if ((wp.wait == Wait::kAssembled || wp.wait == Wait::kInserted) && model_.Part(m.part_a) &&
+            model_.Part(m.part_b)) {
+          // How far the part is from where the mate wants it.
+          const Eigen::Isometry3d err = GoalOfB(m).inverse() * Observed(m.part_b);
+          char buf[160];
+          std::snprintf(buf, sizeof buf, "; %s is %.1f mm and %.1f deg from its goal, %s",
+                        m.part_b.c_str(), 1e3 * err.translation().norm(),
+                        Eigen::AngleAxisd(err.rotation()).angle() * 180 / M_PI,
+                        live_.HeldBy(m.part_b, arm.side) ? "held" : "not held");
+          where = buf;
         }
-        if (std::string r = live_.TakeRefusal(); !r.empty())
-          return FailedPrecondition("mate " + m.name + ", " + PhaseName(wp.phase) +
-                                    ": the server REFUSED the join (" + r + ")");
-        if (Clock::now() > deadline) {
-          static const char* kWhat[] = {"",           "GRASP of ",
-                                        "ASSEMBLED",  "release of ",
-                                        "SCREW_DONE", "insertion (SCREW_PROGRESS)"};
-          std::string what = kWhat[static_cast<int>(wp.wait)];
-          if (wp.wait == Wait::kGrasp || wp.wait == Wait::kReleased) what += m.part_b;
-          std::string where;
-          if ((wp.wait == Wait::kAssembled || wp.wait == Wait::kInserted) &&
-              model_.Part(m.part_a) && model_.Part(m.part_b)) {
-            // How far the part is from where the mate wants it.
-            const Eigen::Isometry3d err = GoalOfB(m).inverse() * Observed(m.part_b);
-            char buf[160];
-            std::snprintf(buf, sizeof buf, "; %s is %.1f mm and %.1f deg from its goal, %s",
-                          m.part_b.c_str(), 1e3 * err.translation().norm(),
-                          Eigen::AngleAxisd(err.rotation()).angle() * 180 / M_PI,
-                          live_.HeldBy(m.part_b, arm.side) ? "held" : "not held");
-            where = buf;
-          }
-          if (wp.wait == Wait::kScrewDone && model_.Tool() && model_.Part(m.part_b)) {
-            // How the screwdriver sits on the bolt's head.
-            const PartGeometry& tool = *model_.Tool();
-            const Eigen::Isometry3d T_tool = Observed(tool.name), T_bolt = Observed(m.part_b);
-            const Eigen::Vector3d tip = T_tool * tool.tool_tip_m;
-            const Eigen::Vector3d drive = T_bolt * model_.Part(m.part_b)->drive_m;
-            const double off = std::acos(std::clamp(
-                std::abs(T_tool.rotation().col(1).dot(T_bolt.rotation().col(1))), 0.0, 1.0));
-            char buf[200];
-            std::snprintf(buf, sizeof buf,
-                          "; advance %.2f of %.2f mm; the %s's tip is %.1f mm from the head, "
-                          "%.1f deg off its axis, %s",
-                          1e3 * live_.Advance(m), 1e3 * m.thread_length_m, tool.name.c_str(),
-                          1e3 * (tip - drive).norm(), off * 180 / M_PI,
-                          live_.HeldBy(tool.name, arm.side) ? "held" : "not held");
-            where = buf;
-          }
-          return FailedPrecondition("mate " + m.name + ", " + PhaseName(wp.phase) + ": no " + what +
-                                    " within " +
-                                    std::to_string(static_cast<int>(o_.step_timeout_s)) +
-                                    " s (contacts: " + live_.Contacts() + where + "); giving up");
+        if (wp.wait == Wait::kScrewDone && model_.Tool() && model_.Part(m.part_b)) {
+          // How the screwdriver sits on the bolt's head.
+          const PartGeometry& tool = *model_.Tool();
+          const Eigen::Isometry3d T_tool = Observed(tool.name), T_bolt = Observed(m.part_b);
+          const Eigen::Vector3d tip = T_tool * tool.tool_tip_m;
+          const Eigen::Vector3d drive = T_bolt * model_.Part(m.part_b)->drive_m;
+          const double off = std::acos(std::clamp(
+              std::abs(T_tool.rotation().col(1).dot(T_bolt.rotation().col(1))), 0.0, 1.0));
+          char buf[200];
+          std::snprintf(buf, sizeof buf,
+                        "; advance %.2f of %.2f mm; the %s's tip is %.1f mm from the head, "
+                        "%.1f deg off its axis, %s",
+                        1e3 * live_.Advance(m), 1e3 * m.thread_length_m, tool.name.c_str(),
+                        1e3 * (tip - drive).norm(), off * 180 / M_PI,
+                        live_.HeldBy(tool.name, arm.side) ? "held" : "not held");
+          where = buf;
         }
-        Emit();
-        if (!ok_stream_) return Unavailable("StreamHands: the server closed the stream");
+        return FailedPrecondition("mate " + m.name + ", " + PhaseName(wp.phase) + ": no " + what +
+                                  " within " + std::to_string(static_cast<int>(o_.step_timeout_s)) +
+                                  " s (contacts: " + live_.Contacts() + where + "); giving up");
       }
+      Emit();
+      if (!ok_stream_) return Unavailable("StreamHands: the server closed the stream");
     }
     return Status::Ok();
   }
@@ -526,6 +566,14 @@ class Run {
       DEMOCAP_RETURN_IF_ERROR(
           Execute(arm, screw, {{Phase::kHold, arm.grip, grip.opening_m, 0.1, Wait::kAssembled}}));
     }
+    // Out of the head first, straight up along the axis, as a person pulls
+    // a screwdriver out (carried off sideways, its tip would drag the
+    // assembly, free again now, along with it).
+    {
+      Eigen::Isometry3d out = arm.grip;
+      out.translation() += 0.03 * axis;
+      DEMOCAP_RETURN_IF_ERROR(Execute(arm, use, {{Phase::kDepart, out, grip.opening_m, 0.5}}));
+    }
     // Back where it was found, set down from 4 mm, let go.
     Eigen::Isometry3d back = tool.T_world_initial * (Observed(tool.name).inverse() * arm.grip);
     DEMOCAP_RETURN_IF_ERROR(Execute(arm, use, PlanCarry(arm.grip, back, grip.opening_m, p)));
@@ -606,7 +654,9 @@ class Run {
         const Eigen::Isometry3d down = T_world_b * grip.T_part_grip;
         DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, PlanPick(arm.grip, down, grip.opening_m, params)));
         DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, {{Phase::kHold, arm.grip, grip.opening_m, 0.5}}));
-        Eigen::Isometry3d set_down = down;
+        // Set down where it was found, with the grip as it turned out (the
+        // part may have slid in the fingers when grasped).
+        Eigen::Isometry3d set_down = T_world_b * (Observed(part.name).inverse() * arm.grip);
         set_down.translation().y() += params.set_down_m;
         DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, {{Phase::kAlign, set_down, grip.opening_m, 0.6}}));
         DEMOCAP_RETURN_IF_ERROR(Execute(arm, m, PlanRelease(arm.grip, grip.opening_m, params)));

@@ -157,14 +157,9 @@ TEST_F(SyntheticThroughServer, AWrongOrderForcedThroughTheHookIsRefusedAndReport
 
 // The cassette: shells, two locks, the release (after both locks) and three
 // screws of one class (each after the shells are joined), each screw picked
-// up lying, inserted and driven home with the screwdriver.
-// Disabled: flaky, 2 failures in 4 runs on this machine (left for the next
-// session, see the issue note): now and then the third screw is inserted
-// and the screwdriver's tip sits 0.8 mm from its head, yet 16 extra strokes
-// advance it no further (0.36-0.55 of 3 mm). Run it by hand with
-// --gtest_also_run_disabled_tests; `democap record --assembly cassette
-// --source synthetic:cassette --speed 3` completes most runs.
-TEST_F(SyntheticThroughServer, DISABLED_AssemblesTheCassetteInAnOrderItsPrecedenceAllows) {
+// up lying, inserted and driven home with the screwdriver, which is pulled
+// out along the screw's axis and put back after each.
+TEST_F(SyntheticThroughServer, AssemblesTheCassetteInAnOrderItsPrecedenceAllows) {
   const auto s = Create("cassette");
   synthetic::DemoOptions o;
   o.session_id = s.id();
@@ -200,10 +195,9 @@ TEST_F(SyntheticThroughServer, DISABLED_AssemblesTheCassetteInAnOrderItsPreceden
   }
 }
 
-// Disabled: known failure, left for the next session (see the issue note):
-// the cube is grasped and lifted, but at its width the opened thumb still
-// rests over the cube's top corner, so it is never released.
-TEST_F(SyntheticThroughServer, DISABLED_GraspsAndLiftsTheCube) {
+// The cube, an assembly without mates: picked up, lifted, held, set down
+// and let go (the hand opens wider and rises until the server RELEASEs it).
+TEST_F(SyntheticThroughServer, GraspsLiftsAndPutsBackTheCube) {
   const auto s = Create("cube");
   synthetic::DemoOptions o;
   o.session_id = s.id();
@@ -215,15 +209,30 @@ TEST_F(SyntheticThroughServer, DISABLED_GraspsAndLiftsTheCube) {
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EndSession(s.id());
   double max_y_held = 0;
-  bool grasp_event = false;
-  for (const auto& f : Frames(s.id())) {
+  int64_t grasp_tick = -1, release_tick = -1;
+  const auto frames = Frames(s.id());
+  ASSERT_FALSE(frames.empty());
+  for (const auto& f : frames) {
     for (const auto& p : f.parts())
       if (p.grasped_by() == democap::v1::GRASP_HOLDER_RIGHT)
         max_y_held = std::max(max_y_held, p.pose().position_m().y());
-    for (const auto& e : f.events()) grasp_event |= e.kind() == democap::v1::EVENT_KIND_GRASP;
+    for (const auto& e : f.events()) {
+      if (e.kind() == democap::v1::EVENT_KIND_GRASP && grasp_tick < 0) grasp_tick = f.tick();
+      if (e.kind() == democap::v1::EVENT_KIND_RELEASE) release_tick = f.tick();
+    }
   }
-  EXPECT_TRUE(grasp_event);
+  ASSERT_GE(grasp_tick, 0) << "no GRASP";
+  EXPECT_GT(release_tick, grasp_tick) << "released after the grasp";
   EXPECT_GT(max_y_held, 0.02 + 0.05);  // lifted by most of the 7 cm clearance
+  // Put back: resting on the table (its centre at half its 4 cm height),
+  // near where it was picked up, and no longer held.
+  const auto& first = frames.front().parts(0).pose().position_m();
+  const auto& last = frames.back().parts(0);
+  EXPECT_EQ(last.grasped_by(), democap::v1::GRASP_HOLDER_NONE);
+  EXPECT_NEAR(last.pose().position_m().y(), 0.02, 0.002);
+  EXPECT_LT(std::hypot(last.pose().position_m().x() - first.x(),
+                       last.pose().position_m().z() - first.z()),
+            0.02);
 }
 
 }  // namespace
