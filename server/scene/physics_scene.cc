@@ -20,14 +20,11 @@
 namespace democap::scene {
 namespace {
 
-// Collision filter groups: the accurate colliders meet hands only, and hands
-// meet nothing else. Finger contacts come from the accurate colliders while a
-// part is free and from FastContacts() while it is grasped, so hand-body
-// pairs were narrow-phase work nobody read (8 % of a tick, docs/physics.md).
-enum Group : int { kTableGroup = 1, kPartGroup = 2, kSensorGroup = 4, kHandGroup = 8 };
+// Collision filter groups: parts meet the table and each other. Hands are
+// not Bullet objects: finger contacts come from ReadContacts(), a query of
+// our own on the point colliders' sphere centres.
+enum Group : int { kTableGroup = 1, kPartGroup = 2 };
 constexpr int kPartMask = kTableGroup | kPartGroup;
-constexpr int kSensorMask = kHandGroup;
-constexpr int kHandMask = kSensorGroup;
 constexpr int kTableMask = kPartGroup;
 constexpr int kPalm = 5;
 constexpr int kBonesPerHand = 21;  // 5 digits x 4 bones + palm
@@ -97,12 +94,6 @@ Eigen::Isometry3d Interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3
   return out;
 }
 
-void MakeKinematic(btRigidBody* body) {
-  body->setCollisionFlags(body->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT |
-                          btCollisionObject::CF_NO_CONTACT_RESPONSE);
-  body->setActivationState(DISABLE_DEACTIVATION);
-}
-
 const char* SideName(int side) { return side == 0 ? "left" : "right"; }
 democap::v1::HandSide ProtoSide(int side) {
   return side == 0 ? democap::v1::HAND_SIDE_LEFT : democap::v1::HAND_SIDE_RIGHT;
@@ -121,7 +112,7 @@ democap::v1::Event* AddEvent(democap::v1::Frame* frame, democap::v1::EventKind k
 }  // namespace
 
 struct PhysicsScene::Tag {
-  enum Kind { kTable, kBody, kPartSensor, kHandBone } kind = kTable;
+  enum Kind { kTable, kBody, kHandBone } kind = kTable;
   int index = -1;   // body or part
   int side = -1;
   int finger = -1;  // 0..4 digits, 5 palm
@@ -130,9 +121,6 @@ struct PhysicsScene::Tag {
 struct PhysicsScene::Part {
   const PartClassModel* cls = nullptr;
   std::string name;
-  std::unique_ptr<physics::PointColliderShape> accurate;  // children in the class frame
-  std::unique_ptr<btRigidBody> sensor;                    // kinematic, contact-only
-  Tag sensor_tag;
   int body = -1;
   Eigen::Isometry3d T_body_part = Eigen::Isometry3d::Identity();
   double hold_tolerance = 0;
@@ -156,8 +144,7 @@ struct PhysicsScene::Body {
 };
 
 struct PhysicsScene::HandBodies {
-  std::array<std::unique_ptr<btCollisionShape>, kBonesPerHand> shapes;
-  std::array<std::unique_ptr<btRigidBody>, kBonesPerHand> bodies;
+  std::array<bool, kBonesPerHand> present{};  // tracked this tick
   std::array<Tag, kBonesPerHand> tags;
   std::array<double, kBonesPerHand> length{}, radius{};
   std::array<Eigen::Vector3d, kBonesPerHand> prev{}, next{};  // bone joints, world
@@ -216,15 +203,7 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, PhysicsOptions opt
     auto p = std::make_unique<Part>();
     p->cls = &model_.classes[inst.part_class];
     p->name = inst.name;
-    p->accurate = physics::MakeCompoundShape(*p->cls->accurate);
     p->hold_tolerance = p->cls->fast->poisson_radius_m;
-    btRigidBody::btRigidBodyConstructionInfo sinfo(0, nullptr, p->accurate->shape());
-    p->sensor = std::make_unique<btRigidBody>(sinfo);
-    MakeKinematic(p->sensor.get());
-    p->sensor_tag = Tag{Tag::kPartSensor, static_cast<int>(i), -1, -1};
-    p->sensor->setUserPointer(&p->sensor_tag);
-    p->sensor->setWorldTransform(ToBt(inst.T_world_initial));
-    world_->addRigidBody(p->sensor.get(), kSensorGroup, kSensorMask);
     parts_.push_back(std::move(p));
     initial.push_back(inst.T_world_initial);
   }
@@ -245,7 +224,6 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, PhysicsOptions opt
 PhysicsScene::~PhysicsScene() {
   RemoveHand(0);
   RemoveHand(1);
-  for (auto& p : parts_) world_->removeRigidBody(p->sensor.get());
   for (auto& b : bodies_)
     if (b->rb) world_->removeRigidBody(b->rb.get());
   for (auto& b : static_bodies_) world_->removeRigidBody(b.get());
@@ -392,7 +370,6 @@ int PhysicsScene::BuildBody(const std::vector<int>& parts, const std::vector<int
   }
   bodies_.push_back(std::move(body));
   last_guidance_.resize(bodies_.size());
-  for (int p : parts) parts_[p]->sensor->setWorldTransform(ToBt(PartPose(p)));
   return index;
 }
 
@@ -423,14 +400,12 @@ void PhysicsScene::SetPartPose(int part, const Eigen::Isometry3d& T_world_part) 
 }
 
 void PhysicsScene::RemoveHand(int side) {
-  if (!hands_[side]) return;
-  for (auto& b : hands_[side]->bodies)
-    if (b) world_->removeRigidBody(b.get());
   hands_[side].reset();
 }
 
 // Bones as capsules between their joints (radius = half the bone width, at
-// least 4 mm), the palm as a 24 mm thick box; all kinematic, contact-only.
+// least 4 mm), the palm as a 24 mm thick box: geometry for ReadContacts(),
+// not Bullet bodies (a hand never pushes parts).
 void PhysicsScene::UpdateHand(int side, const democap::v1::Hand* hand) {
   if (!hands_[side]) {
     hands_[side] = std::make_unique<HandBodies>();
@@ -464,27 +439,9 @@ void PhysicsScene::UpdateHand(int side, const democap::v1::Hand* hand) {
       if (length > 1e-6)
         pose.linear() = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), (c - a) / length).toRotationMatrix();
     }
-    const bool reshape = !hb.shapes[i] || std::abs(hb.length[i] - length) > 0.001 ||
-                         std::abs(hb.radius[i] - radius) > 0.001;
-    if (reshape) {
-      if (hb.bodies[i]) world_->removeRigidBody(hb.bodies[i].get());
-      if (i == 20)
-        hb.shapes[i] = std::make_unique<btBoxShape>(btVector3(radius, 0.012, length / 2));
-      else if (length < 1e-4)
-        hb.shapes[i] = std::make_unique<btSphereShape>(radius);
-      else
-        hb.shapes[i] = std::make_unique<btCapsuleShapeZ>(radius, length);
-      hb.length[i] = length;
-      hb.radius[i] = radius;
-      btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, hb.shapes[i].get());
-      hb.bodies[i] = std::make_unique<btRigidBody>(info);
-      MakeKinematic(hb.bodies[i].get());
-      hb.bodies[i]->setUserPointer(&hb.tags[i]);
-      hb.bodies[i]->setWorldTransform(ToBt(pose));
-      world_->addRigidBody(hb.bodies[i].get(), kHandGroup, kHandMask);
-    }
-    hb.bodies[i]->setWorldTransform(ToBt(pose));
-    hb.bodies[i]->setInterpolationWorldTransform(ToBt(pose));
+    hb.present[i] = true;
+    hb.length[i] = length;
+    hb.radius[i] = radius;
   }
 }
 
@@ -518,53 +475,67 @@ void PhysicsScene::ServoGrasped(double fraction) {
   }
 }
 
+// Per-finger contacts, by a query of our own on the point collider's sphere
+// centres (the issue allows it; it replaced Bullet manifolds between hand
+// bones and kinematic 1000-sphere sensor bodies, which were computed in
+// every substep and cost up to 20 ms a tick with a hand inside the
+// assembled airplane, thousands of capsule-sphere pairs). A free part's
+// contacts come from its accurate level, a sphere touching a bone when their
+// surfaces are within touch_distance_m; a grasped part's from its fast level
+// within hold_tolerance.
 void PhysicsScene::ReadContacts(std::vector<std::array<HandPartContacts, 2>>* contacts) const {
   contacts->assign(parts_.size(), {});
-  const int n = dispatcher_->getNumManifolds();
-  for (int i = 0; i < n; ++i) {
-    btPersistentManifold* m = dispatcher_->getManifoldByIndexInternal(i);
-    if (m->getNumContacts() == 0) continue;
-    const auto* a = static_cast<const Tag*>(m->getBody0()->getUserPointer());
-    const auto* b = static_cast<const Tag*>(m->getBody1()->getUserPointer());
-    if (!a || !b) continue;
-    const bool part_is_b = a->kind == Tag::kHandBone;
-    const Tag* hand = part_is_b ? a : b;
-    const Tag* part = part_is_b ? b : a;
-    // Free parts: the accurate collider's manifolds. Grasped: FastContacts().
-    if (hand->kind != Tag::kHandBone || part->kind != Tag::kPartSensor) continue;
-    if (Grasped(*bodies_[parts_[part->index]->body])) continue;
-    HandPartContacts& c = (*contacts)[part->index][hand->side];
-    for (int j = 0; j < m->getNumContacts(); ++j) {
-      const btManifoldPoint& pt = m->getContactPoint(j);
-      if (pt.getDistance() > options_.touch_distance_m) continue;
-      // m_normalWorldOnB points from B towards A.
-      const Eigen::Vector3d normal = FromBt(pt.m_normalWorldOnB) * (part_is_b ? 1.0 : -1.0);
-      c.touching[hand->finger] = true;
-      c.normal[hand->finger] += normal;
-    }
+  for (size_t i = 0; i < parts_.size(); ++i) {
+    const Part& p = *parts_[i];
+    if (Grasped(*bodies_[p.body]))
+      LevelContacts(static_cast<int>(i), *p.cls->fast, p.hold_tolerance, &(*contacts)[i]);
+    else
+      LevelContacts(static_cast<int>(i), *p.cls->accurate, options_.touch_distance_m, &(*contacts)[i]);
   }
-  for (size_t i = 0; i < parts_.size(); ++i)
-    if (Grasped(*bodies_[parts_[i]->body])) FastContacts(static_cast<int>(i), &(*contacts)[i]);
 }
 
-// While grasped, finger contacts come from the fast collider by a query of
-// our own: a segment within hold_tolerance (the fast level's Poisson radius,
-// ~half its sphere spacing) of a sphere still touches. The 200 spheres leave
-// gaps a fingertip can sit in; without the tolerance a steady grasp would
-// flicker and release (the Interaction Engine likewise releases at a larger
-// distance than it grasps).
-void PhysicsScene::FastContacts(int part, std::array<HandPartContacts, 2>* out) const {
-  const Part& p = *parts_[part];
+// A sphere of `level` touches a bone when the gap between their surfaces is
+// at most `tolerance`; the finger's normal sums the directions from the
+// touching spheres' centres to the bone (from the part towards the hand).
+// The fast level's tolerance, its Poisson radius (~half its sphere
+// spacing), covers the gaps a fingertip can sit in between 200 spheres:
+// without it a steady grasp would flicker and release (the Interaction
+// Engine likewise releases at a larger distance than it grasps).
+// Spheres outside the hand's bounding box, and bones whose own box misses
+// the sphere, are skipped before any distance is computed.
+void PhysicsScene::LevelContacts(int part, const physics::PointCollider& level, double tolerance,
+                                 std::array<HandPartContacts, 2>* out) const {
   const Eigen::Isometry3d T = PartPose(part);
-  const physics::PointCollider& fast = *p.cls->fast;
+  const double reach = level.radius_m + tolerance;
   for (int side = 0; side < 2; ++side) {
     if (!hands_[side]) continue;
     const HandBodies& hb = *hands_[side];
+    // Each bone's box, grown by the sphere radius and the tolerance.
+    std::array<Eigen::AlignedBox3d, kBonesPerHand> box;
+    Eigen::AlignedBox3d hand;
+    for (int i = 0; i < kBonesPerHand; ++i) {
+      if (!hb.present[i]) continue;
+      Eigen::Vector3d ext;
+      Eigen::Vector3d lo, hi;
+      if (i == 20) {
+        ext = hb.palm.rotation().cwiseAbs() * hb.palm_half;
+        lo = hb.palm.translation() - ext;
+        hi = hb.palm.translation() + ext;
+      } else {
+        ext = Eigen::Vector3d::Constant(hb.radius[i]);
+        lo = hb.prev[i].cwiseMin(hb.next[i]) - ext;
+        hi = hb.prev[i].cwiseMax(hb.next[i]) + ext;
+      }
+      box[i] = Eigen::AlignedBox3d(lo - Eigen::Vector3d::Constant(reach), hi + Eigen::Vector3d::Constant(reach));
+      hand.extend(box[i]);
+    }
+    if (hand.isEmpty()) continue;
     HandPartContacts& c = (*out)[side];
-    for (const auto& local : fast.centres_m) {
+    for (const auto& local : level.centres_m) {
       const Eigen::Vector3d s = T * local;
+      if (!hand.contains(s)) continue;
       for (int i = 0; i < kBonesPerHand; ++i) {
-        if (!hb.bodies[i]) continue;
+        if (!hb.present[i] || !box[i].contains(s)) continue;
         Eigen::Vector3d closest;
         double r;
         if (i == 20) {
@@ -579,8 +550,8 @@ void PhysicsScene::FastContacts(int part, std::array<HandPartContacts, 2>* out) 
           r = hb.radius[i];
         }
         const Eigen::Vector3d d = closest - s;
-        const double gap = d.norm() - r - fast.radius_m;
-        if (gap > p.hold_tolerance) continue;
+        const double gap = d.norm() - r - level.radius_m;
+        if (gap > tolerance) continue;
         const int f = hb.tags[i].finger;
         c.touching[f] = true;
         if (d.norm() > 0) c.normal[f] += d.normalized();
@@ -877,10 +848,8 @@ void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame)
   const double h = kTickS / options_.substeps;
   for (int k = 0; k < options_.substeps; ++k) {
     ServoGrasped(static_cast<double>(k + 1) / options_.substeps);
-    for (size_t i = 0; i < parts_.size(); ++i) parts_[i]->sensor->setWorldTransform(ToBt(PartPose(static_cast<int>(i))));
     world_->stepSimulation(static_cast<btScalar>(h), 0);
   }
-  for (size_t i = 0; i < parts_.size(); ++i) parts_[i]->sensor->setWorldTransform(ToBt(PartPose(static_cast<int>(i))));
 
   std::vector<std::array<HandPartContacts, 2>> contacts;
   ReadContacts(&contacts);

@@ -1,6 +1,6 @@
 // A session's physical scene (capture framework §II-A..F): a Bullet world
 // with a table, the assembly's parts as rigid bodies with point colliders,
-// and the tracked hands as kinematic contact-only bones. Each tick it applies
+// and the tracked hands as bones (capsules and a palm box). Each tick it applies
 // the hands, steps the world, reads per-finger contacts, decides grasps with
 // the 5-frame hysteresis, swaps collider levels, moves grasped bodies, checks
 // the mate conditions, merges assembled parts, drives screws and computes
@@ -8,15 +8,15 @@
 //
 // Colliders: every body carries the *fast* point colliders of its parts
 // (200 spheres each), the only shapes that touch the table and other bodies.
-// Each part also has a kinematic, contact-only object with its *accurate*
-// collider (1000 spheres) that follows it and collides with hand bones only:
-// it gives finger contacts while the part is free. Once grasped, finger
-// contacts come from the fast collider (a query of our own with a hold
-// tolerance), the level the frame reports. So 1000-sphere shapes never meet
-// each other or the table (measured: six resting 1000-sphere compounds cost
-// ~37 ms a step; 200-sphere ones ~0.7 ms).
+// Finger contacts come from a query of our own on the sphere centres: of a
+// part's *accurate* collider (1000 spheres) while it is free, of its fast
+// one (with a hold tolerance) once grasped, the level the frame reports. So
+// 1000-sphere shapes are never Bullet objects and never meet each other or
+// the table (measured: six resting 1000-sphere compounds cost ~37 ms a step;
+// 200-sphere ones ~0.7 ms), and the hand query runs once a tick, not in
+// every substep.
 //
-// Hands are kinematic and do not push parts (no contact response): a body
+// Hands are geometry, not Bullet bodies, and do not push parts: a body
 // moves when it is grasped, following its hand through a velocity servo that
 // keeps the hand-relative pose it had when grasped while the solver still
 // resolves its contacts with the table and the other bodies.
@@ -98,7 +98,8 @@ class PhysicsScene final : public core::SceneSimulator {
   void RemoveHand(int side);
   void ServoGrasped(double fraction);
   void ReadContacts(std::vector<std::array<HandPartContacts, 2>>* contacts) const;
-  void FastContacts(int part, std::array<HandPartContacts, 2>* out) const;
+  void LevelContacts(int part, const physics::PointCollider& level, double tolerance,
+                     std::array<HandPartContacts, 2>* out) const;
   void UpdateGrasps(const std::vector<std::array<HandPartContacts, 2>>& part_contacts, democap::v1::Frame* frame);
   void CheckMates(democap::v1::Frame* frame);
   void DriveScrews(democap::v1::Frame* frame);
