@@ -44,6 +44,10 @@ int RunPlan(int argc, char** argv);
 
 // The hand-source options of `track` and `record` (--source, --speed, ...).
 void AddSourceFlags(Flags* flags);
+// Checks --source and its options without connecting: -1 when usable, else
+// the exit code (the message printed). `record` checks before it creates a
+// session, so a usage error leaves nothing behind.
+int CheckSource(const std::string& command, const Flags& flags);
 // Streams --source into `session` and prints a summary; returns an exit code.
 int StreamSource(const std::string& command, const Flags& flags, const std::string& session);
 

@@ -23,6 +23,7 @@ int RunRecord(int argc, char** argv) {
   if (int rc = ParseOrExit("record", &f, argc, argv, 2); rc >= 0) return rc;
   if (f.Get("assembly").empty()) return Fail("record", "--assembly: required"), kExitUsage;
   if (f.Get("source").empty()) return Fail("record", "--source: required"), kExitUsage;
+  if (int rc = CheckSource("record", f); rc >= 0) return rc;
   auto stub = democap::v1::SessionService::NewStub(Connect(f));
   democap::v1::Session s;
   {

@@ -39,11 +39,10 @@ void AddSourceFlags(Flags* f) {
 
 namespace {
 
-int StreamSynthetic(const std::string& command, const Flags& f, const std::string& session,
-                    const std::string& assembly) {
-  synthetic::DemoOptions o;
-  o.session_id = session;
-  o.assembly = assembly;
+// The synthetic source's options; -1 when they are usable, else the exit
+// code (the message printed).
+int ParseSynthetic(const std::string& command, const Flags& f, synthetic::DemoOptions* out) {
+  synthetic::DemoOptions& o = *out;
   auto speed = f.GetDouble("speed");
   if (!speed.ok() || *speed < 0.1 || *speed > 100)
     return Fail(command, "--speed: must be 0.1..100"), kExitUsage;
@@ -87,6 +86,26 @@ int StreamSynthetic(const std::string& command, const Flags& f, const std::strin
   o.unchecked_order = f.GetBool("unchecked-order");
   if (o.unchecked_order && o.order.empty())
     return Fail(command, "--unchecked-order: needs --order LIST"), kExitUsage;
+  return -1;
+}
+
+// The leap-json source's timing options; -1 when usable, else the exit code.
+int ParseLeapTiming(const std::string& command, const Flags& f) {
+  auto speed = f.GetDouble("speed");
+  if (!speed.ok() || *speed < 0.1 || *speed > 100)
+    return Fail(command, "--speed: must be 0.1..100"), kExitUsage;
+  auto duration = f.GetDouble("duration");
+  if (!duration.ok() || *duration < 0)
+    return Fail(command, "--duration: must be >= 0 seconds"), kExitUsage;
+  return -1;
+}
+
+int StreamSynthetic(const std::string& command, const Flags& f, const std::string& session,
+                    const std::string& assembly) {
+  synthetic::DemoOptions o;
+  if (int rc = ParseSynthetic(command, f, &o); rc >= 0) return rc;
+  o.session_id = session;
+  o.assembly = assembly;
   const bool json = f.GetBool("json");
   if (!json)
     o.log = [&](const std::string& line) {
@@ -123,12 +142,9 @@ int StreamSynthetic(const std::string& command, const Flags& f, const std::strin
 int StreamLeap(const std::string& command, const Flags& f, const std::string& session,
                const std::string& file) {
   const std::string source = f.Get("source");
+  if (int rc = ParseLeapTiming(command, f); rc >= 0) return rc;
   auto speed = f.GetDouble("speed");
-  if (!speed.ok() || *speed < 0.1 || *speed > 100)
-    return Fail(command, "--speed: must be 0.1..100"), kExitUsage;
   auto duration = f.GetDouble("duration");
-  if (!duration.ok() || *duration < 0)
-    return Fail(command, "--duration: must be >= 0 seconds"), kExitUsage;
 
   auto rec = leap::LoadLeapJson(file);
   if (!rec.ok()) return Fail(command, rec.status().message());
@@ -207,6 +223,18 @@ int StreamLeap(const std::string& command, const Flags& f, const std::string& se
 }
 
 }  // namespace
+
+int CheckSource(const std::string& command, const Flags& f) {
+  const std::string source = f.Get("source");
+  if (source.rfind("leap-json:", 0) == 0) return ParseLeapTiming(command, f);
+  if (source.rfind("synthetic:", 0) == 0) {
+    synthetic::DemoOptions o;
+    return ParseSynthetic(command, f, &o);
+  }
+  return Fail(command, "--source: '" + source +
+                           "' is not a known source (leap-json:FILE, synthetic:ASSEMBLY)"),
+         kExitUsage;
+}
 
 int StreamSource(const std::string& command, const Flags& f, const std::string& session) {
   const std::string source = f.Get("source");
