@@ -16,7 +16,8 @@ int RunResim(int argc, char** argv) {
   f.Add("theta2", "DEG", "0", "mate angle threshold between Z axes (0: the assembly's)");
   f.Add("radius", "M", "0", "mate position threshold in metres (0: the assembly's)");
   if (int rc = ParseOrExit("resim", &f, argc, argv, 2); rc >= 0) return rc;
-  if (f.positionals().size() != 1) return Fail("resim", "expects one session ID (see --help)"), kExitUsage;
+  if (f.positionals().size() != 1)
+    return Fail("resim", "expects one session ID (see --help)"), kExitUsage;
   democap::v1::ResimulateRequest req;
   req.set_session_id(f.positionals()[0]);
   for (auto [flag, setter] : {std::pair{"theta1", &democap::v1::ResimulateRequest::set_theta1_deg},
@@ -35,7 +36,8 @@ int RunResim(int argc, char** argv) {
   } else {
     std::printf("%s\n", resp.new_session_id().c_str());
     std::fprintf(stderr, "re-simulated %lld frames of session %s into session %s: %s\n",
-                 static_cast<long long>(resp.frames()), req.session_id().c_str(), resp.new_session_id().c_str(),
+                 static_cast<long long>(resp.frames()), req.session_id().c_str(),
+                 resp.new_session_id().c_str(),
                  resp.identical() ? "identical to the original" : "different from the original");
   }
   return kExitOk;

@@ -10,7 +10,9 @@ namespace {
 
 using democap::v1::SessionService;
 
-int64_t ToUs(const google::protobuf::Timestamp& t) { return t.seconds() * 1'000'000 + t.nanos() / 1000; }
+int64_t ToUs(const google::protobuf::Timestamp& t) {
+  return t.seconds() * 1'000'000 + t.nanos() / 1000;
+}
 
 std::string StatusName(democap::v1::SessionStatus s) {
   std::string n = democap::v1::SessionStatus_Name(s);
@@ -31,11 +33,12 @@ void PrintSession(const democap::v1::Session& s) {
               s.frame_count() * 0.02);
   if (s.has_tick_stats()) {
     const auto& t = s.tick_stats();
-    std::printf("ticks:      %lld, late %lld, rebased %lld, lateness mean %.3f p99 %.3f max %.3f ms, "
-                "tick p99 %.3f ms\n",
-                static_cast<long long>(t.ticks()), static_cast<long long>(t.late_ticks()),
-                static_cast<long long>(t.rebased()), t.lateness_mean_ms(), t.lateness_p99_ms(),
-                t.lateness_max_ms(), t.tick_duration_p99_ms());
+    std::printf(
+        "ticks:      %lld, late %lld, rebased %lld, lateness mean %.3f p99 %.3f max %.3f ms, "
+        "tick p99 %.3f ms\n",
+        static_cast<long long>(t.ticks()), static_cast<long long>(t.late_ticks()),
+        static_cast<long long>(t.rebased()), t.lateness_mean_ms(), t.lateness_p99_ms(),
+        t.lateness_max_ms(), t.tick_duration_p99_ms());
   }
   if (s.status() == democap::v1::SESSION_STATUS_LIVE)
     std::printf("connected:  %d tracker(s), %d viewer(s)\n", s.trackers(), s.viewers());
@@ -49,7 +52,8 @@ Result<int64_t> ParseSince(const std::string& v) {
     tm = {};
     end = strptime(v.c_str(), "%Y-%m-%d", &tm);
   }
-  if (!end || *end) return InvalidArgument("'" + v + "' is not a date (YYYY-MM-DD[THH:MM:SS], UTC)");
+  if (!end || *end)
+    return InvalidArgument("'" + v + "' is not a date (YYYY-MM-DD[THH:MM:SS], UTC)");
   return static_cast<int64_t>(timegm(&tm)) * 1'000'000;
 }
 
@@ -68,7 +72,8 @@ int New(int argc, char** argv) {
     char tail;
     if (std::sscanf(f.Get("tracker-offset").c_str(), "%lf,%lf,%lf%c", &x, &y, &z, &tail) != 3)
       return Fail("session new", "--tracker-offset: expected X,Y,Z in metres, got '" +
-                                     f.Get("tracker-offset") + "'"), kExitUsage;
+                                     f.Get("tracker-offset") + "'"),
+             kExitUsage;
     auto* pose = req.mutable_tracker_to_world();
     pose->mutable_position_m()->set_x(x);
     pose->mutable_position_m()->set_y(y);
@@ -104,7 +109,8 @@ int List(int argc, char** argv) {
     for (auto& c : name) c = static_cast<char>(std::toupper(c));
     if (!democap::v1::SessionStatus_Parse(name, &st) || st == 0)
       return Fail("session list", "--status: '" + f.Get("status") +
-                                      "' is not one of live, ended, interrupted, failed"), kExitUsage;
+                                      "' is not one of live, ended, interrupted, failed"),
+             kExitUsage;
     req.set_status(st);
   }
   req.set_assembly(f.Get("assembly"));
@@ -112,8 +118,11 @@ int List(int argc, char** argv) {
   for (const char* name : {"since", "until"}) {
     if (f.Get(name).empty()) continue;
     auto us = ParseSince(f.Get(name));
-    if (!us.ok()) return Fail("session list", std::string("--") + name + ": " + us.status().message()), kExitUsage;
-    auto* ts = std::string(name) == "since" ? req.mutable_created_after() : req.mutable_created_before();
+    if (!us.ok())
+      return Fail("session list", std::string("--") + name + ": " + us.status().message()),
+             kExitUsage;
+    auto* ts =
+        std::string(name) == "since" ? req.mutable_created_after() : req.mutable_created_before();
     ts->set_seconds(*us / 1'000'000);
   }
   auto limit = f.GetInt("limit");
@@ -128,11 +137,12 @@ int List(int argc, char** argv) {
     std::printf("%s\n", ToJson(resp).c_str());
     return kExitOk;
   }
-  std::printf("%-6s %-12s %-14s %-20s %-16s %8s  %s\n", "ID", "STATUS", "ASSEMBLY", "CREATED", "OPERATOR",
-              "FRAMES", "NAME");
+  std::printf("%-6s %-12s %-14s %-20s %-16s %8s  %s\n", "ID", "STATUS", "ASSEMBLY", "CREATED",
+              "OPERATOR", "FRAMES", "NAME");
   for (const auto& s : resp.sessions())
-    std::printf("%-6s %-12s %-14s %-20s %-16s %8lld  %s\n", s.id().c_str(), StatusName(s.status()).c_str(),
-                s.assembly().c_str(), FormatTime(ToUs(s.created())).c_str(), s.operator_().c_str(),
+    std::printf("%-6s %-12s %-14s %-20s %-16s %8lld  %s\n", s.id().c_str(),
+                StatusName(s.status()).c_str(), s.assembly().c_str(),
+                FormatTime(ToUs(s.created())).c_str(), s.operator_().c_str(),
                 static_cast<long long>(s.frame_count()), s.name().c_str());
   return kExitOk;
 }
@@ -144,7 +154,8 @@ int ShowOrEnd(int argc, char** argv, bool end) {
               : "Shows one session, live or stored.");
   AddServerFlag(&f);
   if (int rc = ParseOrExit(cmd, &f, argc, argv, 3); rc >= 0) return rc;
-  if (f.positionals().size() != 1) return Fail(cmd, "expects one session ID (see --help)"), kExitUsage;
+  if (f.positionals().size() != 1)
+    return Fail(cmd, "expects one session ID (see --help)"), kExitUsage;
   democap::v1::Session s;
   grpc::ClientContext ctx;
   auto stub = SessionService::NewStub(Connect(f));

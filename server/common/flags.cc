@@ -32,7 +32,8 @@ Status Flags::Parse(int argc, char** argv, int first) {
       help_ = true;
       continue;
     }
-    if (arg.rfind("--", 0) != 0) return InvalidArgument("unknown option '" + arg + "' (see --help)");
+    if (arg.rfind("--", 0) != 0)
+      return InvalidArgument("unknown option '" + arg + "' (see --help)");
     std::string name = arg.substr(2), value;
     bool has_value = false;
     if (auto eq = name.find('='); eq != std::string::npos) {
@@ -41,7 +42,8 @@ Status Flags::Parse(int argc, char** argv, int first) {
       has_value = true;
     }
     auto it = options_.find(name);
-    if (it == options_.end()) return InvalidArgument("unknown option '--" + name + "' (see --help)");
+    if (it == options_.end())
+      return InvalidArgument("unknown option '--" + name + "' (see --help)");
     Option& o = it->second;
     if (o.value_name.empty()) {
       if (has_value && value != "true" && value != "false")
@@ -49,7 +51,8 @@ Status Flags::Parse(int argc, char** argv, int first) {
       o.value = has_value ? value : "true";
     } else {
       if (!has_value) {
-        if (i + 1 >= argc) return InvalidArgument("option '--" + name + "' needs a value " + o.value_name);
+        if (i + 1 >= argc)
+          return InvalidArgument("option '--" + name + "' needs a value " + o.value_name);
         value = argv[++i];
       }
       o.value = value;
@@ -134,7 +137,8 @@ std::string Flags::Help() const {
     else
       out << "\n" << std::string(28, ' ');
     out << o.help;
-    if (!o.value_name.empty() && !o.default_value.empty()) out << " (default: " << o.default_value << ")";
+    if (!o.value_name.empty() && !o.default_value.empty())
+      out << " (default: " << o.default_value << ")";
     out << "\n";
   }
   out << "  --help                    show this help\n";

@@ -42,11 +42,17 @@ class [[nodiscard]] Status {
   std::string message_;
 };
 
-inline Status InvalidArgument(std::string m) { return Status(Code::kInvalidArgument, std::move(m)); }
+inline Status InvalidArgument(std::string m) {
+  return Status(Code::kInvalidArgument, std::move(m));
+}
 inline Status NotFound(std::string m) { return Status(Code::kNotFound, std::move(m)); }
 inline Status AlreadyExists(std::string m) { return Status(Code::kAlreadyExists, std::move(m)); }
-inline Status FailedPrecondition(std::string m) { return Status(Code::kFailedPrecondition, std::move(m)); }
-inline Status ResourceExhausted(std::string m) { return Status(Code::kResourceExhausted, std::move(m)); }
+inline Status FailedPrecondition(std::string m) {
+  return Status(Code::kFailedPrecondition, std::move(m));
+}
+inline Status ResourceExhausted(std::string m) {
+  return Status(Code::kResourceExhausted, std::move(m));
+}
 inline Status Unavailable(std::string m) { return Status(Code::kUnavailable, std::move(m)); }
 inline Status Internal(std::string m) { return Status(Code::kInternal, std::move(m)); }
 inline Status IoError(std::string m) { return Status(Code::kIoError, std::move(m)); }
@@ -55,7 +61,7 @@ inline Status IoError(std::string m) { return Status(Code::kIoError, std::move(m
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : value_(std::move(value)) {}         // NOLINT: implicit by design
   Result(Status status) : status_(std::move(status)) {  // NOLINT
     assert(!status_.ok() && "Result from an OK status needs a value");
   }
@@ -78,8 +84,8 @@ class [[nodiscard]] Result {
 }  // namespace democap
 
 // Returns early from the enclosing function when `expr` is not OK.
-#define DEMOCAP_RETURN_IF_ERROR(expr)          \
-  do {                                         \
-    ::democap::Status democap_status_ = (expr);\
+#define DEMOCAP_RETURN_IF_ERROR(expr)                  \
+  do {                                                 \
+    ::democap::Status democap_status_ = (expr);        \
     if (!democap_status_.ok()) return democap_status_; \
   } while (0)

@@ -12,7 +12,8 @@ Catalog::Catalog() {
 }
 
 Status Catalog::Add(std::shared_ptr<const AssemblyModel> model) {
-  if (models_.count(model->name)) return AlreadyExists("assembly '" + model->name + "' is defined twice");
+  if (models_.count(model->name))
+    return AlreadyExists("assembly '" + model->name + "' is defined twice");
   models_[model->name] = std::move(model);
   return Status::Ok();
 }

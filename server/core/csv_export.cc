@@ -9,7 +9,8 @@ namespace {
 constexpr std::array<const char*, 2> kSides = {"left", "right"};
 constexpr std::array<const char*, 5> kDigits = {"thumb", "index", "middle", "ring", "pinky"};
 constexpr std::array<const char*, 4> kBones = {"metacarpal", "proximal", "intermediate", "distal"};
-constexpr std::array<const char*, 6> kContacts = {"thumb", "index", "middle", "ring", "pinky", "palm"};
+constexpr std::array<const char*, 6> kContacts = {"thumb", "index", "middle",
+                                                  "ring",  "pinky", "palm"};
 constexpr std::array<const char*, 7> kPose = {"x", "y", "z", "qw", "qx", "qy", "qz"};
 
 void Num(std::string* out, double v) {
@@ -26,15 +27,19 @@ void Empty(std::string* out, size_t n) { out->append(n, ','); }
 
 const char* Holder(democap::v1::GraspHolder h) {
   switch (h) {
-    case democap::v1::GRASP_HOLDER_LEFT: return "left";
-    case democap::v1::GRASP_HOLDER_RIGHT: return "right";
-    case democap::v1::GRASP_HOLDER_BOTH: return "both";
-    default: return "none";
+    case democap::v1::GRASP_HOLDER_LEFT:
+      return "left";
+    case democap::v1::GRASP_HOLDER_RIGHT:
+      return "right";
+    case democap::v1::GRASP_HOLDER_BOTH:
+      return "both";
+    default:
+      return "none";
   }
 }
 
-constexpr size_t kHandColumns = 1 + kPose.size() + kDigits.size() * kBones.size() * kPose.size() +
-                                kContacts.size();
+constexpr size_t kHandColumns =
+    1 + kPose.size() + kDigits.size() * kBones.size() * kPose.size() + kContacts.size();
 
 }  // namespace
 

@@ -8,9 +8,9 @@
 namespace democap::core {
 
 struct HandLimits {
-  double max_abs_position_m = 10.0;   // tracker frame; a Leap sees ~0.6 m
+  double max_abs_position_m = 10.0;  // tracker frame; a Leap sees ~0.6 m
   double max_speed_m_s = 50.0;
-  double unit_tolerance = 1e-3;       // |‖q‖ - 1| allowed for quaternions and unit vectors
+  double unit_tolerance = 1e-3;  // |‖q‖ - 1| allowed for quaternions and unit vectors
   double max_bone_width_m = 0.1;
   double max_palm_width_m = 0.3;
 };

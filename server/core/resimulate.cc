@@ -28,7 +28,8 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
   auto original = m.Get(req.session_id());
   if (!original.ok()) return original.status();
   if (original->status() == democap::v1::SESSION_STATUS_LIVE)
-    return FailedPrecondition("session " + req.session_id() + " is live; end it before re-simulating it");
+    return FailedPrecondition("session " + req.session_id() +
+                              " is live; end it before re-simulating it");
   for (auto [v, name, hi] : {std::tuple{req.theta1_deg(), "theta1_deg", 180.0},
                              std::tuple{req.theta2_deg(), "theta2_deg", 180.0},
                              std::tuple{req.radius_m(), "radius_m", 1.0}})
@@ -37,14 +38,15 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
                              std::to_string(hi) + "] (0 keeps the assembly file's value)");
   auto model = m.catalog().Find(original->assembly());
   if (!model.ok())
-    return FailedPrecondition("session " + req.session_id() + "'s assembly is not in the catalog: " +
-                              model.status().message());
+    return FailedPrecondition("session " + req.session_id() +
+                              "'s assembly is not in the catalog: " + model.status().message());
   SceneOverrides overrides{req.theta1_deg(), req.theta2_deg(), req.radius_m()};
   auto scene = (*model)->NewScene(overrides);
 
   storage::NewSession ns;
   ns.assembly = original->assembly();
-  ns.name = "resim of " + original->id() + (original->name().empty() ? "" : " (" + original->name() + ")");
+  ns.name = "resim of " + original->id() +
+            (original->name().empty() ? "" : " (" + original->name() + ")");
   ns.operator_name = original->operator_();
   ns.created_us = WallNowUs();
   ns.resimulated_from = original->id();
@@ -92,13 +94,14 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
     std::string data = frame.SerializeAsString();
     identical = identical && data == rec.data;
     failure = EnqueueWithRetry([&] {
-      return m.db().EnqueueFrame(storage::FrameRecord{*new_id, frame.tick(), frame.time_us(), data});
+      return m.db().EnqueueFrame(
+          storage::FrameRecord{*new_id, frame.tick(), frame.time_us(), data});
     });
     for (const auto& e : frame.events()) {
       if (!failure.ok()) break;
       failure = EnqueueWithRetry([&] {
-        return m.db().EnqueueEvent(
-            storage::EventRecord{*new_id, frame.tick(), static_cast<int32_t>(e.kind()), e.SerializeAsString()});
+        return m.db().EnqueueEvent(storage::EventRecord{
+            *new_id, frame.tick(), static_cast<int32_t>(e.kind()), e.SerializeAsString()});
       });
     }
     resp.set_frames(resp.frames() + 1);
@@ -107,11 +110,12 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
   if (read.ok()) read = failure;
   DEMOCAP_RETURN_IF_ERROR(m.db().Flush());
   DEMOCAP_RETURN_IF_ERROR(m.db().FinishSession(
-      *new_id, read.ok() ? storage::SessionStatus::kEnded : storage::SessionStatus::kFailed, WallNowUs(), ""));
+      *new_id, read.ok() ? storage::SessionStatus::kEnded : storage::SessionStatus::kFailed,
+      WallNowUs(), ""));
   if (!read.ok()) return read;
   resp.set_identical(identical);
-  SPDLOG_INFO("session {} re-simulated into {}: {} frames, {}", original->id(), *new_id, resp.frames(),
-              identical ? "identical" : "different");
+  SPDLOG_INFO("session {} re-simulated into {}: {} frames, {}", original->id(), *new_id,
+              resp.frames(), identical ? "identical" : "different");
   return resp;
 }
 

@@ -15,7 +15,9 @@ using democap::v1::HandSide;
 
 constexpr uint32_t SideBit(HandSide side) { return side == democap::v1::HAND_SIDE_LEFT ? 1u : 2u; }
 
-const char* SideName(HandSide side) { return side == democap::v1::HAND_SIDE_LEFT ? "left" : "right"; }
+const char* SideName(HandSide side) {
+  return side == democap::v1::HAND_SIDE_LEFT ? "left" : "right";
+}
 
 Event MakeEvent(int64_t tick, EventKind kind, std::string detail,
                 HandSide hand = democap::v1::HAND_SIDE_UNSPECIFIED) {
@@ -68,10 +70,11 @@ Status Session::Submit(int64_t stream, democap::v1::HandFrame sample, int64_t re
   for (const auto& [other_id, other] : streams_) {
     if (other_id == stream || other.closed) continue;
     if (uint32_t clash = other.sides & want) {
-      const HandSide side = (clash & 1u) ? democap::v1::HAND_SIDE_LEFT : democap::v1::HAND_SIDE_RIGHT;
-      return AlreadyExists(std::string("hands[].side: the ") + SideName(side) + " hand of session " +
-                           id_string() + " is already streamed by another tracker (" + other.peer +
-                           "); one tracker per hand");
+      const HandSide side =
+          (clash & 1u) ? democap::v1::HAND_SIDE_LEFT : democap::v1::HAND_SIDE_RIGHT;
+      return AlreadyExists(
+          std::string("hands[].side: the ") + SideName(side) + " hand of session " + id_string() +
+          " is already streamed by another tracker (" + other.peer + "); one tracker per hand");
     }
   }
   if (s.pending.size() >= options_.max_pending_per_stream)
@@ -148,8 +151,8 @@ void Session::CollectInputs(int64_t tick, int64_t now_us, TickHands* hands,
     s.pending.clear();
     const bool silent = s.has_current && now_us - s.current_received_us > options_.hand_timeout_us;
     if (s.has_current && !s.closed && !silent) {
-      const Eigen::Isometry3d T = s.current.has_tracker_pose() ? ToEigen(s.current.tracker_pose())
-                                                               : T_world_tracker_;
+      const Eigen::Isometry3d T =
+          s.current.has_tracker_pose() ? ToEigen(s.current.tracker_pose()) : T_world_tracker_;
       for (const auto& h : s.current.hands()) {
         auto& slot = h.side() == democap::v1::HAND_SIDE_LEFT ? hands->left : hands->right;
         slot = h;
@@ -202,8 +205,9 @@ bool Session::Tick(int64_t deadline_us) {
     final_tick = end_requested_;
     CollectInputs(tick, start_us, &hands, frame.get(), &inputs);
   }
-  for (auto [had, now, side] : {std::tuple{&had_left_, hands.left.has_value(), democap::v1::HAND_SIDE_LEFT},
-                                std::tuple{&had_right_, hands.right.has_value(), democap::v1::HAND_SIDE_RIGHT}}) {
+  for (auto [had, now, side] :
+       {std::tuple{&had_left_, hands.left.has_value(), democap::v1::HAND_SIDE_LEFT},
+        std::tuple{&had_right_, hands.right.has_value(), democap::v1::HAND_SIDE_RIGHT}}) {
     if (*had != now)
       frame->add_events()->CopyFrom(MakeEvent(
           tick, now ? democap::v1::EVENT_KIND_HAND_FOUND : democap::v1::EVENT_KIND_HAND_LOST,

@@ -95,7 +95,7 @@ class Session {
     std::string peer;
     uint32_t sides = 0;  // bit 1 left, bit 2 right: sides this stream owns
     std::vector<std::pair<democap::v1::HandFrame, int64_t>> pending;  // sample, received_us
-    democap::v1::HandFrame current;  // last applied sample
+    democap::v1::HandFrame current;                                   // last applied sample
     int64_t current_received_us = 0;
     bool has_current = false;
     bool closed = false;
@@ -117,13 +117,13 @@ class Session {
   bool had_left_ = false, had_right_ = false;
 
   mutable std::mutex mu_;
-  std::map<int64_t, Stream> streams_;                     // guarded by mu_
-  int64_t next_stream_ = 1;                               // guarded by mu_
-  std::vector<std::shared_ptr<FrameQueue>> subscribers_;  // guarded by mu_
-  bool end_requested_ = false;                            // guarded by mu_
-  bool finished_ = false;                                 // guarded by mu_
+  std::map<int64_t, Stream> streams_;                                     // guarded by mu_
+  int64_t next_stream_ = 1;                                               // guarded by mu_
+  std::vector<std::shared_ptr<FrameQueue>> subscribers_;                  // guarded by mu_
+  bool end_requested_ = false;                                            // guarded by mu_
+  bool finished_ = false;                                                 // guarded by mu_
   storage::SessionStatus final_status_ = storage::SessionStatus::kEnded;  // guarded by mu_
-  TickStatsAccumulator stats_;                            // guarded by mu_
+  TickStatsAccumulator stats_;                                            // guarded by mu_
   std::condition_variable finished_cv_;
 };
 

@@ -35,7 +35,8 @@ Result<int64_t> SessionManager::ParseId(const std::string& id, const char* field
   auto [p, ec] = std::from_chars(id.data(), id.data() + id.size(), v);
   if (id.empty()) return InvalidArgument(std::string(field) + ": missing session id");
   if (ec != std::errc() || p != id.data() + id.size() || v <= 0)
-    return InvalidArgument(std::string(field) + ": '" + id + "' is not a session id (a positive integer)");
+    return InvalidArgument(std::string(field) + ": '" + id +
+                           "' is not a session id (a positive integer)");
   return v;
 }
 
@@ -63,7 +64,7 @@ Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSes
   }
   if (req.name().size() > 200 || req.operator_().size() > 200)
     return InvalidArgument(req.name().size() > 200 ? "name: longer than 200 bytes"
-                                                    : "operator: longer than 200 bytes");
+                                                   : "operator: longer than 200 bytes");
   storage::NewSession ns;
   ns.assembly = info.assembly;
   ns.name = info.name;
@@ -115,7 +116,8 @@ Result<democap::v1::Session> SessionManager::Get(const std::string& id) {
   }
   auto rec = db_->GetSession(*n);
   if (!rec.ok()) {
-    if (rec.status().code() == Code::kNotFound) return NotFound("session " + id + " does not exist");
+    if (rec.status().code() == Code::kNotFound)
+      return NotFound("session " + id + " does not exist");
     return rec.status();
   }
   return ToProto(*rec);
@@ -178,7 +180,8 @@ Result<democap::v1::Session> SessionManager::Finish(const std::shared_ptr<Sessio
   std::lock_guard finish_lock(finish_mu_);
   {
     std::lock_guard lock(mu_);
-    if (!live_.count(session->id())) return Get(session->id_string());  // finished by another caller
+    if (!live_.count(session->id()))
+      return Get(session->id_string());  // finished by another caller
   }
   // Flush reports the first write error of any session since the last flush;
   // it is logged, and this session's end is stored all the same.
@@ -206,7 +209,8 @@ void SessionManager::Shutdown() {
   for (auto& s : sessions) s->RequestEnd(storage::SessionStatus::kInterrupted);
   for (auto& s : sessions) {
     auto r = Finish(s, storage::SessionStatus::kInterrupted);
-    if (!r.ok()) SPDLOG_ERROR("session {}: could not store its end: {}", s->id(), r.status().ToString());
+    if (!r.ok())
+      SPDLOG_ERROR("session {}: could not store its end: {}", s->id(), r.status().ToString());
   }
 }
 
@@ -222,7 +226,8 @@ democap::v1::Session SessionManager::ToProto(const storage::SessionRecord& r) {
   s.set_frame_count(r.frame_count);
   s.set_resimulated_from(r.resimulated_from);
   democap::v1::CreateSessionRequest settings;
-  if (settings.ParseFromString(r.settings)) *s.mutable_tracker_to_world() = settings.tracker_to_world();
+  if (settings.ParseFromString(r.settings))
+    *s.mutable_tracker_to_world() = settings.tracker_to_world();
   if (!r.stats.empty()) s.mutable_tick_stats()->ParseFromString(r.stats);
   return s;
 }

@@ -47,8 +47,8 @@ class TickScheduler {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap_;  // guarded by mu_
-  uint64_t order_ = 0;                                                  // guarded by mu_
-  bool stop_ = false;                                                   // guarded by mu_
+  uint64_t order_ = 0;                                                   // guarded by mu_
+  bool stop_ = false;                                                    // guarded by mu_
   std::vector<std::thread> threads_;
 };
 

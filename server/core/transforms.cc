@@ -3,7 +3,9 @@
 namespace democap::core {
 namespace {
 
-void Point(const Eigen::Isometry3d& t, democap::v1::Vec3* v) { ToProto(Eigen::Vector3d(t * ToEigen(*v)), v); }
+void Point(const Eigen::Isometry3d& t, democap::v1::Vec3* v) {
+  ToProto(Eigen::Vector3d(t * ToEigen(*v)), v);
+}
 void Direction(const Eigen::Isometry3d& t, democap::v1::Vec3* v) {
   ToProto(Eigen::Vector3d(t.linear() * ToEigen(*v)), v);
 }

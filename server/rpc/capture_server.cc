@@ -12,15 +12,23 @@ namespace {
 
 grpc::StatusCode ToGrpcCode(Code c) {
   switch (c) {
-    case Code::kOk: return grpc::StatusCode::OK;
-    case Code::kInvalidArgument: return grpc::StatusCode::INVALID_ARGUMENT;
-    case Code::kNotFound: return grpc::StatusCode::NOT_FOUND;
-    case Code::kAlreadyExists: return grpc::StatusCode::ALREADY_EXISTS;
-    case Code::kFailedPrecondition: return grpc::StatusCode::FAILED_PRECONDITION;
-    case Code::kResourceExhausted: return grpc::StatusCode::RESOURCE_EXHAUSTED;
-    case Code::kUnavailable: return grpc::StatusCode::UNAVAILABLE;
+    case Code::kOk:
+      return grpc::StatusCode::OK;
+    case Code::kInvalidArgument:
+      return grpc::StatusCode::INVALID_ARGUMENT;
+    case Code::kNotFound:
+      return grpc::StatusCode::NOT_FOUND;
+    case Code::kAlreadyExists:
+      return grpc::StatusCode::ALREADY_EXISTS;
+    case Code::kFailedPrecondition:
+      return grpc::StatusCode::FAILED_PRECONDITION;
+    case Code::kResourceExhausted:
+      return grpc::StatusCode::RESOURCE_EXHAUSTED;
+    case Code::kUnavailable:
+      return grpc::StatusCode::UNAVAILABLE;
     case Code::kIoError:
-    case Code::kInternal: return grpc::StatusCode::INTERNAL;
+    case Code::kInternal:
+      return grpc::StatusCode::INTERNAL;
   }
   return grpc::StatusCode::UNKNOWN;
 }
@@ -48,10 +56,11 @@ struct CaptureServer::Services {
 
 Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& config) {
   if (!IsLoopback(config.listen) && !config.insecure_remote)
-    return FailedPrecondition("--listen " + config.listen +
-                              ": listening off loopback needs TLS and tokens, which this build does "
-                              "not have; pass --insecure-remote to accept plaintext, unauthenticated "
-                              "connections from the network");
+    return FailedPrecondition(
+        "--listen " + config.listen +
+        ": listening off loopback needs TLS and tokens, which this build does "
+        "not have; pass --insecure-remote to accept plaintext, unauthenticated "
+        "connections from the network");
   std::unique_ptr<CaptureServer> s(new CaptureServer());
   s->config_ = config;
   auto db = storage::Database::Open(config.db_path, config.storage);
@@ -63,7 +72,8 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   if (!catalog.ok()) return catalog.status();
   s->catalog_ = std::move(catalog).value();
   for (const auto& model : s->catalog_->All()) {
-    if (Status st = s->db_->UpsertAssembly(model->name, model->proto.SerializeAsString(), model->proto.content_hash());
+    if (Status st = s->db_->UpsertAssembly(model->name, model->proto.SerializeAsString(),
+                                           model->proto.content_hash());
         !st.ok())
       return st;
   }
@@ -83,7 +93,8 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   builder.RegisterService(&s->services_->archive);
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0)
-    return Unavailable("--listen " + config.listen + ": cannot listen there (address in use or invalid)");
+    return Unavailable("--listen " + config.listen +
+                       ": cannot listen there (address in use or invalid)");
   if (auto* health = s->server_->GetHealthCheckService()) health->SetServingStatus(true);
   SPDLOG_INFO("democap-server listening on {} (database {}, {} tick threads)", s->address(),
               config.db_path, config.tick_threads);

@@ -21,7 +21,7 @@ inline constexpr char kDefaultListen[] = "127.0.0.1:50551";
 struct ServerConfig {
   std::string listen = kDefaultListen;  // "host:port"; port 0 picks a free one
   std::string db_path = "democap.db";
-  std::string catalog_dir;              // assembly folders; empty: built-ins only
+  std::string catalog_dir;  // assembly folders; empty: built-ins only
   int tick_threads = 2;
   // Listening off loopback needs TLS and tokens, which this build does not
   // have yet: it is refused unless this is set.

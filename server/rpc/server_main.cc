@@ -11,10 +11,12 @@
 #include "server/rpc/capture_server.h"
 
 int main(int argc, char** argv) {
-  democap::Flags flags("democap-server [options]",
-                       "The democap capture server: ticks sessions at 50 Hz, takes hand streams\n"
-                       "from trackers, serves live state to viewers and stores every frame in SQLite.");
-  flags.Add("listen", "ADDR", democap::rpc::kDefaultListen, "gRPC address to listen on (host:port)");
+  democap::Flags flags(
+      "democap-server [options]",
+      "The democap capture server: ticks sessions at 50 Hz, takes hand streams\n"
+      "from trackers, serves live state to viewers and stores every frame in SQLite.");
+  flags.Add("listen", "ADDR", democap::rpc::kDefaultListen,
+            "gRPC address to listen on (host:port)");
   flags.Add("db", "PATH", "democap.db", "SQLite database file (created if missing)");
   flags.Add("catalog", "DIR", "server/catalog",
             "folder of assembly folders; the default is used only if it exists ('' for none)");
@@ -44,7 +46,8 @@ int main(int argc, char** argv) {
   }
   auto level = spdlog::level::from_str(flags.Get("log-level"));
   if (level == spdlog::level::off && flags.Get("log-level") != "off") {
-    std::fprintf(stderr, "democap-server: --log-level: unknown level '%s'\n", flags.Get("log-level").c_str());
+    std::fprintf(stderr, "democap-server: --log-level: unknown level '%s'\n",
+                 flags.Get("log-level").c_str());
     return 2;
   }
   spdlog::set_level(level);

@@ -5,7 +5,8 @@ namespace democap::rpc {
 
 using grpc::ServerContext;
 
-grpc::Status SessionServiceImpl::CreateSession(ServerContext*, const democap::v1::CreateSessionRequest* req,
+grpc::Status SessionServiceImpl::CreateSession(ServerContext*,
+                                               const democap::v1::CreateSessionRequest* req,
                                                democap::v1::Session* out) {
   auto r = m_->Create(*req);
   if (!r.ok()) return ToGrpc(r.status());
@@ -13,7 +14,8 @@ grpc::Status SessionServiceImpl::CreateSession(ServerContext*, const democap::v1
   return grpc::Status::OK;
 }
 
-grpc::Status SessionServiceImpl::GetSession(ServerContext*, const democap::v1::GetSessionRequest* req,
+grpc::Status SessionServiceImpl::GetSession(ServerContext*,
+                                            const democap::v1::GetSessionRequest* req,
                                             democap::v1::Session* out) {
   auto r = m_->Get(req->id());
   if (!r.ok()) return ToGrpc(r.status());
@@ -21,7 +23,8 @@ grpc::Status SessionServiceImpl::GetSession(ServerContext*, const democap::v1::G
   return grpc::Status::OK;
 }
 
-grpc::Status SessionServiceImpl::ListSessions(ServerContext*, const democap::v1::ListSessionsRequest* req,
+grpc::Status SessionServiceImpl::ListSessions(ServerContext*,
+                                              const democap::v1::ListSessionsRequest* req,
                                               democap::v1::ListSessionsResponse* out) {
   auto r = m_->List(*req);
   if (!r.ok()) return ToGrpc(r.status());
@@ -29,7 +32,8 @@ grpc::Status SessionServiceImpl::ListSessions(ServerContext*, const democap::v1:
   return grpc::Status::OK;
 }
 
-grpc::Status SessionServiceImpl::EndSession(ServerContext*, const democap::v1::EndSessionRequest* req,
+grpc::Status SessionServiceImpl::EndSession(ServerContext*,
+                                            const democap::v1::EndSessionRequest* req,
                                             democap::v1::Session* out) {
   auto r = m_->End(req->id());
   if (!r.ok()) return ToGrpc(r.status());
@@ -37,7 +41,8 @@ grpc::Status SessionServiceImpl::EndSession(ServerContext*, const democap::v1::E
   return grpc::Status::OK;
 }
 
-grpc::Status SessionServiceImpl::ListAssemblies(ServerContext*, const democap::v1::ListAssembliesRequest*,
+grpc::Status SessionServiceImpl::ListAssemblies(ServerContext*,
+                                                const democap::v1::ListAssembliesRequest*,
                                                 democap::v1::ListAssembliesResponse* out) {
   for (const auto& model : m_->catalog().All()) {
     auto* a = out->add_assemblies();
@@ -50,7 +55,8 @@ grpc::Status SessionServiceImpl::ListAssemblies(ServerContext*, const democap::v
   return grpc::Status::OK;
 }
 
-grpc::Status SessionServiceImpl::GetAssembly(ServerContext*, const democap::v1::GetAssemblyRequest* req,
+grpc::Status SessionServiceImpl::GetAssembly(ServerContext*,
+                                             const democap::v1::GetAssemblyRequest* req,
                                              democap::v1::Assembly* out) {
   if (req->name().empty()) return ToGrpc(InvalidArgument("name: missing assembly name"));
   auto model = m_->catalog().Find(req->name());

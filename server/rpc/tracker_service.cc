@@ -42,8 +42,8 @@ grpc::Status TrackerServiceImpl::StreamHands(
     const uint64_t sequence = msg.sequence();
     const std::string where = " (HandFrame sequence " + std::to_string(msg.sequence()) + ")";
     if (!msg.session_id().empty() && msg.session_id() != session_id) {
-      end = InvalidArgument("session_id: '" + msg.session_id() + "' differs from the stream's session '" +
-                            session_id + "'" + where);
+      end = InvalidArgument("session_id: '" + msg.session_id() +
+                            "' differs from the stream's session '" + session_id + "'" + where);
       break;
     }
     if (Status v = core::ValidateHandFrame(msg); !v.ok()) {

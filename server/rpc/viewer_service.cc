@@ -7,11 +7,11 @@ grpc::Status ViewerServiceImpl::Subscribe(grpc::ServerContext* ctx,
                                           const democap::v1::SubscribeRequest* req,
                                           grpc::ServerWriter<democap::v1::SceneUpdate>* writer) {
   if (req->decimation() < 0 || req->decimation() > 50)
-    return ToGrpc(InvalidArgument("decimation: " + std::to_string(req->decimation()) +
-                                  " outside [0, 50]"));
+    return ToGrpc(
+        InvalidArgument("decimation: " + std::to_string(req->decimation()) + " outside [0, 50]"));
   if (req->queue_size() < 0 || req->queue_size() > 1024)
-    return ToGrpc(InvalidArgument("queue_size: " + std::to_string(req->queue_size()) +
-                                  " outside [0, 1024]"));
+    return ToGrpc(
+        InvalidArgument("queue_size: " + std::to_string(req->queue_size()) + " outside [0, 1024]"));
   auto session = m_->FindLive(req->session_id());
   if (!session.ok()) {
     if (session.status().code() == Code::kFailedPrecondition)

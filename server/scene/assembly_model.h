@@ -26,7 +26,7 @@ namespace democap::scene {
 
 struct PartClassModel {
   democap::v1::PartClassSpec spec;
-  physics::TriangleMesh mesh;             // class frame, metres
+  physics::TriangleMesh mesh;  // class frame, metres
   physics::MassProperties mass;
   Eigen::Isometry3d T_class_body;          // principal frame at the centre of mass
   Eigen::Vector3d inertia_kg_m2;           // principal moments
@@ -42,17 +42,19 @@ struct PartInstanceModel {
 
 struct MateModel {
   democap::v1::MateSpec spec;
-  int part_a = 0, part_b = 0;       // instance indices
-  Eigen::Isometry3d T_a_b;          // desired pose of B in A's class frame
+  int part_a = 0, part_b = 0;  // instance indices
+  Eigen::Isometry3d T_a_b;     // desired pose of B in A's class frame
   assembly::MateThresholds thresholds;
   bool threaded = false;
   double pitch_m = 0, thread_length_m = 0;  // of B's class, threaded mates
-  Eigen::Vector3d drive_m = Eigen::Vector3d::Zero();  // B's drive point (class frame), threaded mates
+  Eigen::Vector3d drive_m =
+      Eigen::Vector3d::Zero();  // B's drive point (class frame), threaded mates
 };
 
 class PhysicsAssemblyModel final : public core::AssemblyModel {
  public:
-  std::unique_ptr<core::SceneSimulator> NewScene(const core::SceneOverrides& overrides = {}) const override;
+  std::unique_ptr<core::SceneSimulator> NewScene(
+      const core::SceneOverrides& overrides = {}) const override;
 
   democap::v1::AssemblySpec spec;
   std::string folder;

@@ -33,7 +33,7 @@ struct SessionLoad {
   std::string id;
   std::mutex mu;
   std::unordered_map<uint64_t, int64_t> sent_us;  // sequence -> send time; guarded by mu
-  std::vector<int64_t> latencies_us;               // guarded by mu
+  std::vector<int64_t> latencies_us;              // guarded by mu
   int64_t updates = 0, dropped = 0;
 };
 
@@ -52,14 +52,17 @@ int main(int argc, char** argv) {
   flags.Add("sessions", "N", "1", "concurrent live sessions");
   flags.Add("seconds", "S", "10", "how long to stream (bounded: at most 120)");
   flags.Add("server", "ADDR", "", "use this server instead of starting one in-process");
-  flags.Add("recording", "FILE", std::string(DEMOCAP_SOURCE_DIR) + "/../shared/data/leap/pinch.json",
+  flags.Add("recording", "FILE",
+            std::string(DEMOCAP_SOURCE_DIR) + "/../shared/data/leap/pinch.json",
             "Leap JSON recording, looped");
   if (auto s = flags.Parse(argc, argv); !s.ok() || flags.help_requested()) {
-    std::fputs(s.ok() ? flags.Help().c_str() : (s.message() + "\n").c_str(), s.ok() ? stdout : stderr);
+    std::fputs(s.ok() ? flags.Help().c_str() : (s.message() + "\n").c_str(),
+               s.ok() ? stdout : stderr);
     return s.ok() ? 0 : 2;
   }
   const int n = static_cast<int>(flags.GetInt("sessions").ok() ? *flags.GetInt("sessions") : 1);
-  const double seconds = std::min(120.0, flags.GetDouble("seconds").ok() ? *flags.GetDouble("seconds") : 10);
+  const double seconds =
+      std::min(120.0, flags.GetDouble("seconds").ok() ? *flags.GetDouble("seconds") : 10);
   auto rec = democap::leap::LoadLeapJson(flags.Get("recording"));
   if (!rec.ok()) {
     std::fprintf(stderr, "%s\n", rec.status().message().c_str());
@@ -68,7 +71,8 @@ int main(int argc, char** argv) {
 
   std::unique_ptr<democap::rpc::CaptureServer> server;
   std::string address = flags.Get("server");
-  auto dir = std::filesystem::temp_directory_path() / ("democap-loadgen-" + std::to_string(getpid()));
+  auto dir =
+      std::filesystem::temp_directory_path() / ("democap-loadgen-" + std::to_string(getpid()));
   if (address.empty()) {
     std::filesystem::create_directories(dir);
     democap::rpc::ServerConfig config;
@@ -193,12 +197,16 @@ int main(int argc, char** argv) {
     all.insert(all.end(), l->latencies_us.begin(), l->latencies_us.end());
     dropped += l->dropped;
   }
-  std::printf("sessions %d, %.0f s: sample->viewer latency p50 %.2f ms, p99 %.2f ms, max %.2f ms (%zu samples)\n",
-              n, seconds, Percentile(all, 0.5), Percentile(all, 0.99), Percentile(all, 1.0), all.size());
-  std::printf("ticks %lld, late (>2 ms) %lld, rebased %lld, worst session lateness p99 %.2f ms max %.2f ms, "
-              "tick compute p99 %.3f ms, viewer states dropped %lld\n",
-              static_cast<long long>(ticks), static_cast<long long>(late), static_cast<long long>(rebased),
-              p99_lateness, max_lateness, p99_tick, static_cast<long long>(dropped));
+  std::printf(
+      "sessions %d, %.0f s: sample->viewer latency p50 %.2f ms, p99 %.2f ms, max %.2f ms (%zu "
+      "samples)\n",
+      n, seconds, Percentile(all, 0.5), Percentile(all, 0.99), Percentile(all, 1.0), all.size());
+  std::printf(
+      "ticks %lld, late (>2 ms) %lld, rebased %lld, worst session lateness p99 %.2f ms max %.2f "
+      "ms, "
+      "tick compute p99 %.3f ms, viewer states dropped %lld\n",
+      static_cast<long long>(ticks), static_cast<long long>(late), static_cast<long long>(rebased),
+      p99_lateness, max_lateness, p99_tick, static_cast<long long>(dropped));
   server.reset();
   std::filesystem::remove_all(dir);
   return 0;

@@ -49,12 +49,15 @@ TEST(HandValidation, AcceptsAValidHandAndNamesEachBadField) {
              "hands[0].palm_position_m.z");
   expect_bad([](auto* g) { g->mutable_hands(0)->mutable_palm_orientation()->set_w(1.01); },
              "hands[0].palm_orientation");
-  expect_bad([](auto* g) { g->mutable_hands(0)->set_grab_strength(1.5); }, "hands[0].grab_strength");
+  expect_bad([](auto* g) { g->mutable_hands(0)->set_grab_strength(1.5); },
+             "hands[0].grab_strength");
   expect_bad([](auto* g) { g->mutable_hands(0)->set_side(democap::v1::HAND_SIDE_UNSPECIFIED); },
              "hands[0].side");
-  expect_bad([](auto* g) { g->mutable_hands(0)->mutable_digits()->RemoveLast(); }, "hands[0].digits");
-  expect_bad([](auto* g) { g->mutable_hands(0)->mutable_digits(4)->mutable_bones(3)->set_width_m(-1); },
-             "hands[0].digits[4].bones[3].width_m");
+  expect_bad([](auto* g) { g->mutable_hands(0)->mutable_digits()->RemoveLast(); },
+             "hands[0].digits");
+  expect_bad(
+      [](auto* g) { g->mutable_hands(0)->mutable_digits(4)->mutable_bones(3)->set_width_m(-1); },
+      "hands[0].digits[4].bones[3].width_m");
   expect_bad([](auto* g) { *g->add_hands() = g->hands(0); }, "hands[1].side");
   expect_bad([](auto* g) { g->mutable_tracker_pose()->mutable_orientation()->set_x(2); },
              "tracker_pose.orientation");
@@ -137,7 +140,8 @@ TEST(Flags, ParsesValuesSwitchesAndRejectsUnknownOptions) {
   const char* missing[] = {"prog", "--db"};
   Flags h("x", "y");
   h.Add("db", "PATH", "a.db", "database");
-  EXPECT_NE(h.Parse(2, const_cast<char**>(missing)).message().find("needs a value"), std::string::npos);
+  EXPECT_NE(h.Parse(2, const_cast<char**>(missing)).message().find("needs a value"),
+            std::string::npos);
   EXPECT_NE(h.Help().find("--db PATH"), std::string::npos);
 }
 

@@ -41,7 +41,8 @@ TEST_F(BadInput, NaNIsInvalidArgumentNamingTheField) {
   bad.mutable_hands(0)->mutable_palm_position_m()->set_x(std::numeric_limits<double>::quiet_NaN());
   auto st = Send({Sample(s.id(), 0), bad});
   EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(st.error_message().find("hands[0].palm_position_m.x"), std::string::npos) << st.error_message();
+  EXPECT_NE(st.error_message().find("hands[0].palm_position_m.x"), std::string::npos)
+      << st.error_message();
   EXPECT_NE(st.error_message().find("sequence 1"), std::string::npos) << st.error_message();
   auto ended = EndSession(s.id());
   // Nothing of the bad sample was applied: every stored hand comes from sample 0.
@@ -108,7 +109,8 @@ TEST_F(BadInput, SecondTrackerClaimingTheSameHandIsAlreadyExists) {
   EXPECT_GT(applied, 0);
   EndSession(s.id());
   for (const auto& f : Frames(s.id()))
-    for (const auto& h : f.hands()) EXPECT_NE(h.input_sequence(), 1u) << "the refused sample was applied";
+    for (const auto& h : f.hands())
+      EXPECT_NE(h.input_sequence(), 1u) << "the refused sample was applied";
 }
 
 TEST_F(BadInput, BadRequestsNameTheirField) {

@@ -30,8 +30,8 @@ class ServerProcess {
     const std::string bin = std::string(DEMOCAP_BINARY_DIR) + "/server/rpc/democap-server";
     pid_ = fork();
     if (pid_ == 0) {
-      execl(bin.c_str(), bin.c_str(), "--listen", address_.c_str(), "--db", db.c_str(), "--log-level",
-            "warn", static_cast<char*>(nullptr));
+      execl(bin.c_str(), bin.c_str(), "--listen", address_.c_str(), "--db", db.c_str(),
+            "--log-level", "warn", static_cast<char*>(nullptr));
       _exit(127);
     }
     channel_ = grpc::CreateChannel(address_, grpc::InsecureChannelCredentials());
@@ -61,10 +61,12 @@ std::vector<int64_t> StoredTicks(const std::string& db, int64_t session, std::st
   EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
   sqlite3_stmt* st = nullptr;
   sqlite3_prepare_v2(h, "PRAGMA integrity_check", -1, &st, nullptr);
-  if (sqlite3_step(st) == SQLITE_ROW) *integrity = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
+  if (sqlite3_step(st) == SQLITE_ROW)
+    *integrity = reinterpret_cast<const char*>(sqlite3_column_text(st, 0));
   sqlite3_finalize(st);
   std::vector<int64_t> ticks;
-  sqlite3_prepare_v2(h, "SELECT tick FROM frames WHERE session = ? ORDER BY tick", -1, &st, nullptr);
+  sqlite3_prepare_v2(h, "SELECT tick FROM frames WHERE session = ? ORDER BY tick", -1, &st,
+                     nullptr);
   sqlite3_bind_int64(st, 1, session);
   while (sqlite3_step(st) == SQLITE_ROW) ticks.push_back(sqlite3_column_int64(st, 0));
   sqlite3_finalize(st);
@@ -99,7 +101,8 @@ TEST_F(Crash, SigkillLosesAtMostTheLastBatch) {
   democap::v1::Session s;
   {
     grpc::ClientContext ctx;
-    ASSERT_TRUE(democap::v1::SessionService::NewStub(server.channel())->CreateSession(&ctx, req, &s).ok());
+    ASSERT_TRUE(
+        democap::v1::SessionService::NewStub(server.channel())->CreateSession(&ctx, req, &s).ok());
   }
   const auto created = std::chrono::steady_clock::now();
   {
@@ -130,14 +133,16 @@ TEST_F(Crash, SigkillLosesAtMostTheLastBatch) {
     ASSERT_FALSE(ticks.empty());
     for (size_t i = 0; i < ticks.size(); ++i) ASSERT_EQ(ticks[i], static_cast<int64_t>(i));
     // At most the last ~100 ms batch (5 ticks) missing, plus scheduling slack.
-    EXPECT_GE(static_cast<int64_t>(ticks.size()), expected_ticks - 8) << "expected ~" << expected_ticks;
+    EXPECT_GE(static_cast<int64_t>(ticks.size()), expected_ticks - 8)
+        << "expected ~" << expected_ticks;
   }
   ServerProcess again(db, FreePort());
   ASSERT_TRUE(again.WaitReady());
   auto after = GetSession(again.channel(), s.id());
   EXPECT_EQ(after.status(), democap::v1::SESSION_STATUS_INTERRUPTED);
   std::string integrity;
-  EXPECT_EQ(after.frame_count(), static_cast<int64_t>(StoredTicks(db, std::stoll(s.id()), &integrity).size()));
+  EXPECT_EQ(after.frame_count(),
+            static_cast<int64_t>(StoredTicks(db, std::stoll(s.id()), &integrity).size()));
   EXPECT_EQ(integrity, "ok");
 }
 
@@ -149,7 +154,8 @@ TEST_F(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
   {
     grpc::ClientContext ctx;
     democap::v1::CreateSessionRequest req;
-    ASSERT_TRUE(democap::v1::SessionService::NewStub(server.channel())->CreateSession(&ctx, req, &s).ok());
+    ASSERT_TRUE(
+        democap::v1::SessionService::NewStub(server.channel())->CreateSession(&ctx, req, &s).ok());
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const int status = server.Kill(SIGTERM);

@@ -92,7 +92,8 @@ class ServerFixture : public ::testing::Test {
 
   // Streams a recording at its own timing (scaled by speed) and returns the
   // stream's final status. Samples get sequence = frame index.
-  grpc::Status Stream(const std::string& session, const leap::LeapRecording& rec, double speed = 1.0) {
+  grpc::Status Stream(const std::string& session, const leap::LeapRecording& rec,
+                      double speed = 1.0) {
     grpc::ClientContext ctx;
     auto stream = tracker_->StreamHands(&ctx);
     std::thread reader([&] {
@@ -101,7 +102,8 @@ class ServerFixture : public ::testing::Test {
     });
     const auto start = std::chrono::steady_clock::now();
     for (const auto& tf : rec.frames) {
-      std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<int64_t>(tf.t_us / speed)));
+      std::this_thread::sleep_until(
+          start + std::chrono::microseconds(static_cast<int64_t>(tf.t_us / speed)));
       auto msg = tf.frame;
       msg.set_session_id(session);
       if (!stream->Write(msg)) break;

@@ -47,7 +47,8 @@ TEST_F(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
       democap::v1::HandFrame f;
       f.set_session_id(s.id());
       f.set_sequence(seq++);
-      *f.add_hands() = testing::ScriptedPinch(democap::v1::HAND_SIDE_RIGHT, palm + offset, grip + offset, gap);
+      *f.add_hands() =
+          testing::ScriptedPinch(democap::v1::HAND_SIDE_RIGHT, palm + offset, grip + offset, gap);
       ASSERT_TRUE(stream->Write(f));
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
@@ -90,9 +91,11 @@ TEST_F(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
   for (const auto& f : frames) {
     ASSERT_EQ(f.parts_size(), 1);
     const bool held = f.tick() >= grasp_tick && f.tick() < release_tick;
-    EXPECT_EQ(f.parts(0).grasped_by(), held ? democap::v1::GRASP_HOLDER_RIGHT : democap::v1::GRASP_HOLDER_NONE)
+    EXPECT_EQ(f.parts(0).grasped_by(),
+              held ? democap::v1::GRASP_HOLDER_RIGHT : democap::v1::GRASP_HOLDER_NONE)
         << "tick " << f.tick();
-    EXPECT_EQ(f.parts(0).collider(), held ? democap::v1::COLLIDER_LEVEL_FAST : democap::v1::COLLIDER_LEVEL_ACCURATE);
+    EXPECT_EQ(f.parts(0).collider(),
+              held ? democap::v1::COLLIDER_LEVEL_FAST : democap::v1::COLLIDER_LEVEL_ACCURATE);
     EXPECT_GT(f.parts(0).pose().position_m().y(), 0.015) << "never below the table";
   }
   // Carried 10 cm along x; back on the table after the release.
@@ -109,7 +112,8 @@ TEST_F(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
   democap::v1::CsvChunk chunk;
   while (csv_reader->Read(&chunk)) csv += chunk.data();
   ASSERT_TRUE(csv_reader->Finish().ok());
-  EXPECT_NE(csv.find(",cube_x,cube_y,cube_z,cube_qw,cube_qx,cube_qy,cube_qz,cube_grasped"), std::string::npos);
+  EXPECT_NE(csv.find(",cube_x,cube_y,cube_z,cube_qw,cube_qx,cube_qy,cube_qz,cube_grasped"),
+            std::string::npos);
   EXPECT_NE(csv.find(",right\n"), std::string::npos);
   EXPECT_NE(csv.find(",none\n"), std::string::npos);
   EXPECT_NE(csv.find(",right_contact_thumb"), std::string::npos);

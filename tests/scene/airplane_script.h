@@ -33,7 +33,9 @@ inline std::vector<democap::v1::Hand> ScriptAssembly(const scene::PhysicsAssembl
     for (int i = 1; i <= n; ++i) {
       const double f = static_cast<double>(i) / n;
       pinch(at(a.translation() + f * (b.translation() - a.translation()),
-               Eigen::Quaterniond(a.rotation()).slerp(f, Eigen::Quaterniond(b.rotation())).toRotationMatrix()),
+               Eigen::Quaterniond(a.rotation())
+                   .slerp(f, Eigen::Quaterniond(b.rotation()))
+                   .toRotationMatrix()),
             gap);
     }
   };
@@ -51,8 +53,9 @@ inline std::vector<democap::v1::Hand> ScriptAssembly(const scene::PhysicsAssembl
     const Eigen::Vector3d ext = hi - lo;
     // Pinch across the narrower horizontal extent.
     const bool across_z = ext.z() < ext.x();
-    const Eigen::Matrix3d R = across_z ? Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix()
-                                       : Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d R =
+        across_z ? Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitY()).toRotationMatrix()
+                 : Eigen::Matrix3d::Identity();
     const double gap = (across_z && !m->threaded ? ext.z() : ext.x()) - 0.001;
     // Low on the part, where tapered parts are widest; a bolt by its head.
     Eigen::Vector3d grip_local = (lo + hi) / 2;
@@ -70,12 +73,14 @@ inline std::vector<democap::v1::Hand> ScriptAssembly(const scene::PhysicsAssembl
     if (lying) axis = Eigen::Vector3d::UnitY().cross(start.rotation().col(1));
     axis.y() = 0;
     const Eigen::Matrix3d R0 =
-        Eigen::AngleAxisd(std::atan2(-axis.z(), axis.x()), Eigen::Vector3d::UnitY()).toRotationMatrix();
+        Eigen::AngleAxisd(std::atan2(-axis.z(), axis.x()), Eigen::Vector3d::UnitY())
+            .toRotationMatrix();
     const Eigen::Matrix3d R1 = goal.rotation() * start.rotation().transpose() * R0;
     const Eigen::Isometry3d g0 = at(start * grip_local, R0);
     // Set down 4 mm above the mate pose; a bolt exactly at its entry pose, so
     // the fingers stay on its head when it is inserted.
-    const Eigen::Isometry3d g1 = at(goal * grip_local + Eigen::Vector3d(0, m->threaded ? 0 : 0.004, 0), R1);
+    const Eigen::Isometry3d g1 =
+        at(goal * grip_local + Eigen::Vector3d(0, m->threaded ? 0 : 0.004, 0), R1);
     const Eigen::Isometry3d up0 = at(g0.translation() + Eigen::Vector3d(0, 0.07, 0), R0);
     const Eigen::Isometry3d up1 = at(g1.translation() + Eigen::Vector3d(0, 0.07, 0), R1);
     for (int i = 0; i < 4; ++i) pinch(g0, gap + 0.03);
@@ -86,12 +91,14 @@ inline std::vector<democap::v1::Hand> ScriptAssembly(const scene::PhysicsAssembl
     for (int i = 0; i < 6; ++i) pinch(g1, gap);
     if (m->threaded) {
       const Eigen::Vector3d axis_point = goal * grip_local;
-      for (int i = 1; i <= 3; ++i) pinch(at(g1.translation() + (axis_point - g1.translation()) * i / 3.0, R1), gap);
+      for (int i = 1; i <= 3; ++i)
+        pinch(at(g1.translation() + (axis_point - g1.translation()) * i / 3.0, R1), gap);
       const double total_deg = 360.0 * m->thread_length_m / m->pitch_m;
       for (double deg = 10; deg <= total_deg + 40; deg += 10) {
         const double advance = std::min(m->thread_length_m, m->pitch_m * deg / 360.0);
         pinch(at(axis_point - Eigen::Vector3d(0, advance, 0),
-                 Eigen::AngleAxisd(-deg * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * R1),
+                 Eigen::AngleAxisd(-deg * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() *
+                     R1),
               gap);
       }
       pose[m->part_b] = pose[m->part_a] * m->T_a_b;

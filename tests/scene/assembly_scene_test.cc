@@ -12,23 +12,54 @@
 namespace democap::scene {
 namespace {
 
-using testing::ScriptedPinchAt;
 using democap::v1::HAND_SIDE_RIGHT;
+using testing::ScriptedPinchAt;
 
 constexpr char kTwoBoxes[] = R"pb(
   name: "two"
-  classes { name: "base" mesh: "box:0.03,0.01,0.03" color { r: 40 g: 200 b: 128 } }
-  classes { name: "top" mesh: "box:0.02,0.01,0.02" color { r: 127 g: 128 b: 255 } }
+  classes {
+    name: "base"
+    mesh: "box:0.03,0.01,0.03"
+    color { r: 40 g: 200 b: 128 }
+  }
+  classes {
+    name: "top"
+    mesh: "box:0.02,0.01,0.02"
+    color { r: 127 g: 128 b: 255 }
+  }
   classes { name: "third" mesh: "box:0.02,0.01,0.02" }
-  instances { name: "base" part_class: "base" initial_pose { position_m { y: 0.01 } } }
-  instances { name: "top" part_class: "top" initial_pose { position_m { x: 0.15 y: 0.01 } } }
-  instances { name: "third" part_class: "third" initial_pose { position_m { x: -0.15 y: 0.01 } } }
-  mates { name: "top_on_base" part_a: "base" part_b: "top" b_in_a { position_m { y: 0.02 } } }
-  mates { name: "third_on_top" part_a: "top" part_b: "third" b_in_a { position_m { y: 0.02 } } }
+  instances {
+    name: "base"
+    part_class: "base"
+    initial_pose { position_m { y: 0.01 } }
+  }
+  instances {
+    name: "top"
+    part_class: "top"
+    initial_pose { position_m { x: 0.15 y: 0.01 } }
+  }
+  instances {
+    name: "third"
+    part_class: "third"
+    initial_pose { position_m { x: -0.15 y: 0.01 } }
+  }
+  mates {
+    name: "top_on_base"
+    part_a: "base"
+    part_b: "top"
+    b_in_a { position_m { y: 0.02 } }
+  }
+  mates {
+    name: "third_on_top"
+    part_a: "top"
+    part_b: "third"
+    b_in_a { position_m { y: 0.02 } }
+  }
   precedence { mate: "third_on_top" after: "top_on_base" }
 )pb";
 
-Eigen::Isometry3d At(const Eigen::Vector3d& p, const Eigen::Matrix3d& R = Eigen::Matrix3d::Identity()) {
+Eigen::Isometry3d At(const Eigen::Vector3d& p,
+                     const Eigen::Matrix3d& R = Eigen::Matrix3d::Identity()) {
   Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
   t.linear() = R;
   t.translation() = p;
@@ -42,26 +73,32 @@ Eigen::Isometry3d At(const Eigen::Vector3d& p, const Eigen::Matrix3d& R = Eigen:
 // resting on its point collider sits a few hundredths of a degree off level.
 using PartGoal = std::function<Eigen::Isometry3d(const PhysicsScene&)>;
 std::vector<democap::v1::Frame> Carry(testing::SceneDriver& d, const Eigen::Isometry3d& from,
-                                      Eigen::Isometry3d to, int hold = 10, const PartGoal& part_goal = {},
-                                      int part = -1) {
+                                      Eigen::Isometry3d to, int hold = 10,
+                                      const PartGoal& part_goal = {}, int part = -1) {
   std::vector<democap::v1::Frame> frames;
-  for (int i = 0; i < 4; ++i) frames.push_back(d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, from, 0.06)));
-  for (int i = 0; i < 6; ++i) frames.push_back(d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, from, 0.039)));
+  for (int i = 0; i < 4; ++i)
+    frames.push_back(d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, from, 0.06)));
+  for (int i = 0; i < 6; ++i)
+    frames.push_back(d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, from, 0.039)));
   if (part_goal) to = part_goal(d.scene()) * (d.scene().PartPose(part).inverse() * from);
-  const Eigen::Isometry3d up = At(from.translation() + Eigen::Vector3d(0, 0.06, 0), from.rotation());
+  const Eigen::Isometry3d up =
+      At(from.translation() + Eigen::Vector3d(0, 0.06, 0), from.rotation());
   const Eigen::Isometry3d over = At(to.translation() + Eigen::Vector3d(0, 0.06, 0), to.rotation());
   auto go = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, int n) {
     for (int i = 1; i <= n; ++i) {
       const double f = static_cast<double>(i) / n;
       Eigen::Isometry3d t = At(a.translation() + f * (b.translation() - a.translation()),
-                               Eigen::Quaterniond(a.rotation()).slerp(f, Eigen::Quaterniond(b.rotation())).toRotationMatrix());
+                               Eigen::Quaterniond(a.rotation())
+                                   .slerp(f, Eigen::Quaterniond(b.rotation()))
+                                   .toRotationMatrix());
       frames.push_back(d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, t, 0.039)));
     }
   };
   go(from, up, 15);
   go(up, over, 25);
   go(over, to, 15);
-  for (int i = 0; i < hold; ++i) frames.push_back(d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, to, 0.039)));
+  for (int i = 0; i < hold; ++i)
+    frames.push_back(d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, to, 0.039)));
   return frames;
 }
 
@@ -75,8 +112,9 @@ int Count(const std::vector<democap::v1::Frame>& frames, democap::v1::EventKind 
 bool Assembles(const Eigen::Isometry3d& T_base_top) {
   auto model = testing::ModelFromText(kTwoBoxes);
   testing::SceneDriver d(*model);
-  auto frames = Carry(d, At({0.15, 0.01, 0}), Eigen::Isometry3d::Identity(), 10,
-                      [&](const PhysicsScene& s) { return Eigen::Isometry3d(s.PartPose(0) * T_base_top); }, 1);
+  auto frames = Carry(
+      d, At({0.15, 0.01, 0}), Eigen::Isometry3d::Identity(), 10,
+      [&](const PhysicsScene& s) { return Eigen::Isometry3d(s.PartPose(0) * T_base_top); }, 1);
   return Count(frames, democap::v1::EVENT_KIND_ASSEMBLED) == 1;
 }
 
@@ -84,13 +122,17 @@ bool Assembles(const Eigen::Isometry3d& T_base_top) {
 const Eigen::Vector3d kAbove(0, 0.025, 0);
 
 TEST(AssemblyScene, BetaAtTheBoundary) {
-  EXPECT_TRUE(Assembles(At(kAbove, Eigen::AngleAxisd(testing::Rad(9.9), Eigen::Vector3d::UnitZ()).toRotationMatrix())));
-  EXPECT_FALSE(Assembles(At(kAbove, Eigen::AngleAxisd(testing::Rad(10.1), Eigen::Vector3d::UnitZ()).toRotationMatrix())));
+  EXPECT_TRUE(Assembles(At(
+      kAbove, Eigen::AngleAxisd(testing::Rad(9.9), Eigen::Vector3d::UnitZ()).toRotationMatrix())));
+  EXPECT_FALSE(Assembles(At(
+      kAbove, Eigen::AngleAxisd(testing::Rad(10.1), Eigen::Vector3d::UnitZ()).toRotationMatrix())));
 }
 
 TEST(AssemblyScene, GammaAtTheBoundary) {
-  EXPECT_TRUE(Assembles(At(kAbove, Eigen::AngleAxisd(testing::Rad(9.9), Eigen::Vector3d::UnitY()).toRotationMatrix())));
-  EXPECT_FALSE(Assembles(At(kAbove, Eigen::AngleAxisd(testing::Rad(10.1), Eigen::Vector3d::UnitY()).toRotationMatrix())));
+  EXPECT_TRUE(Assembles(At(
+      kAbove, Eigen::AngleAxisd(testing::Rad(9.9), Eigen::Vector3d::UnitY()).toRotationMatrix())));
+  EXPECT_FALSE(Assembles(At(
+      kAbove, Eigen::AngleAxisd(testing::Rad(10.1), Eigen::Vector3d::UnitY()).toRotationMatrix())));
 }
 
 TEST(AssemblyScene, RadiusAtTheBoundary) {
@@ -101,8 +143,9 @@ TEST(AssemblyScene, RadiusAtTheBoundary) {
 TEST(AssemblyScene, MergedBodyMovesAsOneAndSnapsToTheCadPose) {
   auto model = testing::ModelFromText(kTwoBoxes);
   testing::SceneDriver d(*model);
-  const Eigen::Isometry3d goal = At(kAbove + Eigen::Vector3d(0, 0.01, 0),
-                                    Eigen::AngleAxisd(testing::Rad(5), Eigen::Vector3d::UnitY()).toRotationMatrix());
+  const Eigen::Isometry3d goal =
+      At(kAbove + Eigen::Vector3d(0, 0.01, 0),
+         Eigen::AngleAxisd(testing::Rad(5), Eigen::Vector3d::UnitY()).toRotationMatrix());
   auto frames = Carry(d, At({0.15, 0.01, 0}), goal, 2);
   ASSERT_EQ(Count(frames, democap::v1::EVENT_KIND_ASSEMBLED), 1);
   auto& s = d.scene();
@@ -113,15 +156,19 @@ TEST(AssemblyScene, MergedBodyMovesAsOneAndSnapsToTheCadPose) {
   EXPECT_LT((rel().matrix() - desired.matrix()).norm(), 1e-6) << "snapped to the CAD pose";
   // Holding only the top, carry both 10 cm and turn them 30°.
   const Eigen::Isometry3d before = s.PartPose(base);
-  const Eigen::Isometry3d far = At(goal.translation() + Eigen::Vector3d(0.1, 0.08, 0),
-                                   Eigen::AngleAxisd(testing::Rad(30), Eigen::Vector3d::UnitY()).toRotationMatrix());
+  const Eigen::Isometry3d far =
+      At(goal.translation() + Eigen::Vector3d(0.1, 0.08, 0),
+         Eigen::AngleAxisd(testing::Rad(30), Eigen::Vector3d::UnitY()).toRotationMatrix());
   for (int i = 1; i <= 30; ++i) {
     const double f = i / 30.0;
     auto t = At(goal.translation() + f * (far.translation() - goal.translation()),
-                Eigen::Quaterniond(goal.rotation()).slerp(f, Eigen::Quaterniond(far.rotation())).toRotationMatrix());
+                Eigen::Quaterniond(goal.rotation())
+                    .slerp(f, Eigen::Quaterniond(far.rotation()))
+                    .toRotationMatrix());
     auto fr = d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, t, 0.039));
     ASSERT_EQ(fr.parts(base).body(), fr.parts(top).body());
-    EXPECT_NE(fr.parts(base).grasped_by(), democap::v1::GRASP_HOLDER_NONE) << "the hand holds the merged body";
+    EXPECT_NE(fr.parts(base).grasped_by(), democap::v1::GRASP_HOLDER_NONE)
+        << "the hand holds the merged body";
   }
   EXPECT_GT((s.PartPose(base).translation() - before.translation()).norm(), 0.1);
   EXPECT_LT((rel().matrix() - desired.matrix()).norm(), 1e-6) << "relative pose kept while carried";
@@ -134,7 +181,8 @@ TEST(AssemblyScene, PrecedenceRefusesThenAllowsAndArrowsPointAtAllowedTargets) {
   auto first = Carry(d, At({-0.15, 0.01, 0}), At({0.15, 0.035, 0}));
   // Take it back before letting go, so that it does not rest on top.
   for (int i = 1; i <= 25; ++i)
-    first.push_back(d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, At({0.15 - 0.3 * i / 25.0, 0.035, 0}), 0.039)));
+    first.push_back(d.StepRight(
+        ScriptedPinchAt(HAND_SIDE_RIGHT, At({0.15 - 0.3 * i / 25.0, 0.035, 0}), 0.039)));
   EXPECT_EQ(Count(first, democap::v1::EVENT_KIND_ASSEMBLED), 0);
   EXPECT_EQ(Count(first, democap::v1::EVENT_KIND_REFUSED), 1);
   // While third is held no arrow: its only liaison is not allowed yet.
@@ -143,7 +191,8 @@ TEST(AssemblyScene, PrecedenceRefusesThenAllowsAndArrowsPointAtAllowedTargets) {
       EXPECT_EQ(f.arrows_size(), 0);
     }
   }
-  for (int i = 0; i < 10; ++i) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, At({-0.15, 0.035, 0}), 0.08));
+  for (int i = 0; i < 10; ++i)
+    d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, At({-0.15, 0.035, 0}), 0.08));
   for (int i = 0; i < 40; ++i) d.StepRight(std::nullopt);
   // Now top (third fell back beside it) onto base; while held, one arrow to base.
   const Eigen::Isometry3d top_now = d.scene().PartPose(d.scene().PartIndex("top"));
@@ -171,12 +220,27 @@ constexpr char kBolt[] = R"pb(
   name: "bolted"
   classes { name: "base" mesh: "box:0.03,0.01,0.03" }
   classes {
-    name: "bolt" mesh: "box:0.02,0.01,0.02"
+    name: "bolt"
+    mesh: "box:0.02,0.01,0.02"
     thread { pitch_m: 0.0007 length_m: 0.004 }
   }
-  instances { name: "base" part_class: "base" initial_pose { position_m { y: 0.01 } } }
-  instances { name: "bolt" part_class: "bolt" initial_pose { position_m { x: 0.15 y: 0.01 } } }
-  mates { name: "bolt" part_a: "base" part_b: "bolt" kind: KIND_THREADED b_in_a { position_m { y: 0.016 } } }
+  instances {
+    name: "base"
+    part_class: "base"
+    initial_pose { position_m { y: 0.01 } }
+  }
+  instances {
+    name: "bolt"
+    part_class: "bolt"
+    initial_pose { position_m { x: 0.15 y: 0.01 } }
+  }
+  mates {
+    name: "bolt"
+    part_a: "base"
+    part_b: "bolt"
+    kind: KIND_THREADED
+    b_in_a { position_m { y: 0.016 } }
+  }
 )pb";
 
 TEST(AssemblyScene, ScrewAdvancesOnePitchPerTurnCompletesAtLengthAndFreesTheTarget) {
@@ -192,12 +256,14 @@ TEST(AssemblyScene, ScrewAdvancesOnePitchPerTurnCompletesAtLengthAndFreesTheTarg
   // Turn the hand clockwise seen from above (about −y, the direction of
   // advance of a right-hand thread) 10° a tick: 36 ticks = one turn.
   auto grip = [&](double deg) {
-    return At(entry, Eigen::AngleAxisd(testing::Rad(-deg), Eigen::Vector3d::UnitY()).toRotationMatrix());
+    return At(entry,
+              Eigen::AngleAxisd(testing::Rad(-deg), Eigen::Vector3d::UnitY()).toRotationMatrix());
   };
   // The hand moves to the inserted bolt's axis first (it was 3 mm above).
   for (int i = 0; i < 3; ++i) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0), 0.039));
   double deg = 0;
-  for (int i = 0; i < 36; ++i) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(deg += 10), 0.039));
+  for (int i = 0; i < 36; ++i)
+    d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(deg += 10), 0.039));
   ASSERT_TRUE(s.ScrewAdvance("bolt").has_value());
   EXPECT_NEAR(*s.ScrewAdvance("bolt"), 0.0007, 0.0007 * 0.02);
   EXPECT_EQ(s.PartPose(s.PartIndex("base")).matrix(), base_fixed.matrix()) << "target held fixed";
@@ -205,7 +271,8 @@ TEST(AssemblyScene, ScrewAdvancesOnePitchPerTurnCompletesAtLengthAndFreesTheTarg
   int done_at = -1;
   for (int i = 0; i < 250 && done_at < 0; ++i) {
     auto f = d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(deg += 10), 0.039));
-    if (!testing::EventsOf(f, democap::v1::EVENT_KIND_SCREW_DONE).empty()) done_at = static_cast<int>(deg);
+    if (!testing::EventsOf(f, democap::v1::EVENT_KIND_SCREW_DONE).empty())
+      done_at = static_cast<int>(deg);
     if (done_at < 0) {
       EXPECT_LT(deg, 360.0 * 0.004 / 0.0007 + 10);
       EXPECT_EQ(s.PartPose(s.PartIndex("base")).matrix(), base_fixed.matrix());
@@ -219,7 +286,9 @@ TEST(AssemblyScene, ScrewAdvancesOnePitchPerTurnCompletesAtLengthAndFreesTheTarg
   EXPECT_EQ(s.BodyOf(0), s.BodyOf(1));
   // Freed: lifting the bolt now lifts the base.
   for (int i = 1; i <= 20; ++i)
-    d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, At(entry + Eigen::Vector3d(0, 0.003 * i, 0), grip(deg).rotation()), 0.039));
+    d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT,
+                                At(entry + Eigen::Vector3d(0, 0.003 * i, 0), grip(deg).rotation()),
+                                0.039));
   EXPECT_GT(s.PartPose(s.PartIndex("base")).translation().y(), base_fixed.translation().y() + 0.04);
 }
 
@@ -233,19 +302,39 @@ constexpr char kBoltAndDriver[] = R"pb(
   name: "driven"
   classes { name: "base" mesh: "box:0.03,0.01,0.03" }
   classes {
-    name: "bolt" mesh: "box:0.02,0.01,0.02"
+    name: "bolt"
+    mesh: "box:0.02,0.01,0.02"
     thread { pitch_m: 0.0007 length_m: 0.004 }
   }
   classes {
-    name: "driver" mesh: "box:0.01,0.05,0.01"
+    name: "driver"
+    mesh: "box:0.01,0.05,0.01"
     tool: true
     ratchet: true
     tool_tip { position_m { y: -0.05 } }
   }
-  instances { name: "base" part_class: "base" initial_pose { position_m { y: 0.01 } } }
-  instances { name: "bolt" part_class: "bolt" initial_pose { position_m { x: 0.15 y: 0.01 } } }
-  instances { name: "driver" part_class: "driver" initial_pose { position_m { x: -0.15 y: 0.05 } } }
-  mates { name: "bolt" part_a: "base" part_b: "bolt" kind: KIND_THREADED b_in_a { position_m { y: 0.016 } } }
+  instances {
+    name: "base"
+    part_class: "base"
+    initial_pose { position_m { y: 0.01 } }
+  }
+  instances {
+    name: "bolt"
+    part_class: "bolt"
+    initial_pose { position_m { x: 0.15 y: 0.01 } }
+  }
+  instances {
+    name: "driver"
+    part_class: "driver"
+    initial_pose { position_m { x: -0.15 y: 0.05 } }
+  }
+  mates {
+    name: "bolt"
+    part_a: "base"
+    part_b: "bolt"
+    kind: KIND_THREADED
+    b_in_a { position_m { y: 0.016 } }
+  }
 )pb";
 
 TEST(AssemblyScene, RatchetScrewdriverDrivesTheBoltInStrokesOnlyWhenItsTipEngagesTheHead) {
@@ -276,16 +365,18 @@ TEST(AssemblyScene, RatchetScrewdriverDrivesTheBoltInStrokesOnlyWhenItsTipEngage
   auto move = [&](const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, int n) {
     for (int i = 1; i <= n; ++i) {
       const double f = static_cast<double>(i) / n;
-      d.StepRight(ScriptedPinchAt(
-          HAND_SIDE_RIGHT,
-          At(a.translation() + f * (b.translation() - a.translation()),
-             Eigen::Quaterniond(a.rotation()).slerp(f, Eigen::Quaterniond(b.rotation())).toRotationMatrix()),
-          0.019));
+      d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT,
+                                  At(a.translation() + f * (b.translation() - a.translation()),
+                                     Eigen::Quaterniond(a.rotation())
+                                         .slerp(f, Eigen::Quaterniond(b.rotation()))
+                                         .toRotationMatrix()),
+                                  0.019));
     }
   };
   // Held 2 cm beside the head (not engaged), a whole turn does nothing.
   move(pick, grip(0.002, 0, 0.02), 30);
-  for (int deg = 10; deg <= 360; deg += 10) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0.002, deg, 0.02), 0.019));
+  for (int deg = 10; deg <= 360; deg += 10)
+    d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0.002, deg, 0.02), 0.019));
   EXPECT_EQ(*s.ScrewAdvance("bolt"), 0.0) << "a tip 2 cm from the head does not engage";
   // Engaged: strokes of 90°, 10° a tick, and back.
   move(grip(0.002, 360, 0.02), grip(0.002, 0), 10);
@@ -296,15 +387,18 @@ TEST(AssemblyScene, RatchetScrewdriverDrivesTheBoltInStrokesOnlyWhenItsTipEngage
     ++strokes;
     for (int deg = 10; deg <= 90 && done_at_stroke < 0; deg += 10) {
       auto f = d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0.002, deg), 0.019));
-      if (!testing::EventsOf(f, democap::v1::EVENT_KIND_SCREW_DONE).empty()) done_at_stroke = strokes;
+      if (!testing::EventsOf(f, democap::v1::EVENT_KIND_SCREW_DONE).empty())
+        done_at_stroke = strokes;
     }
     if (done_at_stroke >= 0) break;
     const double after_forward = *s.ScrewAdvance("bolt");
     if (strokes == 4) {
       EXPECT_NEAR(after_forward, 0.0007, 0.0007 * 0.02) << "four 90° strokes: one pitch";
     }
-    for (int deg = 80; deg >= 0; deg -= 10) d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0.002, deg), 0.019));
-    EXPECT_EQ(*s.ScrewAdvance("bolt"), after_forward) << "turning back, the ratchet slips (stroke " << strokes << ")";
+    for (int deg = 80; deg >= 0; deg -= 10)
+      d.StepRight(ScriptedPinchAt(HAND_SIDE_RIGHT, grip(0.002, deg), 0.019));
+    EXPECT_EQ(*s.ScrewAdvance("bolt"), after_forward)
+        << "turning back, the ratchet slips (stroke " << strokes << ")";
     EXPECT_EQ(s.PartPose(s.PartIndex("base")).matrix(), base_fixed.matrix()) << "target held fixed";
   }
   // TL/pitch = 5.714 turns = 22.86 strokes: done on the 23rd.
