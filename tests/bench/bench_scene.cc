@@ -115,6 +115,22 @@ core::TickHands HandsAt(int64_t t, const Eigen::Vector3d& cube, const Eigen::Vec
   return hands;
 }
 
+// Ticks per benchmark: 3000 (60 s of a session), or DEMOCAP_BENCH_TICKS, so
+// that callgrind can count a few hundred ticks instead of 3000 (see TimedStep).
+int64_t Ticks() {
+  const char* env = std::getenv("DEMOCAP_BENCH_TICKS");
+  return env && std::atoll(env) > 0 ? std::atoll(env) : 3000;
+}
+
+// Every timed PhysicsScene::Step goes through this one function, and nothing
+// else does, so that instructions per tick can be counted with
+//   valgrind --tool=callgrind --toggle-collect='*TimedStep*' ...
+// (the scenes' settling and grasping ticks before the timed run stay out).
+[[gnu::noinline]] void TimedStep(PhysicsScene& scene, const core::TickHands& hands,
+                                 democap::v1::Frame* frame) {
+  scene.Step(hands, frame);
+}
+
 double ThreadCpuSeconds() {
   timespec ts;
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -140,7 +156,7 @@ struct RunningScene {
   }
   double last_cpu_s = 0;  // thread CPU time of the last Step
   // One tick; returns the wall seconds spent in Step.
-  double Step() {
+  double Step(bool timed = false) {
     const core::TickHands hands = HandsAt(tick, cube, can);
     democap::v1::Frame f;
     f.set_tick(tick++);
@@ -148,7 +164,10 @@ struct RunningScene {
     if (hands.right) *f.add_hands()->mutable_hand() = *hands.right;
     const double c0 = ThreadCpuSeconds();
     const auto t0 = std::chrono::steady_clock::now();
-    scene.Step(hands, &f);
+    if (timed)
+      TimedStep(scene, hands, &f);
+    else
+      scene.Step(hands, &f);
     const auto t1 = std::chrono::steady_clock::now();
     last_cpu_s = ThreadCpuSeconds() - c0;
     benchmark::DoNotOptimize(f);
@@ -177,7 +196,7 @@ void BM_SceneTick(benchmark::State& state) {
   RunningScene run;
   std::vector<double> seconds, cpu_seconds;
   for (auto _ : state) {
-    const double s = run.Step();
+    const double s = run.Step(/*timed=*/true);
     state.SetIterationTime(s);
     seconds.push_back(s);
     cpu_seconds.push_back(run.last_cpu_s);
@@ -188,7 +207,7 @@ void BM_SceneTick(benchmark::State& state) {
   Report(state, std::move(seconds), "tick_");
   Report(state, std::move(cpu_seconds), "tick_cpu_");
 }
-BENCHMARK(BM_SceneTick)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SceneTick)->UseManualTime()->Iterations(Ticks())->Unit(benchmark::kMicrosecond);
 
 // PhysicsScene::StepWorldOnly on the same running world: the bare Bullet
 // step (2 substeps, no servo, no contacts, no frame). Each timed bare step is
@@ -211,14 +230,15 @@ void BM_BulletStepOnly(benchmark::State& state) {
   Report(state, std::move(seconds), "bare_");
   Report(state, std::move(cpu_seconds), "bare_cpu_");
 }
-BENCHMARK(BM_BulletStepOnly)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_BulletStepOnly)->UseManualTime()->Iterations(Ticks())->Unit(benchmark::kMicrosecond);
 
 // The budget's own scene (DESIGN "Budgets"): the catalog's airplane, six
 // parts with 1000/200-sphere colliders, while the scripted right hand of
 // tests/scene/airplane_script.h assembles the body, wing and cockpit (grasps,
 // carries, merges) and the left hand hovers open over the bolt, so two
-// hands are tracked in every tick. Every tick of the script is timed (about
-// 700 ticks: 3 mates); the script runs as often as needed for 3000 ticks.
+// hands are tracked in every tick. Every tick of the script is timed (285
+// ticks: 3 mates of 95), on a fresh scene each time it starts over, as often
+// as needed for 3000 ticks; DEMOCAP_BENCH_TICKS=285 runs it exactly once.
 void BM_AirplaneAssemblyTick(benchmark::State& state) {
   static const std::shared_ptr<PhysicsAssemblyModel> model = [] {
     auto m = LoadAssemblyFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/airplane",
@@ -253,7 +273,7 @@ void BM_AirplaneAssemblyTick(benchmark::State& state) {
     *f.add_hands()->mutable_hand() = *hands.right;
     const double c0 = ThreadCpuSeconds();
     const auto t0 = std::chrono::steady_clock::now();
-    scene->Step(hands, &f);
+    TimedStep(*scene, hands, &f);
     const auto t1 = std::chrono::steady_clock::now();
     cpu_seconds.push_back(ThreadCpuSeconds() - c0);
     const double s = std::chrono::duration<double>(t1 - t0).count();
@@ -267,7 +287,7 @@ void BM_AirplaneAssemblyTick(benchmark::State& state) {
   Report(state, std::move(seconds), "tick_");
   Report(state, std::move(cpu_seconds), "tick_cpu_");
 }
-BENCHMARK(BM_AirplaneAssemblyTick)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_AirplaneAssemblyTick)->UseManualTime()->Iterations(Ticks())->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace democap::scene
