@@ -59,15 +59,34 @@ btSphereBoxCollisionAlgorithm::CreateFunc* SphereBoxCreateFunc(bool swapped) {
   return swapped ? &box_sphere : &sphere_box;
 }
 
+// A speculative contact with gap g only acts if its point approaches the
+// table faster than g per substep, so a body needs contacts only within the
+// distance its points can cover in one: kSpeculativeSafety x (|v| + |w| r +
+// g h) x h, r its reach from the centre of mass, plus kSpeculativeFloorM for
+// what the solver adds within the substep (an edge landing makes the far
+// edge of a bar move 1.5 x as fast as it fell; a hit from another part).
+// Capped at kTableMarginM, the breaking threshold. A body at rest: 5 mm
+// instead of 2 cm of speculative rows, the largest cost of a tick
+// (docs/physics.md); a falling one keeps the full margin from 0.8 m/s on.
+constexpr btScalar kSpeculativeFloorM = 0.004f;
+constexpr btScalar kSpeculativeSafety = 2;
+
+// The table's broadphase AABB is grown by kTableMarginM, so every body
+// within it is paired with the table; PhysicsScene::NearCallback narrows the
+// margin to the body's reach (above) while that pair's narrow phase runs.
 class TableShape final : public btBoxShape {
  public:
   explicit TableShape(const btVector3& half_extents_m) : btBoxShape(half_extents_m) {}
   void getAabb(const btTransform& t, btVector3& aabb_min, btVector3& aabb_max) const override {
     btBoxShape::getAabb(t, aabb_min, aabb_max);
-    const btVector3 margin(kTableMarginM, kTableMarginM, kTableMarginM);
+    const btVector3 margin(margin_, margin_, margin_);
     aabb_min -= margin;
     aabb_max += margin;
   }
+  void set_margin(btScalar m) { margin_ = m; }
+
+ private:
+  btScalar margin_ = kTableMarginM;
 };
 
 btTransform ToBt(const Eigen::Isometry3d& t) {
@@ -116,6 +135,8 @@ struct PhysicsScene::Tag {
   int index = -1;   // body or part
   int side = -1;
   int finger = -1;  // 0..4 digits, 5 palm
+  // A body: how far its spheres reach from its centre of mass (m).
+  btScalar reach_m = 0;
 };
 
 struct PhysicsScene::Part {
@@ -173,6 +194,7 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, PhysicsOptions opt
                                            SphereBoxCreateFunc(false));
   dispatcher_->registerCollisionCreateFunc(BOX_SHAPE_PROXYTYPE, SPHERE_SHAPE_PROXYTYPE,
                                            SphereBoxCreateFunc(true));
+  dispatcher_->setNearCallback(&PhysicsScene::NearCallback);
   broadphase_ = std::make_unique<btDbvtBroadphase>();
   solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
   world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(), solver_.get(),
@@ -341,6 +363,9 @@ int PhysicsScene::BuildBody(const std::vector<int>& parts, const std::vector<int
   body->rb = std::make_unique<btRigidBody>(info);
   body->rb->setWorldTransform(ToBt(T_world_body));
   body->tag = Tag{Tag::kBody, index, -1, -1};
+  for (int k = 0; k < body->compound->getNumChildShapes(); ++k)
+    body->tag.reach_m = std::max(body->tag.reach_m, body->compound->getChildTransform(k).getOrigin().length() +
+                                                        body->compound->getChildShape(k)->getMargin());
   body->rb->setUserPointer(&body->tag);
   if (!old_bodies.empty()) {
     const Eigen::Matrix3d I = principal.R_mesh_principal * body->inertia.asDiagonal() *
@@ -473,6 +498,37 @@ void PhysicsScene::ServoGrasped(double fraction) {
     b.rb->setAngularVelocity(ToBt(w));
     b.rb->activate(true);
   }
+}
+
+void PhysicsScene::NearCallback(btBroadphasePair& pair, btCollisionDispatcher& dispatcher,
+                                const btDispatcherInfo& info) {
+  const btCollisionObject* table = nullptr;
+  const btRigidBody* body = nullptr;
+  btScalar reach = 0;
+  for (const btBroadphaseProxy* proxy : {pair.m_pProxy0, pair.m_pProxy1}) {
+    const auto* object = static_cast<const btCollisionObject*>(proxy->m_clientObject);
+    const auto* tag = static_cast<const Tag*>(object->getUserPointer());
+    if (!tag) continue;
+    if (tag->kind == Tag::kTable && dynamic_cast<const TableShape*>(object->getCollisionShape())) table = object;
+    if (tag->kind == Tag::kBody) {
+      body = btRigidBody::upcast(object);
+      reach = tag->reach_m;
+    }
+  }
+  if (!table || !body) {
+    btCollisionDispatcher::defaultNearCallback(pair, dispatcher, info);
+    return;
+  }
+  // Speculative contacts with the table as far as this body can move in the
+  // substep (kSpeculativeSafety); the shape is the table's own, restored
+  // before the next pair (and the next broadphase update) sees it.
+  const btScalar h = info.m_timeStep;
+  const btScalar speed = body->getLinearVelocity().length() + body->getAngularVelocity().length() * reach +
+                         body->getGravity().length() * h;
+  auto* shape = const_cast<TableShape*>(static_cast<const TableShape*>(table->getCollisionShape()));
+  shape->set_margin(std::min(kTableMarginM, kSpeculativeFloorM + kSpeculativeSafety * speed * h));
+  btCollisionDispatcher::defaultNearCallback(pair, dispatcher, info);
+  shape->set_margin(kTableMarginM);
 }
 
 // Per-finger contacts, by a query of our own on the point collider's sphere

@@ -45,12 +45,14 @@
 #include "server/scene/grasp_classifier.h"
 
 class btBroadphaseInterface;
+struct btBroadphasePair;
 class btCollisionDispatcher;
 class btCollisionShape;
 class btDefaultCollisionConfiguration;
 class btDiscreteDynamicsWorld;
 class btRigidBody;
 class btSequentialImpulseConstraintSolver;
+struct btDispatcherInfo;
 
 namespace democap::scene {
 
@@ -94,6 +96,8 @@ class PhysicsScene final : public core::SceneSimulator {
   struct HandBodies;
   struct Screw;
 
+  // The dispatcher's near callback: narrow phase of one broadphase pair.
+  static void NearCallback(btBroadphasePair& pair, btCollisionDispatcher& dispatcher, const btDispatcherInfo& info);
   void UpdateHand(int side, const democap::v1::Hand* hand);
   void RemoveHand(int side);
   void ServoGrasped(double fraction);
