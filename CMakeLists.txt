@@ -9,6 +9,15 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
 endif()
 
+# ccache (Debian's package) when installed: rebuilds, other clones and CI on
+# a machine that built before reuse the objects (paths taken relative to the
+# source tree, the working directory left out of the hash).
+find_program(DEMOCAP_CCACHE ccache)
+if(DEMOCAP_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR}
+      CCACHE_NOHASHDIR=1 ${DEMOCAP_CCACHE})
+endif()
+
 option(DEMOCAP_WERROR "Treat warnings as errors on democap's own targets" ON)
 option(DEMOCAP_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 

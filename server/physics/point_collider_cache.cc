@@ -9,6 +9,8 @@
 //   u8  closed_mesh
 //   u32 n, then n × (centre xyz, normal xyz, surface point xyz) as f64
 //   u64 FNV-1a 64 of every byte before it
+#include "server/physics/point_collider_cache.h"
+
 #include <unistd.h>
 
 #include <atomic>

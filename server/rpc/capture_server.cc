@@ -5,7 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "server/rpc/services.h"
-#include "server/scene/assembly_model.h"
+#include "server/scene/assembly_loader.h"
 
 namespace democap::rpc {
 namespace {

@@ -1,3 +1,5 @@
+#include "server/scene/assembly_loader.h"
+
 #include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/text_format.h>
 #include <spdlog/spdlog.h>
@@ -10,7 +12,6 @@
 #include <sstream>
 
 #include "server/core/transforms.h"
-#include "server/scene/assembly_model.h"
 
 namespace democap::scene {
 namespace {

@@ -21,6 +21,7 @@
 #include "server/physics/mass_properties.h"
 #include "server/physics/mesh.h"
 #include "server/physics/point_collider.h"
+#include "server/physics/point_collider_cache.h"
 
 namespace democap::scene {
 
@@ -65,21 +66,5 @@ class PhysicsAssemblyModel final : public core::AssemblyModel {
   std::map<std::pair<std::string, std::string>, std::string> tutorials;  // sorted pair -> media
   std::shared_ptr<physics::PointColliderCache> cache;  // keeps the colliders alive
 };
-
-// Reads `folder`/assembly.textproto and its meshes. Errors name the file, the
-// field and the cause (e.g. "cube/assembly.textproto: instances[0].part_class:
-// unknown class 'cub'"). Meshes are files relative to the folder, or the
-// primitives "box:HX,HY,HZ" and "cylinder:R,HALF_HEIGHT" (metres).
-Result<std::shared_ptr<PhysicsAssemblyModel>> LoadAssemblyFolder(
-    const std::string& folder, std::shared_ptr<physics::PointColliderCache> cache);
-
-// From a spec already in memory; mesh files are looked up relative to `folder`.
-Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
-    const democap::v1::AssemblySpec& spec, const std::string& folder, const std::string& spec_name,
-    std::shared_ptr<physics::PointColliderCache> cache);
-
-// Every sub-folder of `dir` holding an assembly.textproto, added to a new
-// catalog beside hands-only. An empty `dir`: hands-only alone.
-Result<std::unique_ptr<core::Catalog>> LoadCatalog(const std::string& dir);
 
 }  // namespace democap::scene

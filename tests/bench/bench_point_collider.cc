@@ -4,6 +4,7 @@
 
 #include "server/physics/mass_properties.h"
 #include "server/physics/point_collider.h"
+#include "server/physics/point_collider_cache.h"
 
 namespace democap::physics {
 namespace {

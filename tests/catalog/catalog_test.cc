@@ -23,7 +23,7 @@
 #include "server/catalog/tools/catalog_meshes.h"
 #include "server/physics/mesh.h"
 #include "server/physics/point_collider.h"
-#include "server/scene/assembly_model.h"
+#include "server/scene/assembly_loader.h"
 #include "tests/physics/physics_test_util.h"
 
 namespace democap::catalog {

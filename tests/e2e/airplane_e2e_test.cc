@@ -3,7 +3,7 @@
 // stored events, frames and CSV agree, and re-simulating the session gives
 // identical frames.
 #include "e2e_util.h"
-#include "server/scene/assembly_model.h"
+#include "server/scene/assembly_loader.h"
 #include "tests/scene/airplane_script.h"
 
 namespace democap::e2e {

@@ -6,6 +6,7 @@
 
 #include "server/physics/hash_internal.h"
 #include "server/physics/point_collider.h"
+#include "server/physics/point_collider_cache.h"
 #include "tests/physics/physics_test_util.h"
 
 namespace democap::physics {

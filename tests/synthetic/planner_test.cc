@@ -6,7 +6,7 @@
 #include <set>
 
 #include "clients/synthetic/planner.h"
-#include "server/scene/assembly_model.h"
+#include "server/scene/assembly_loader.h"
 
 namespace democap::synthetic {
 namespace {
