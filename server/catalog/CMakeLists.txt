@@ -2,8 +2,8 @@
 # are data, read at run time by the server (--catalog server/catalog).
 democap_library(democap_catalog
   SOURCES tools/solids.cc tools/catalog_meshes.cc
-  DEPS democap_physics Eigen3::Eigen)
+  DEPS democap_geometry Eigen3::Eigen)
 
 add_executable(democap-make-catalog tools/make_catalog.cc)
-target_link_libraries(democap-make-catalog PRIVATE democap_catalog democap_physics)
+target_link_libraries(democap-make-catalog PRIVATE democap_catalog democap_geometry)
 democap_warnings(democap-make-catalog)

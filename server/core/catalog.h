@@ -8,7 +8,7 @@
 #include <vector>
 
 #include "server/common/status.h"
-#include "server/core/scene.h"
+#include "server/core/scene_simulator.h"
 
 namespace democap::core {
 

@@ -18,7 +18,7 @@
 #include "democap/v1/session.pb.h"
 #include "server/common/status.h"
 #include "server/core/queues.h"
-#include "server/core/scene.h"
+#include "server/core/scene_simulator.h"
 #include "server/core/tick_stats.h"
 #include "storage/database.h"
 

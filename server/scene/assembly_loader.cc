@@ -56,7 +56,7 @@ Result<std::vector<double>> Numbers(const std::string& text) {
   return out;
 }
 
-Result<physics::TriangleMesh> LoadClassMesh(const std::string& where, const std::string& folder,
+Result<geometry::TriangleMesh> LoadClassMesh(const std::string& where, const std::string& folder,
                                             const democap::v1::PartClassSpec& c) {
   const std::string& m = c.mesh();
   const double scale = c.scale_to_m() == 0 ? 1.0 : c.scale_to_m();
@@ -67,18 +67,18 @@ Result<physics::TriangleMesh> LoadClassMesh(const std::string& where, const std:
     if (m.rfind(prim, 0) != 0) continue;
     auto nums = Numbers(m.substr(std::string(prim).size()));
     if (!nums.ok()) return InvalidArgument(where + ".mesh: " + nums.status().message());
-    physics::TriangleMesh mesh;
+    geometry::TriangleMesh mesh;
     if (std::string(prim) == "box:") {
       if (nums->size() != 3) return InvalidArgument(where + ".mesh: box needs 3 half extents");
-      mesh = physics::MakeBox(Eigen::Vector3d((*nums)[0], (*nums)[1], (*nums)[2]) * scale);
+      mesh = geometry::MakeBox(Eigen::Vector3d((*nums)[0], (*nums)[1], (*nums)[2]) * scale);
     } else {
       if (nums->size() != 2)
         return InvalidArgument(where + ".mesh: cylinder needs radius and half height");
-      mesh = physics::MakeCylinder((*nums)[0] * scale, (*nums)[1] * scale, 48);
+      mesh = geometry::MakeCylinder((*nums)[0] * scale, (*nums)[1] * scale, 48);
     }
     return mesh;
   }
-  auto mesh = physics::LoadMesh((fs::path(folder) / m).string(), scale);
+  auto mesh = geometry::LoadMesh((fs::path(folder) / m).string(), scale);
   if (!mesh.ok()) return Status(mesh.status().code(), where + ".mesh: " + mesh.status().message());
   return mesh;
 }
@@ -87,7 +87,7 @@ Result<physics::TriangleMesh> LoadClassMesh(const std::string& where, const std:
 
 Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     const democap::v1::AssemblySpec& spec, const std::string& folder, const std::string& file,
-    std::shared_ptr<physics::PointColliderCache> cache) {
+    std::shared_ptr<geometry::PointColliderCache> cache) {
   auto model = std::make_shared<PhysicsAssemblyModel>();
   model->spec = spec;
   model->folder = folder;
@@ -121,20 +121,20 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     pc.mesh = std::move(mesh).value();
     auto mass =
         c.mass_kg() > 0
-            ? physics::ComputeMassProperties(pc.mesh, physics::Mass{c.mass_kg()})
-            : physics::ComputeMassProperties(
-                  pc.mesh, physics::Density{c.density_kg_m3() > 0 ? c.density_kg_m3() : 700.0});
+            ? geometry::ComputeMassProperties(pc.mesh, geometry::Mass{c.mass_kg()})
+            : geometry::ComputeMassProperties(
+                  pc.mesh, geometry::Density{c.density_kg_m3() > 0 ? c.density_kg_m3() : 700.0});
     if (!mass.ok())
       return Status(mass.status().code(), where + ".mesh: " + mass.status().message());
     pc.mass = *mass;
     if (!pc.mass.warning.empty()) SPDLOG_WARN("{}.mesh: {}", where, pc.mass.warning);
-    pc.T_class_body = physics::PrincipalFrame(pc.mass);
-    pc.inertia_kg_m2 = physics::PrincipalAxes(pc.mass.inertia_com_kg_m2).moments_kg_m2;
-    physics::PointColliderOptions accurate, fast;
-    accurate.count = col.accurate_count() ? col.accurate_count() : physics::kAccuratePointCount;
-    fast.count = col.fast_count() ? col.fast_count() : physics::kFastPointCount;
+    pc.T_class_body = geometry::PrincipalFrame(pc.mass);
+    pc.inertia_kg_m2 = geometry::PrincipalAxes(pc.mass.inertia_com_kg_m2).moments_kg_m2;
+    geometry::PointColliderOptions accurate, fast;
+    accurate.count = col.accurate_count() ? col.accurate_count() : geometry::kAccuratePointCount;
+    fast.count = col.fast_count() ? col.fast_count() : geometry::kFastPointCount;
     accurate.sphere_radius_m = fast.sphere_radius_m =
-        col.sphere_radius_m() > 0 ? col.sphere_radius_m() : physics::kDefaultSphereRadiusM;
+        col.sphere_radius_m() > 0 ? col.sphere_radius_m() : geometry::kDefaultSphereRadiusM;
     accurate.seed = fast.seed = col.seed() ? col.seed() : 1;
     auto a = cache->Get(pc.mesh, accurate);
     if (!a.ok()) return Status(a.status().code(), where + ".collider: " + a.status().message());
@@ -231,7 +231,7 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     for (unsigned char ch : bytes) h = (h ^ ch) * 1099511628211ull;
   };
   mix(spec.SerializeAsString());
-  for (const auto& pc : model->classes) mix(physics::MeshHash(pc.mesh));
+  for (const auto& pc : model->classes) mix(geometry::MeshHash(pc.mesh));
   char hex[17];
   std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
   model->proto.set_content_hash(hex);
@@ -273,7 +273,7 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
 }
 
 Result<std::shared_ptr<PhysicsAssemblyModel>> LoadAssemblyFolder(
-    const std::string& folder, std::shared_ptr<physics::PointColliderCache> cache) {
+    const std::string& folder, std::shared_ptr<geometry::PointColliderCache> cache) {
   const fs::path path = fs::path(folder) / "assembly.textproto";
   const std::string file = (fs::path(folder).filename() / "assembly.textproto").string();
   std::ifstream in(path);
@@ -294,7 +294,7 @@ Result<std::unique_ptr<core::Catalog>> LoadCatalog(const std::string& dir) {
   if (dir.empty()) return catalog;
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return NotFound("--catalog " + dir + ": not a folder");
-  auto cache = std::make_shared<physics::PointColliderCache>();
+  auto cache = std::make_shared<geometry::PointColliderCache>();
   std::vector<fs::path> folders;
   for (const auto& e : fs::directory_iterator(dir, ec))
     if (e.is_directory() && fs::exists(e.path() / "assembly.textproto"))

@@ -9,7 +9,7 @@
 #include "democap/v1/assembly_spec.pb.h"
 #include "server/common/status.h"
 #include "server/core/catalog.h"
-#include "server/physics/point_collider_cache.h"
+#include "server/geometry/point_collider_cache.h"
 #include "server/scene/assembly_model.h"
 
 namespace democap::scene {
@@ -19,12 +19,12 @@ namespace democap::scene {
 // unknown class 'cub'"). Meshes are files relative to the folder, or the
 // primitives "box:HX,HY,HZ" and "cylinder:R,HALF_HEIGHT" (metres).
 Result<std::shared_ptr<PhysicsAssemblyModel>> LoadAssemblyFolder(
-    const std::string& folder, std::shared_ptr<physics::PointColliderCache> cache);
+    const std::string& folder, std::shared_ptr<geometry::PointColliderCache> cache);
 
 // From a spec already in memory; mesh files are looked up relative to `folder`.
 Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     const democap::v1::AssemblySpec& spec, const std::string& folder, const std::string& spec_name,
-    std::shared_ptr<physics::PointColliderCache> cache);
+    std::shared_ptr<geometry::PointColliderCache> cache);
 
 // Every sub-folder of `dir` holding an assembly.textproto, added to a new
 // catalog beside hands-only. An empty `dir`: hands-only alone.

@@ -17,22 +17,22 @@
 #include "server/assembly/mate_condition.h"
 #include "server/common/status.h"
 #include "server/core/catalog.h"
-#include "server/core/scene.h"
-#include "server/physics/mass_properties.h"
-#include "server/physics/mesh.h"
-#include "server/physics/point_collider.h"
-#include "server/physics/point_collider_cache.h"
+#include "server/core/scene_simulator.h"
+#include "server/geometry/mass_properties.h"
+#include "server/geometry/mesh.h"
+#include "server/geometry/point_collider.h"
+#include "server/geometry/point_collider_cache.h"
 
 namespace democap::scene {
 
 struct PartClassModel {
   democap::v1::PartClassSpec spec;
-  physics::TriangleMesh mesh;  // class frame, metres
-  physics::MassProperties mass;
+  geometry::TriangleMesh mesh;  // class frame, metres
+  geometry::MassProperties mass;
   Eigen::Isometry3d T_class_body;          // principal frame at the centre of mass
   Eigen::Vector3d inertia_kg_m2;           // principal moments
-  const physics::PointCollider* accurate;  // owned by the loader's cache
-  const physics::PointCollider* fast;
+  const geometry::PointCollider* accurate;  // owned by the loader's cache
+  const geometry::PointCollider* fast;
 };
 
 struct PartInstanceModel {
@@ -64,7 +64,7 @@ class PhysicsAssemblyModel final : public core::AssemblyModel {
   std::vector<MateModel> mates;
   std::optional<assembly::AndOrGraph> graph;  // absent when there are no mates
   std::map<std::pair<std::string, std::string>, std::string> tutorials;  // sorted pair -> media
-  std::shared_ptr<physics::PointColliderCache> cache;  // keeps the colliders alive
+  std::shared_ptr<geometry::PointColliderCache> cache;  // keeps the colliders alive
 };
 
 }  // namespace democap::scene

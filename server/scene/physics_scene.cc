@@ -311,7 +311,7 @@ int PhysicsScene::BuildBody(const std::vector<int>& parts, const std::vector<int
     inertia += R * mp.inertia_com_kg_m2 * R.transpose() +
                mp.mass_kg * (d.squaredNorm() * Eigen::Matrix3d::Identity() - d * d.transpose());
   }
-  const physics::PrincipalInertia principal = physics::PrincipalAxes(inertia);
+  const geometry::PrincipalInertia principal = geometry::PrincipalAxes(inertia);
   Eigen::Isometry3d T_world_body = Eigen::Isometry3d::Identity();
   T_world_body.linear() = principal.R_mesh_principal;
   T_world_body.translation() = com;
@@ -339,7 +339,7 @@ int PhysicsScene::BuildBody(const std::vector<int>& parts, const std::vector<int
     Part& part = *parts_[parts[k]];
     part.T_body_part = T_world_body.inverse() * T_world_part[k];
     part.body = index;
-    const physics::PointCollider& fast = *part.cls->fast;
+    const geometry::PointCollider& fast = *part.cls->fast;
     btSphereShape*& sphere = sphere_of[fast.radius_m];
     if (!sphere) {
       body->spheres.push_back(std::make_unique<btSphereShape>(static_cast<btScalar>(fast.radius_m)));
@@ -559,7 +559,7 @@ void PhysicsScene::ReadContacts(std::vector<std::array<HandPartContacts, 2>>* co
 // Engine likewise releases at a larger distance than it grasps).
 // Spheres outside the hand's bounding box, and bones whose own box misses
 // the sphere, are skipped before any distance is computed.
-void PhysicsScene::LevelContacts(int part, const physics::PointCollider& level, double tolerance,
+void PhysicsScene::LevelContacts(int part, const geometry::PointCollider& level, double tolerance,
                                  std::array<HandPartContacts, 2>* out) const {
   const Eigen::Isometry3d T = PartPose(part);
   const double reach = level.radius_m + tolerance;

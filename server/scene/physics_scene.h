@@ -40,7 +40,7 @@
 
 #include "server/assembly/order_state.h"
 #include "server/assembly/screw_joint.h"
-#include "server/core/scene.h"
+#include "server/core/scene_simulator.h"
 #include "server/scene/assembly_model.h"
 #include "server/scene/grasp_classifier.h"
 
@@ -102,7 +102,7 @@ class PhysicsScene final : public core::SceneSimulator {
   void RemoveHand(int side);
   void ServoGrasped(double fraction);
   void ReadContacts(std::vector<std::array<HandPartContacts, 2>>* contacts) const;
-  void LevelContacts(int part, const physics::PointCollider& level, double tolerance,
+  void LevelContacts(int part, const geometry::PointCollider& level, double tolerance,
                      std::array<HandPartContacts, 2>* out) const;
   void UpdateGrasps(const std::vector<std::array<HandPartContacts, 2>>& part_contacts, democap::v1::Frame* frame);
   void CheckMates(democap::v1::Frame* frame);

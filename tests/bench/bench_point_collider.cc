@@ -2,11 +2,11 @@
 // budget from the issue: 1000 spheres on a 10,000-triangle mesh within 50 ms.
 #include <benchmark/benchmark.h>
 
-#include "server/physics/mass_properties.h"
-#include "server/physics/point_collider.h"
-#include "server/physics/point_collider_cache.h"
+#include "server/geometry/mass_properties.h"
+#include "server/geometry/point_collider.h"
+#include "server/geometry/point_collider_cache.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 namespace {
 
 // 100 × 50 segments: exactly 10,000 triangles; 60 mm across.
@@ -71,6 +71,6 @@ void BM_MassProperties(benchmark::State& state) {
 BENCHMARK(BM_MassProperties)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
-}  // namespace democap::physics
+}  // namespace democap::geometry
 
 BENCHMARK_MAIN();

@@ -24,6 +24,7 @@
 #include <cstdlib>
 #include <vector>
 
+#include "server/scene/assembly_loader.h"
 #include "server/scene/physics_scene.h"
 #include "tests/scene/airplane_script.h"
 #include "tests/scene/scripted_hand.h"
@@ -87,7 +88,7 @@ const PhysicsAssemblyModel& Model() {
     democap::v1::AssemblySpec spec;
     if (!google::protobuf::TextFormat::ParseFromString(kSpec, &spec)) std::abort();
     auto m =
-        BuildAssemblyModel(spec, ".", "bench", std::make_shared<physics::PointColliderCache>());
+        BuildAssemblyModel(spec, ".", "bench", std::make_shared<geometry::PointColliderCache>());
     if (!m.ok()) {
       std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
       std::abort();
@@ -242,7 +243,7 @@ BENCHMARK(BM_BulletStepOnly)->UseManualTime()->Iterations(Ticks())->Unit(benchma
 void BM_AirplaneAssemblyTick(benchmark::State& state) {
   static const std::shared_ptr<PhysicsAssemblyModel> model = [] {
     auto m = LoadAssemblyFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/airplane",
-                                std::make_shared<physics::PointColliderCache>());
+                                std::make_shared<geometry::PointColliderCache>());
     if (!m.ok()) {
       std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
       std::abort();

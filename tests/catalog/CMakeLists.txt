@@ -1,6 +1,6 @@
 democap_test(catalog_test
   SOURCES catalog_test.cc
-  DEPS democap_catalog democap_scene democap_physics
+  DEPS democap_catalog democap_scene democap_geometry
   LABELS catalog)
 # The test runs the generator itself and compares its output with the
 # committed meshes.

@@ -21,18 +21,18 @@
 #include <vector>
 
 #include "server/catalog/tools/catalog_meshes.h"
-#include "server/physics/mesh.h"
-#include "server/physics/point_collider.h"
+#include "server/geometry/mesh.h"
+#include "server/geometry/point_collider.h"
 #include "server/scene/assembly_loader.h"
-#include "tests/physics/physics_test_util.h"
+#include "tests/geometry/geometry_test_util.h"
 
 namespace democap::catalog {
 namespace {
 
 namespace fs = std::filesystem;
-using physics::TriangleMesh;
-using physics::testing::DistanceToMesh;
-using physics::testing::WindingNumber;
+using geometry::TriangleMesh;
+using geometry::testing::DistanceToMesh;
+using geometry::testing::WindingNumber;
 using scene::PhysicsAssemblyModel;
 
 const fs::path kCatalog = fs::path(DEMOCAP_SOURCE_DIR) / "server" / "catalog";
@@ -51,7 +51,7 @@ std::string Slurp(const fs::path& path) {
 // ---- The generator ----
 
 TEST(CatalogMeshes, GeneratorReproducesTheCommittedFilesByteForByte) {
-  const fs::path dir = physics::testing::ScratchDir();
+  const fs::path dir = geometry::testing::ScratchDir();
   const std::string command = std::string("'") + DEMOCAP_MAKE_CATALOG + "' '" + dir.string() + "'";
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
   std::set<std::string> generated;
@@ -84,15 +84,15 @@ TEST(CatalogMeshes, GeneratorRejectsBadUsage) {
 TEST(CatalogMeshes, EveryCommittedMeshIsAClosedSolidAsGenerated) {
   for (const auto& m : CatalogMeshes()) {
     SCOPED_TRACE(m.path);
-    auto loaded = physics::LoadMesh((kCatalog / m.path).string(), 0.001);
+    auto loaded = geometry::LoadMesh((kCatalog / m.path).string(), 0.001);
     ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
-    const auto topology = physics::AnalyzeTopology(*loaded);
+    const auto topology = geometry::AnalyzeTopology(*loaded);
     EXPECT_TRUE(topology.closed()) << topology.Describe();
-    EXPECT_GT(physics::SignedVolume(*loaded), 0.0);
+    EXPECT_GT(geometry::SignedVolume(*loaded), 0.0);
     // Loading welds nothing the generator did not: same vertices, same triangles.
     EXPECT_EQ(loaded->vertices_m.size(), m.mesh_mm.vertices_m.size());
     EXPECT_EQ(loaded->triangles.size(), m.mesh_mm.triangles.size());
-    EXPECT_NEAR(physics::SignedVolume(*loaded), physics::SignedVolume(m.mesh_mm) * 1e-9, 1e-12);
+    EXPECT_NEAR(geometry::SignedVolume(*loaded), geometry::SignedVolume(m.mesh_mm) * 1e-9, 1e-12);
   }
 }
 
@@ -100,7 +100,7 @@ TEST(CatalogMeshes, EveryCommittedMeshIsAClosedSolidAsGenerated) {
 
 std::shared_ptr<PhysicsAssemblyModel> Load(const std::string& name) {
   auto model = scene::LoadAssemblyFolder((kCatalog / name).string(),
-                                         std::make_shared<physics::PointColliderCache>());
+                                         std::make_shared<geometry::PointColliderCache>());
   EXPECT_TRUE(model.ok()) << model.status().ToString();
   return model.ok() ? *model : nullptr;
 }
@@ -127,7 +127,7 @@ Eigen::Isometry3d ToIsometry(const democap::v1::Pose& p) {
 }
 
 TriangleMesh Placed(const PhysicsAssemblyModel& m, int instance, const Eigen::Isometry3d& T) {
-  return physics::TransformMesh(m.classes[m.instances[instance].part_class].mesh,
+  return geometry::TransformMesh(m.classes[m.instances[instance].part_class].mesh,
                                 Eigen::Affine3d(T.matrix()));
 }
 
@@ -356,7 +356,7 @@ TEST_P(Assembly, MassesAreThoseOfSmallPlasticPartsAndSteelFasteners) {
   for (const auto& pc : m().classes) {
     SCOPED_TRACE(pc.spec.name());
     const double g = pc.mass.mass_kg * 1000;
-    EXPECT_EQ(pc.mass.source, physics::MassSource::kClosedMesh);
+    EXPECT_EQ(pc.mass.source, geometry::MassSource::kClosedMesh);
     if (pc.spec.has_thread()) {
       EXPECT_EQ(pc.spec.density_kg_m3(), 7850);  // steel
       EXPECT_GE(g, 1.0);
@@ -375,7 +375,7 @@ TEST_P(Assembly, MassesAreThoseOfSmallPlasticPartsAndSteelFasteners) {
 TEST_P(Assembly, CollidersFitInsideEveryPart) {
   for (const auto& pc : m().classes) {
     SCOPED_TRACE(pc.spec.name());
-    for (const physics::PointCollider* c : {pc.accurate, pc.fast}) {
+    for (const geometry::PointCollider* c : {pc.accurate, pc.fast}) {
       EXPECT_TRUE(c->closed_mesh);
       EXPECT_GE(c->min_clearance_m, c->radius_m - 1e-5);
     }

@@ -19,7 +19,7 @@ class AirplaneThroughServer : public ServerFixture {
 TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates) {
   auto model =
       scene::LoadAssemblyFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/airplane",
-                                std::make_shared<physics::PointColliderCache>());
+                                std::make_shared<geometry::PointColliderCache>());
   ASSERT_TRUE(model.ok()) << model.status().ToString();
   const auto script = testing::ScriptAssembly(**model, {"bu_bl", "wt_bu", "c_wt", "bolt"});
 

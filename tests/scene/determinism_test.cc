@@ -89,7 +89,7 @@ RunResult Simulate(const std::vector<core::TickHands>& stream) {
   EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(kSpec, &spec));
   // A fresh collider cache: the colliders are rebuilt for each run too.
   auto model =
-      scene::BuildAssemblyModel(spec, ".", "test", std::make_shared<physics::PointColliderCache>());
+      scene::BuildAssemblyModel(spec, ".", "test", std::make_shared<geometry::PointColliderCache>());
   EXPECT_TRUE(model.ok()) << model.status().ToString();
   SceneDriver d(**model);
   RunResult r;

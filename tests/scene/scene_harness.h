@@ -18,6 +18,7 @@
 #include <Eigen/Geometry>
 
 #include "server/core/transforms.h"
+#include "server/scene/assembly_loader.h"
 #include "server/scene/physics_scene.h"
 
 namespace democap::testing {
@@ -26,8 +27,8 @@ using democap::v1::Frame;
 using democap::v1::Hand;
 
 // One collider cache per test binary: each mesh's colliders are built once.
-inline std::shared_ptr<physics::PointColliderCache> SharedColliderCache() {
-  static const auto cache = std::make_shared<physics::PointColliderCache>();
+inline std::shared_ptr<geometry::PointColliderCache> SharedColliderCache() {
+  static const auto cache = std::make_shared<geometry::PointColliderCache>();
   return cache;
 }
 

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "scripted_hand.h"
+#include "server/scene/assembly_loader.h"
 #include "server/scene/physics_scene.h"
 
 namespace democap::scene {
@@ -22,7 +23,7 @@ std::shared_ptr<PhysicsAssemblyModel> CubeModel() {
         }
       )pb",
       &spec);
-  auto m = BuildAssemblyModel(spec, ".", "test", std::make_shared<physics::PointColliderCache>());
+  auto m = BuildAssemblyModel(spec, ".", "test", std::make_shared<geometry::PointColliderCache>());
   EXPECT_TRUE(m.ok()) << m.status().ToString();
   return *m;
 }

@@ -13,7 +13,7 @@ namespace {
 
 PlanModel Load(const std::string& name) {
   auto m = scene::LoadAssemblyFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/" + name,
-                                     std::make_shared<physics::PointColliderCache>());
+                                     std::make_shared<geometry::PointColliderCache>());
   EXPECT_TRUE(m.ok()) << m.status().ToString();
   auto p = FromAssemblyProto((*m)->proto);
   EXPECT_TRUE(p.ok()) << p.status().ToString();

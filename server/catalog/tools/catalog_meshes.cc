@@ -36,14 +36,14 @@ constexpr double kClearanceRadius = 2.25;
 // bolt bottoms out as its advance reaches TL: 20 = 12 in the upper + 8.
 constexpr double kTappedDepth = 8.0;
 
-physics::TriangleMesh BodyLower() {
+geometry::TriangleMesh BodyLower() {
   SolidBuilder b;
   AddPlate(&b, {{Fuselage(), Hole{kBoltAxis, {{kShankRadius, kTappedDepth}}, false}}}, -kHalfHeight,
            kHalfHeight);
   return b.Finish("body_lower");
 }
 
-physics::TriangleMesh BodyUpper() {
+geometry::TriangleMesh BodyUpper() {
   SolidBuilder b;
   AddPlate(&b,
            {{Fuselage(),
@@ -59,7 +59,7 @@ physics::TriangleMesh BodyUpper() {
   return b.Finish("body_upper");
 }
 
-physics::TriangleMesh WingTop() {
+geometry::TriangleMesh WingTop() {
   // 160 span, 6 thick; chord 44 at the root, 28 at the tips; leading edge
   // swept back 12, trailing edge forward 4.
   SolidBuilder b;
@@ -68,7 +68,7 @@ physics::TriangleMesh WingTop() {
   return b.Finish("wing_top");
 }
 
-physics::TriangleMesh Cockpit() {
+geometry::TriangleMesh Cockpit() {
   // Canopy block: 40 × 24 footprint, 16 high: straight sides for 4 mm, then
   // tapering to a 20 × 16 top set back.
   SolidBuilder b;
@@ -76,7 +76,7 @@ physics::TriangleMesh Cockpit() {
   return b.Finish("cockpit");
 }
 
-physics::TriangleMesh Bolt() {
+geometry::TriangleMesh Bolt() {
   SolidBuilder b;
   AddLathe(&b,
            {{0, -kShankLength},
@@ -89,7 +89,7 @@ physics::TriangleMesh Bolt() {
   return b.Finish("bolt");
 }
 
-physics::TriangleMesh Screwdriver() {
+geometry::TriangleMesh Screwdriver() {
   // Hexagonal throughout so that it lies on a flat: shaft 5 across flats ×
   // 50, handle 20 across flats × 70 with a tapered ferrule and end. Frame at
   // the middle of its 120 length; the tip is at y = −60.
@@ -125,7 +125,7 @@ std::vector<PlateCell> Strips(double z_min, double z_max, double z_shift, const 
   return cells;
 }
 
-physics::TriangleMesh ShellBottom() {
+geometry::TriangleMesh ShellBottom() {
   // 100 × 64 × 7. Tapped holes Ø4 × 3 (TL): the 4 mm floor left below them is
   // two collider sphere radii.
   SolidBuilder b;
@@ -133,14 +133,14 @@ physics::TriangleMesh ShellBottom() {
   return b.Finish("shell_bottom");
 }
 
-physics::TriangleMesh ShellTop() {
+geometry::TriangleMesh ShellTop() {
   // 100 × 48 × 5 with Ø4.5 clearance holes through.
   SolidBuilder b;
   AddPlate(&b, Strips(-24, 24, kTopShellOffsetZ, Hole{{}, {{2.25, 5.0}}, true}), -2.5, 2.5);
   return b.Finish("shell_top");
 }
 
-physics::TriangleMesh Screw() {
+geometry::TriangleMesh Screw() {
   // Pan head Ø8 × 4.5 with a 1 mm chamfer, shank Ø4 × 8 (5 through the top
   // shell, 3 into the bottom); frame at the head's underside.
   SolidBuilder b;
@@ -149,7 +149,7 @@ physics::TriangleMesh Screw() {
   return b.Finish("screw");
 }
 
-physics::TriangleMesh Lock() {
+geometry::TriangleMesh Lock() {
   // 16 × 8 × 12 block whose +x face is straight for 2 mm and then leans in
   // by 4 over the remaining 6: the face the lock release bears on.
   SolidBuilder b;
@@ -157,7 +157,7 @@ physics::TriangleMesh Lock() {
   return b.Finish("lock");
 }
 
-physics::TriangleMesh LockRelease() {
+geometry::TriangleMesh LockRelease() {
   // Wedge 12 deep and 12 high: 14 wide for its first 2 mm, widening to 22 over
   // the next 6 at the locks' slope (2 in 3), then straight for 4 (a face at
   // least two sphere radii tall). Pushed down between the two locks it bears

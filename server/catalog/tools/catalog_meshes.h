@@ -10,14 +10,14 @@
 #include <vector>
 
 #include "server/common/status.h"
-#include "server/physics/mesh.h"
+#include "server/geometry/mesh.h"
 
 namespace democap::catalog {
 
 struct CatalogMesh {
   std::string path;               // relative to the catalog folder, e.g. "airplane/bolt.obj"
   std::string comment;            // one line for the file's header: what the part is
-  physics::TriangleMesh mesh_mm;  // part frame, millimetres, closed, outward-wound
+  geometry::TriangleMesh mesh_mm;  // part frame, millimetres, closed, outward-wound
 };
 
 // Every generated mesh, in a fixed order. Deterministic: the same values on

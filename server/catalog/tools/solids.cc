@@ -165,14 +165,14 @@ void SolidBuilder::Quad(int a, int b, int c, int d, const Eigen::Vector3d& outwa
   Triangle(a, c, d, outward);
 }
 
-physics::TriangleMesh SolidBuilder::Finish(const char* what) const {
-  const auto topology = physics::AnalyzeTopology(mesh_);
+geometry::TriangleMesh SolidBuilder::Finish(const char* what) const {
+  const auto topology = geometry::AnalyzeTopology(mesh_);
   if (!topology.closed()) {
     std::fprintf(stderr, "democap-make-catalog: %s: %s\n", what, topology.Describe().c_str());
     Fail("mesh not closed");
   }
-  if (!(physics::SignedVolume(mesh_) > 0))
-    Fail("mesh volume not positive", physics::SignedVolume(mesh_));
+  if (!(geometry::SignedVolume(mesh_) > 0))
+    Fail("mesh volume not positive", geometry::SignedVolume(mesh_));
   return mesh_;
 }
 

@@ -5,7 +5,7 @@
 // Every vertex is rounded to 0.1 µm (4 decimals), the precision the OBJ files
 // are written with, and vertices are welded here on that grid, so a file
 // reloads to exactly the positions and connectivity built here and
-// physics::LoadMesh's welding of bit-identical positions changes nothing.
+// geometry::LoadMesh's welding of bit-identical positions changes nothing.
 // Separate shells of one part (e.g. the tail fin on the body upper) must
 // therefore not share a vertex position; they may touch along faces.
 //
@@ -22,7 +22,7 @@
 #include <utility>
 #include <vector>
 
-#include "server/physics/mesh.h"
+#include "server/geometry/mesh.h"
 
 namespace democap::catalog {
 
@@ -49,13 +49,13 @@ class SolidBuilder {
   // Planar convex quad abcd (in order around its boundary) as two triangles.
   void Quad(int a, int b, int c, int d, const Eigen::Vector3d& outward);
 
-  const physics::TriangleMesh& mesh_mm() const { return mesh_; }
-  // The mesh, checked closed (physics::AnalyzeTopology) with positive volume;
+  const geometry::TriangleMesh& mesh_mm() const { return mesh_; }
+  // The mesh, checked closed (geometry::AnalyzeTopology) with positive volume;
   // aborts naming `what` otherwise.
-  physics::TriangleMesh Finish(const char* what) const;
+  geometry::TriangleMesh Finish(const char* what) const;
 
  private:
-  physics::TriangleMesh mesh_;  // millimetres
+  geometry::TriangleMesh mesh_;  // millimetres
   std::map<std::array<int64_t, 3>, int> index_;
 };
 

@@ -1,4 +1,4 @@
-#include "server/physics/sample_elimination_internal.h"
+#include "server/geometry/sample_elimination_internal.h"
 
 #include <gtest/gtest.h>
 
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <random>
 
-namespace democap::physics::internal {
+namespace democap::geometry::internal {
 namespace {
 
 std::vector<Eigen::Vector3d> RandomSquare(int n, uint64_t seed) {
@@ -121,4 +121,4 @@ TEST(PointGrid, FindsEveryPointWithinOneCell) {
 }
 
 }  // namespace
-}  // namespace democap::physics::internal
+}  // namespace democap::geometry::internal

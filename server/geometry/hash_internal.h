@@ -10,7 +10,7 @@
 #include <string>
 #include <string_view>
 
-namespace democap::physics::internal {
+namespace democap::geometry::internal {
 
 class Fnv1a64 {
  public:
@@ -49,4 +49,4 @@ inline std::string Hex64(uint64_t v) {
   return s;
 }
 
-}  // namespace democap::physics::internal
+}  // namespace democap::geometry::internal

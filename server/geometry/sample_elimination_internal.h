@@ -12,7 +12,7 @@
 #include <utility>
 #include <vector>
 
-namespace democap::physics::internal {
+namespace democap::geometry::internal {
 
 // The paper's recommended parameters, also the defaults of Yuksel's reference
 // implementation (cyCodeBase, cySampleElim.h): α = 8, weight limiting with
@@ -72,4 +72,4 @@ std::vector<int> EliminateSamples(const std::vector<Eigen::Vector3d>& points, in
 // `search_radius`; +infinity when there are none.
 double MinPairDistance(const std::vector<Eigen::Vector3d>& points, double search_radius);
 
-}  // namespace democap::physics::internal
+}  // namespace democap::geometry::internal

@@ -1,4 +1,4 @@
-#include "server/core/scene.h"
+#include "server/core/scene_simulator.h"
 
 namespace democap::core {
 namespace {

@@ -2,9 +2,9 @@
 #include <cmath>
 #include <numeric>
 
-#include "server/physics/mesh_bvh_internal.h"
+#include "server/geometry/mesh_bvh_internal.h"
 
-namespace democap::physics::internal {
+namespace democap::geometry::internal {
 namespace {
 
 constexpr int kLeafSize = 4;
@@ -214,4 +214,4 @@ std::optional<double> TriangleBvh::FirstHit(const Eigen::Vector3d& a, const Eige
   return best;
 }
 
-}  // namespace democap::physics::internal
+}  // namespace democap::geometry::internal

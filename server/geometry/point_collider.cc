@@ -1,4 +1,4 @@
-#include "server/physics/point_collider.h"
+#include "server/geometry/point_collider.h"
 
 #include <BulletCollision/CollisionShapes/btCompoundShape.h>
 #include <BulletCollision/CollisionShapes/btSphereShape.h>
@@ -8,10 +8,10 @@
 #include <random>
 #include <sstream>
 
-#include "server/physics/mesh_bvh_internal.h"
-#include "server/physics/sample_elimination_internal.h"
+#include "server/geometry/mesh_bvh_internal.h"
+#include "server/geometry/sample_elimination_internal.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 namespace {
 
 // Clearance correction (step 3): stop within this fraction of r, give up
@@ -215,4 +215,4 @@ std::unique_ptr<PointColliderShape> MakeCompoundShape(const PointCollider& colli
   return std::make_unique<PointColliderShape>(collider, T_body_mesh);
 }
 
-}  // namespace democap::physics
+}  // namespace democap::geometry

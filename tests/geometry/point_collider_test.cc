@@ -1,4 +1,4 @@
-#include "server/physics/point_collider.h"
+#include "server/geometry/point_collider.h"
 
 #include <BulletCollision/CollisionShapes/btCompoundShape.h>
 #include <BulletCollision/CollisionShapes/btSphereShape.h>
@@ -8,10 +8,10 @@
 #include <cmath>
 #include <iostream>
 
-#include "server/physics/sample_elimination_internal.h"
-#include "tests/physics/physics_test_util.h"
+#include "server/geometry/sample_elimination_internal.h"
+#include "tests/geometry/geometry_test_util.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 namespace {
 
 using testing::DistanceToMesh;
@@ -251,4 +251,4 @@ TEST(PointCollider, RejectsBadOptionsAndMeshes) {
 }
 
 }  // namespace
-}  // namespace democap::physics
+}  // namespace democap::geometry

@@ -13,7 +13,7 @@
 
 #include "server/common/status.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 
 struct TriangleMesh {
   std::vector<Eigen::Vector3d> vertices_m;  // part frame, metres
@@ -89,4 +89,4 @@ TriangleMesh MakeTorus(double major_radius_m, double minor_radius_m, int major_s
 // and changes whenever geometry or connectivity does. Keys the collider cache.
 std::string MeshHash(const TriangleMesh& mesh);
 
-}  // namespace democap::physics
+}  // namespace democap::geometry

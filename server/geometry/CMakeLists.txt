@@ -1,4 +1,4 @@
-democap_library(democap_physics
+democap_library(democap_geometry
   SOURCES
     mesh.cc
     mass_properties.cc
@@ -9,4 +9,4 @@ democap_library(democap_physics
   DEPS democap_common Eigen3::Eigen assimp::assimp PkgConfig::BULLET Threads::Threads)
 # Bit-identical colliders on every platform: no fused multiply-add contraction
 # (aarch64 would otherwise fuse where x86-64 does not).
-target_compile_options(democap_physics PRIVATE -ffp-contract=off)
+target_compile_options(democap_geometry PRIVATE -ffp-contract=off)

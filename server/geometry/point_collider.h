@@ -31,12 +31,12 @@
 #include <vector>
 
 #include "server/common/status.h"
-#include "server/physics/mesh.h"
+#include "server/geometry/mesh.h"
 
 class btCompoundShape;
 class btSphereShape;
 
-namespace democap::physics {
+namespace democap::geometry {
 
 // Sphere counts of the two levels and the sphere radius, §II-E.
 inline constexpr int kAccuratePointCount = 1000;
@@ -127,4 +127,4 @@ std::unique_ptr<PointColliderShape> MakeCompoundShape(const PointCollider& colli
 std::unique_ptr<PointColliderShape> MakeCompoundShape(const PointCollider& collider,
                                                       const Eigen::Isometry3d& T_body_mesh);
 
-}  // namespace democap::physics
+}  // namespace democap::geometry

@@ -19,9 +19,9 @@
 #include <string>
 #include <vector>
 
-#include "server/physics/mesh.h"
+#include "server/geometry/mesh.h"
 
-namespace democap::physics::testing {
+namespace democap::geometry::testing {
 
 // Nearest point of triangle abc to p by projecting onto the plane and, when
 // the projection falls outside, onto the three edges (a different method from
@@ -97,7 +97,7 @@ inline std::vector<Face> CanonicalFaces(const TriangleMesh& m) {
 // A fresh empty directory per test, under gtest's temporary directory.
 inline std::filesystem::path ScratchDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "democap_physics" /
+  std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) / "democap_geometry" /
                               (std::string(info->test_suite_name()) + "." + info->name());
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
@@ -221,4 +221,4 @@ inline std::string ToGltf(const TriangleMesh& m, double to_file,
   return s.str();
 }
 
-}  // namespace democap::physics::testing
+}  // namespace democap::geometry::testing

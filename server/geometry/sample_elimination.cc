@@ -4,9 +4,9 @@
 #include <cmath>
 #include <limits>
 
-#include "server/physics/sample_elimination_internal.h"
+#include "server/geometry/sample_elimination_internal.h"
 
-namespace democap::physics::internal {
+namespace democap::geometry::internal {
 namespace {
 
 // Max-heap of point indices by weight with decrease-key; ties pop the larger
@@ -198,4 +198,4 @@ double MinPairDistance(const std::vector<Eigen::Vector3d>& points, double search
   return std::sqrt(best2);
 }
 
-}  // namespace democap::physics::internal
+}  // namespace democap::geometry::internal

@@ -1,4 +1,4 @@
-#include "server/physics/mass_properties.h"
+#include "server/geometry/mass_properties.h"
 
 #include <LinearMath/btConvexHullComputer.h>
 
@@ -7,7 +7,7 @@
 #include <sstream>
 #include <vector>
 
-namespace democap::physics {
+namespace democap::geometry {
 namespace {
 
 // A solid smaller than this fraction of its bounding-box diagonal cubed is
@@ -233,4 +233,4 @@ Eigen::Isometry3d PrincipalFrame(const MassProperties& properties) {
   return T_mesh_body;
 }
 
-}  // namespace democap::physics
+}  // namespace democap::geometry

@@ -1,4 +1,4 @@
-#include "server/physics/mesh.h"
+#include "server/geometry/mesh.h"
 
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -14,9 +14,9 @@
 #include <sstream>
 #include <utility>
 
-#include "server/physics/hash_internal.h"
+#include "server/geometry/hash_internal.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 namespace {
 
 // Relative to the squared bounding-box diagonal: a surface smaller than this
@@ -409,4 +409,4 @@ std::string MeshHash(const TriangleMesh& mesh) {
   return internal::Hex64(h.value());
 }
 
-}  // namespace democap::physics
+}  // namespace democap::geometry

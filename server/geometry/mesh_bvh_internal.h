@@ -11,9 +11,9 @@
 #include <optional>
 #include <vector>
 
-#include "server/physics/mesh.h"
+#include "server/geometry/mesh.h"
 
-namespace democap::physics::internal {
+namespace democap::geometry::internal {
 
 // Ericson, "Real-Time Collision Detection" (2005) §5.1.5.
 Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
@@ -66,4 +66,4 @@ class TriangleBvh {
   std::vector<Node> nodes_;  // nodes_[0] is the root
 };
 
-}  // namespace democap::physics::internal
+}  // namespace democap::geometry::internal

@@ -4,12 +4,12 @@
 #include <fstream>
 #include <thread>
 
-#include "server/physics/hash_internal.h"
-#include "server/physics/point_collider.h"
-#include "server/physics/point_collider_cache.h"
-#include "tests/physics/physics_test_util.h"
+#include "server/geometry/hash_internal.h"
+#include "server/geometry/point_collider.h"
+#include "server/geometry/point_collider_cache.h"
+#include "tests/geometry/geometry_test_util.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 namespace {
 
 using testing::ScratchDir;
@@ -180,4 +180,4 @@ TEST(PointColliderCache, RejectsBadOptionsBeforeTouchingTheTable) {
 }
 
 }  // namespace
-}  // namespace democap::physics
+}  // namespace democap::geometry

@@ -1,4 +1,4 @@
-#include "server/physics/mass_properties.h"
+#include "server/geometry/mass_properties.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <numbers>
 
-namespace democap::physics {
+namespace democap::geometry {
 namespace {
 
 using ::testing::HasSubstr;
@@ -194,4 +194,4 @@ TEST(MassProperties, RejectsWhatHasNoMass) {
 }
 
 }  // namespace
-}  // namespace democap::physics
+}  // namespace democap::geometry

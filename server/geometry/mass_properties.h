@@ -27,9 +27,9 @@
 #include <string>
 
 #include "server/common/status.h"
-#include "server/physics/mesh.h"
+#include "server/geometry/mesh.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 
 // Strong types so that a density is never passed as a mass.
 struct Density {
@@ -77,4 +77,4 @@ PrincipalInertia PrincipalAxes(const Eigen::Matrix3d& inertia_kg_m2);
 // T_mesh_body.inverse() to MakeCompoundShape to place the collider in it.
 Eigen::Isometry3d PrincipalFrame(const MassProperties& properties);
 
-}  // namespace democap::physics
+}  // namespace democap::geometry

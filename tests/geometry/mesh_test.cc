@@ -1,14 +1,14 @@
-#include "server/physics/mesh.h"
+#include "server/geometry/mesh.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <numbers>
 
-#include "server/physics/hash_internal.h"
-#include "tests/physics/physics_test_util.h"
+#include "server/geometry/hash_internal.h"
+#include "tests/geometry/geometry_test_util.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 namespace {
 
 using ::testing::AllOf;
@@ -264,4 +264,4 @@ TEST_F(LoadMeshFormats, ErrorsNameTheFileAndTheCause) {
 }
 
 }  // namespace
-}  // namespace democap::physics
+}  // namespace democap::geometry

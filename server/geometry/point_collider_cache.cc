@@ -9,7 +9,7 @@
 //   u8  closed_mesh
 //   u32 n, then n × (centre xyz, normal xyz, surface point xyz) as f64
 //   u64 FNV-1a 64 of every byte before it
-#include "server/physics/point_collider_cache.h"
+#include "server/geometry/point_collider_cache.h"
 
 #include <unistd.h>
 
@@ -20,10 +20,10 @@
 #include <fstream>
 #include <sstream>
 
-#include "server/physics/hash_internal.h"
-#include "server/physics/point_collider.h"
+#include "server/geometry/hash_internal.h"
+#include "server/geometry/point_collider.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 namespace {
 
 constexpr char kMagic[8] = {'D', 'C', 'P', 'C', 'O', 'L', 'L', '\0'};
@@ -273,4 +273,4 @@ Result<const PointCollider*> PointColliderCache::Get(const TriangleMesh& mesh,
   return it->second.get();
 }
 
-}  // namespace democap::physics
+}  // namespace democap::geometry

@@ -11,10 +11,10 @@
 #include <tuple>
 
 #include "server/common/status.h"
-#include "server/physics/mesh.h"
-#include "server/physics/point_collider.h"
+#include "server/geometry/mesh.h"
+#include "server/geometry/point_collider.h"
 
-namespace democap::physics {
+namespace democap::geometry {
 
 // Colliders by (MeshHash(mesh), options, kPointColliderVersion), built once
 // per key. In memory always; with a directory also on disk, one binary file
@@ -63,4 +63,4 @@ class PointColliderCache {
   Stats stats_;                                                  // guarded by mutex_
 };
 
-}  // namespace democap::physics
+}  // namespace democap::geometry
