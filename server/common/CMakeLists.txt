@@ -1,1 +1,1 @@
-democap_library(democap_common SOURCES status.cc flags.cc)
+democap_library(democap_common SOURCES clock.cc status.cc flags.cc)

@@ -40,11 +40,12 @@ HandAck MakeAck(uint64_t sequence, HandAck::Result result, int64_t tick) {
 }  // namespace
 
 Session::Session(SessionInfo info, std::shared_ptr<const AssemblyModel> model,
-                 storage::Database* db, SessionOptions options)
+                 storage::Database* db, SessionOptions options, Clock* clock)
     : info_(std::move(info)),
       model_(std::move(model)),
       db_(db),
       options_(options),
+      clock_(clock),
       T_world_tracker_(ToEigen(info_.tracker_to_world)),
       scene_(model_->NewScene()) {}
 
@@ -186,12 +187,12 @@ void Session::CollectInputs(int64_t tick, int64_t now_us, TickHands* hands,
 }
 
 bool Session::Tick(int64_t deadline_us) {
-  const int64_t start_us = SteadyNowUs();
+  const int64_t start_us = clock_->SteadyUs();
   const int64_t tick = next_tick_++;
   auto frame = std::make_shared<democap::v1::Frame>();
   frame->set_tick(tick);
   frame->set_time_us(tick * kTickUs);
-  frame->set_wall_time_us(WallNowUs());
+  frame->set_wall_time_us(clock_->WallUs());
   frame->set_lateness_us(std::max<int64_t>(0, start_us - deadline_us));
   if (tick == 0)
     frame->add_events()->CopyFrom(
@@ -220,20 +221,11 @@ bool Session::Tick(int64_t deadline_us) {
   if (final_tick)
     frame->add_events()->CopyFrom(MakeEvent(tick, democap::v1::EVENT_KIND_SESSION_ENDED, ""));
 
-  // Record: never blocks; a full queue is counted and logged.
-  bool stored = db_->EnqueueFrame(
-      storage::FrameRecord{info_.id, tick, frame->time_us(), frame->SerializeAsString()});
-  for (auto& in : inputs) db_->EnqueueInput(std::move(in));
-  for (const auto& e : frame->events())
-    db_->EnqueueEvent(storage::EventRecord{info_.id, tick, static_cast<int32_t>(e.kind()),
-                                           e.SerializeAsString()});
-  if (!stored)
-    SPDLOG_ERROR("session {}: storage queue full, frame of tick {} not stored", info_.id, tick);
+  Record(*frame, std::move(inputs), start_us);
 
   std::lock_guard lock(mu_);
   for (const auto& q : subscribers_) q->Push(frame);
-  stats_.Add(start_us - deadline_us, SteadyNowUs() - start_us);
-  if (!stored) stats_.AddFrameDropped();
+  stats_.Add(start_us - deadline_us, clock_->SteadyUs() - start_us);
   if (final_tick) {
     for (const auto& q : subscribers_) q->Close();
     subscribers_.clear();
@@ -244,6 +236,34 @@ bool Session::Tick(int64_t deadline_us) {
     return false;
   }
   return true;
+}
+
+void Session::Record(const democap::v1::Frame& frame, std::vector<storage::InputRecord> inputs,
+                     int64_t now_us) {
+  Refused refused;
+  refused.frames = !db_->EnqueueFrame(
+      storage::FrameRecord{info_.id, frame.tick(), frame.time_us(), frame.SerializeAsString()});
+  for (auto& in : inputs) refused.inputs += !db_->EnqueueInput(std::move(in));
+  for (const auto& e : frame.events())
+    refused.events += !db_->EnqueueEvent(storage::EventRecord{
+        info_.id, frame.tick(), static_cast<int32_t>(e.kind()), e.SerializeAsString()});
+  if (!refused.frames && !refused.inputs && !refused.events) return;
+  {
+    std::lock_guard lock(mu_);
+    stats_.AddDropped(refused.frames, refused.inputs, refused.events);
+  }
+  unlogged_refused_.frames += refused.frames;
+  unlogged_refused_.inputs += refused.inputs;
+  unlogged_refused_.events += refused.events;
+  if (now_us < next_refused_log_us_) return;
+  // At most once a second: a full queue refuses every tick until the writer catches up.
+  SPDLOG_WARN(
+      "session {}: storage queue full (tick {}): {} frames, {} inputs, {} events not stored "
+      "since the last warning",
+      info_.id, frame.tick(), unlogged_refused_.frames, unlogged_refused_.inputs,
+      unlogged_refused_.events);
+  unlogged_refused_ = {};
+  next_refused_log_us_ = now_us + 1'000'000;
 }
 
 void Session::NoteRebased() {

@@ -16,6 +16,7 @@
 #include "democap/v1/hand.pb.h"
 #include "democap/v1/scene.pb.h"
 #include "democap/v1/session.pb.h"
+#include "server/common/clock.h"
 #include "server/common/status.h"
 #include "server/core/queues.h"
 #include "server/core/scene_simulator.h"
@@ -45,15 +46,18 @@ struct SessionInfo {
 
 class Session {
  public:
-  // `db` must outlive the session. The model is shared with other sessions.
+  // `db` and `clock` must outlive the session. The model is shared with other sessions.
+  // `clock` gives the tick's start (lateness, the hand timeout) and the frames' wall time.
   Session(SessionInfo info, std::shared_ptr<const AssemblyModel> model, storage::Database* db,
-          SessionOptions options = {});
+          SessionOptions options = {}, Clock* clock = Clock::Real());
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
   int64_t id() const { return info_.id; }
   std::string id_string() const { return std::to_string(info_.id); }
   const SessionInfo& info() const { return info_; }
+  // The session's time source: Submit()'s `received_steady_us` is on its steady scale.
+  const Clock& clock() const { return *clock_; }
 
   // --- Trackers (gRPC handler threads) ---
   // Registers a stream; its acks go to `acks`. FAILED_PRECONDITION once ending.
@@ -71,7 +75,9 @@ class Session {
   void Unsubscribe(const std::shared_ptr<FrameQueue>& queue);
 
   // --- Scheduler thread ---
-  // Runs one tick that was due at `deadline_us` (steady clock) and records it.
+  // Runs one tick that was due at `deadline_us` (steady clock) and records it. The records
+  // go to the storage queue without waiting; those it refuses (full) are counted in Stats()
+  // (frames_dropped, inputs_dropped, events_dropped) and logged at most once a second.
   // Returns false after the final tick (the session asked to end).
   bool Tick(int64_t deadline_us);
   void NoteRebased();
@@ -104,17 +110,25 @@ class Session {
 
   void CollectInputs(int64_t tick, int64_t now_us, TickHands* hands, democap::v1::Frame* frame,
                      std::vector<storage::InputRecord>* inputs);
+  // Queues the tick's records for storage; counts and logs what the queue refuses.
+  void Record(const democap::v1::Frame& frame, std::vector<storage::InputRecord> inputs,
+              int64_t now_us);
 
   const SessionInfo info_;
   const std::shared_ptr<const AssemblyModel> model_;
   storage::Database* const db_;
   const SessionOptions options_;
+  Clock* const clock_;
   const Eigen::Isometry3d T_world_tracker_;
 
   // Touched by the tick only (one thread at a time, ordered by the scheduler).
   std::unique_ptr<SceneSimulator> scene_;
   int64_t next_tick_ = 0;
   bool had_left_ = false, had_right_ = false;
+  struct Refused {
+    int64_t frames = 0, inputs = 0, events = 0;
+  } unlogged_refused_;               // since the last warning
+  int64_t next_refused_log_us_ = 0;  // steady time before which no warning is logged
 
   mutable std::mutex mu_;
   std::map<int64_t, Stream> streams_;                                     // guarded by mu_

@@ -25,8 +25,8 @@ int64_t FromTimestamp(const google::protobuf::Timestamp& t) {
 }  // namespace
 
 SessionManager::SessionManager(storage::Database* db, const Catalog* catalog,
-                               TickScheduler* scheduler, SessionOptions options)
-    : db_(db), catalog_(catalog), scheduler_(scheduler), options_(options) {}
+                               TickScheduler* scheduler, SessionOptions options, Clock* clock)
+    : db_(db), catalog_(catalog), scheduler_(scheduler), options_(options), clock_(clock) {}
 
 SessionManager::~SessionManager() { Shutdown(); }
 
@@ -47,7 +47,7 @@ Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSes
   info.assembly = (*model)->name;
   info.name = req.name();
   info.operator_name = req.operator_();
-  info.created_us = WallNowUs();
+  info.created_us = clock_->WallUs();
   if (req.has_tracker_to_world()) {
     const auto& q = req.tracker_to_world().orientation();
     const double n = std::sqrt(q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z());
@@ -77,11 +77,15 @@ Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSes
   auto id = db_->CreateSession(ns);
   if (!id.ok()) return id.status();
   info.id = *id;
-  auto session = std::make_shared<Session>(info, *model, db_, options_);
+  auto session = std::make_shared<Session>(info, *model, db_, options_, clock_);
   {
     std::lock_guard lock(mu_);
     if (stopping_) {
-      (void)db_->FinishSession(info.id, storage::SessionStatus::kFailed, WallNowUs(), "");
+      // The row stays live if this fails; the next Database::Open marks it interrupted.
+      if (Status failed =
+              db_->FinishSession(info.id, storage::SessionStatus::kFailed, clock_->WallUs(), "");
+          !failed.ok())
+        SPDLOG_ERROR("session {}: could not store it as failed: {}", info.id, failed.ToString());
       return Unavailable("the server is shutting down");
     }
     live_[info.id] = session;
@@ -188,8 +192,8 @@ Result<democap::v1::Session> SessionManager::Finish(const std::shared_ptr<Sessio
   if (Status flushed = db_->Flush(); !flushed.ok())
     SPDLOG_ERROR("session {}: storage reported: {}", session->id(), flushed.ToString());
   const auto stats = session->Stats();
-  DEMOCAP_RETURN_IF_ERROR(db_->FinishSession(session->id(), session->final_status(), WallNowUs(),
-                                             stats.SerializeAsString()));
+  DEMOCAP_RETURN_IF_ERROR(db_->FinishSession(session->id(), session->final_status(),
+                                             clock_->WallUs(), stats.SerializeAsString()));
   {
     std::lock_guard lock(mu_);
     live_.erase(session->id());

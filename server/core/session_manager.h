@@ -18,9 +18,10 @@ namespace democap::core {
 
 class SessionManager {
  public:
-  // All three must outlive the manager.
+  // All four must outlive the manager. Sessions read `clock` (the scheduler's own, normally);
+  // the stored created/ended times are its wall time.
   SessionManager(storage::Database* db, const Catalog* catalog, TickScheduler* scheduler,
-                 SessionOptions options = {});
+                 SessionOptions options = {}, Clock* clock = Clock::Real());
   ~SessionManager();  // Shutdown()s
 
   // NOT_FOUND for an unknown assembly; INVALID_ARGUMENT for a bad tracker pose;
@@ -52,6 +53,7 @@ class SessionManager {
   const Catalog* const catalog_;
   TickScheduler* const scheduler_;
   const SessionOptions options_;
+  Clock* const clock_;
 
   std::mutex mu_;
   std::map<int64_t, std::shared_ptr<Session>> live_;  // guarded by mu_

@@ -2,14 +2,13 @@
 
 #include <pthread.h>
 
-#include <chrono>
 #include <string>
 
 #include "server/common/clock.h"
 
 namespace democap::core {
 
-TickScheduler::TickScheduler(int threads) {
+TickScheduler::TickScheduler(int threads, Clock* clock) : clock_(clock) {
   if (threads < 1) threads = 1;
   for (int i = 0; i < threads; ++i) {
     threads_.emplace_back([this] { Run(); });
@@ -23,7 +22,7 @@ TickScheduler::~TickScheduler() { Stop(); }
 void TickScheduler::Add(std::shared_ptr<Session> session) {
   {
     std::lock_guard lock(mu_);
-    heap_.push(Entry{SteadyNowUs(), order_++, std::move(session)});
+    heap_.push(Entry{clock_->SteadyUs(), order_++, std::move(session)});
   }
   cv_.notify_all();
 }
@@ -53,9 +52,8 @@ void TickScheduler::Run() {
       cv_.wait(lock);
       continue;
     }
-    const int64_t now = SteadyNowUs();
-    if (heap_.top().deadline_us > now) {
-      cv_.wait_for(lock, std::chrono::microseconds(heap_.top().deadline_us - now));
+    if (heap_.top().deadline_us > clock_->SteadyUs()) {
+      clock_->WaitUntil(lock, cv_, heap_.top().deadline_us);
       continue;
     }
     Entry e = heap_.top();
@@ -63,7 +61,7 @@ void TickScheduler::Run() {
     lock.unlock();
     const bool more = e.session->Tick(e.deadline_us);
     int64_t next = e.deadline_us + kTickUs;
-    const int64_t after = SteadyNowUs();
+    const int64_t after = clock_->SteadyUs();
     if (more && after - next >= kTickUs) {
       // A whole tick behind: move the schedule on rather than spiral.
       e.session->NoteRebased();

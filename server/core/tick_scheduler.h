@@ -4,6 +4,8 @@
 // behind has its schedule moved on (counted as "rebased") instead of running
 // a burst of catch-up ticks — no tick is ever skipped, the session's time is
 // tick * 20 ms whatever the wall clock did.
+//
+// Time comes from a Clock: the real one in the server, a FakeClock in tests.
 #pragma once
 
 #include <condition_variable>
@@ -14,14 +16,16 @@
 #include <thread>
 #include <vector>
 
+#include "server/common/clock.h"
 #include "server/core/session.h"
 
 namespace democap::core {
 
 class TickScheduler {
  public:
-  // Starts `threads` named worker threads ("democap-tick-N").
-  explicit TickScheduler(int threads);
+  // Starts `threads` named worker threads ("democap-tick-N") that wait on `clock`'s deadlines.
+  // `clock` must outlive the scheduler.
+  explicit TickScheduler(int threads, Clock* clock = Clock::Real());
   ~TickScheduler();  // Stop()s
   TickScheduler(const TickScheduler&) = delete;
   TickScheduler& operator=(const TickScheduler&) = delete;
@@ -44,6 +48,7 @@ class TickScheduler {
   };
   void Run();
 
+  Clock* const clock_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap_;  // guarded by mu_

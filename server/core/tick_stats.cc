@@ -37,6 +37,8 @@ democap::v1::TickStats TickStatsAccumulator::ToProto() const {
   s.set_late_ticks(late_);
   s.set_rebased(rebased_);
   s.set_frames_dropped(frames_dropped_);
+  s.set_inputs_dropped(inputs_dropped_);
+  s.set_events_dropped(events_dropped_);
   s.set_lateness_mean_ms(ticks_ ? lateness_sum_us_ / ticks_ / 1000.0 : 0);
   s.set_lateness_max_ms(lateness_max_us_ / 1000.0);
   s.set_lateness_p99_ms(P99Ms(lateness_window_));

@@ -15,13 +15,19 @@ class TickStatsAccumulator {
 
   void Add(int64_t lateness_us, int64_t duration_us);
   void AddRebase() { ++rebased_; }
-  void AddFrameDropped() { ++frames_dropped_; }
+  // Records of one tick that the storage queue refused (Database::Enqueue* returned false).
+  void AddDropped(int64_t frames, int64_t inputs, int64_t events) {
+    frames_dropped_ += frames;
+    inputs_dropped_ += inputs;
+    events_dropped_ += events;
+  }
   // Percentiles over the last kWindow ticks; counts and mean over all.
   democap::v1::TickStats ToProto() const;
 
  private:
   static constexpr size_t kWindow = 4096;
-  int64_t ticks_ = 0, late_ = 0, rebased_ = 0, frames_dropped_ = 0;
+  int64_t ticks_ = 0, late_ = 0, rebased_ = 0;
+  int64_t frames_dropped_ = 0, inputs_dropped_ = 0, events_dropped_ = 0;
   double lateness_sum_us_ = 0, lateness_max_us_ = 0;
   std::vector<int64_t> lateness_window_, duration_window_;  // rings of kWindow
 };

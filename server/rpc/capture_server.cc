@@ -77,9 +77,9 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
         !st.ok())
       return st;
   }
-  s->scheduler_ = std::make_unique<core::TickScheduler>(config.tick_threads);
-  s->manager_ = std::make_unique<core::SessionManager>(s->db_.get(), s->catalog_.get(),
-                                                       s->scheduler_.get(), config.session);
+  s->scheduler_ = std::make_unique<core::TickScheduler>(config.tick_threads, config.clock);
+  s->manager_ = std::make_unique<core::SessionManager>(
+      s->db_.get(), s->catalog_.get(), s->scheduler_.get(), config.session, config.clock);
   s->services_ = std::make_unique<Services>(s->manager_.get());
 
   grpc::EnableDefaultHealthCheckService(true);

@@ -8,6 +8,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "server/common/clock.h"
 #include "server/common/status.h"
 #include "server/core/catalog.h"
 #include "server/core/session_manager.h"
@@ -28,6 +29,8 @@ struct ServerConfig {
   bool insecure_remote = false;
   core::SessionOptions session;
   storage::DatabaseOptions storage;
+  // Time of the ticks, timeouts and stored times; must outlive the server.
+  Clock* clock = Clock::Real();
 };
 
 // The one place a democap::Status becomes a grpc::Status.

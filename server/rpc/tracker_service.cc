@@ -38,7 +38,7 @@ grpc::Status TrackerServiceImpl::StreamHands(
 
   Status end;
   do {
-    const int64_t received = SteadyNowUs();
+    const int64_t received = (*session)->clock().SteadyUs();
     const uint64_t sequence = msg.sequence();
     const std::string where = " (HandFrame sequence " + std::to_string(msg.sequence()) + ")";
     if (!msg.session_id().empty() && msg.session_id() != session_id) {
