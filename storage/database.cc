@@ -143,8 +143,8 @@ class ReaderPool {
 
   explicit ReaderPool(std::string path) : path_(std::move(path)) {}
 
-  // Runs `query` on a pooled connection: bind(stmt), then row(stmt) for each row until it
-  // returns false. All rows come from one snapshot.
+  // Runs `query` on a pooled connection: bind(stmt) (returning the Binds() of its binds), then
+  // row(stmt) for each row until it returns false. All rows come from one snapshot.
   template <typename BindFn, typename RowFn>
   Status Run(Query query, std::string_view what, BindFn&& bind, RowFn&& row) {
     auto conn = Acquire();
@@ -152,7 +152,7 @@ class ReaderPool {
     auto stmt = (*conn)->Get(query);
     if (!stmt.ok()) return stmt.status();
     ScopedReset reset(*stmt);
-    bind(*stmt);
+    if (const int rc = bind(*stmt); rc != SQLITE_OK) return BindError((*conn)->db(), rc, what);
     return (*conn)->ForEachRow(*stmt, what, row);
   }
 
@@ -169,7 +169,7 @@ class ReaderPool {
     bool exists = false;
     DEMOCAP_RETURN_IF_ERROR(Run(
         kSessionExists, "find session",
-        [&](sqlite3_stmt* stmt) { sqlite3_bind_int64(stmt, 1, session); },
+        [&](sqlite3_stmt* stmt) { return sqlite3_bind_int64(stmt, 1, session); },
         [&](sqlite3_stmt*) { return !(exists = true); }));
     if (!exists) return NotFound(path_ + ": session " + std::to_string(session) + ": not found");
     return Status::Ok();
@@ -300,7 +300,7 @@ Result<SessionRecord> Database::GetSession(int64_t id) {
   bool parsed = false;
   DEMOCAP_RETURN_IF_ERROR(readers_->Run(
       internal::kGetSession, "get session",
-      [&](sqlite3_stmt* stmt) { sqlite3_bind_int64(stmt, 1, id); },
+      [&](sqlite3_stmt* stmt) { return sqlite3_bind_int64(stmt, 1, id); },
       [&](sqlite3_stmt* row) {
         parsed = internal::ReadSessionRow(row, &found.emplace());
         return false;
@@ -324,14 +324,16 @@ Result<std::vector<SessionRecord>> Database::ListSessions(const SessionFilter& f
   DEMOCAP_RETURN_IF_ERROR(readers_->Run(
       internal::kListSessions, "list sessions",
       [&](sqlite3_stmt* stmt) {
-        sqlite3_bind_int64(
-            stmt, 1, filter.before_id > 0 ? filter.before_id : std::numeric_limits<int64_t>::max());
-        if (status) sqlite3_bind_text(stmt, 2, status, -1, SQLITE_STATIC);
-        internal::BindText(stmt, 3, filter.assembly);
-        internal::BindText(stmt, 4, filter.operator_name);
-        sqlite3_bind_int64(stmt, 5, filter.created_after_us);
-        sqlite3_bind_int64(stmt, 6, filter.created_before_us);
-        sqlite3_bind_int(stmt, 7, filter.limit);
+        return internal::Binds(
+            {sqlite3_bind_int64(
+                 stmt, 1,
+                 filter.before_id > 0 ? filter.before_id : std::numeric_limits<int64_t>::max()),
+             status ? sqlite3_bind_text(stmt, 2, status, -1, SQLITE_STATIC) : SQLITE_OK,
+             internal::BindText(stmt, 3, filter.assembly),
+             internal::BindText(stmt, 4, filter.operator_name),
+             sqlite3_bind_int64(stmt, 5, filter.created_after_us),
+             sqlite3_bind_int64(stmt, 6, filter.created_before_us),
+             sqlite3_bind_int(stmt, 7, filter.limit)});
       },
       [&](sqlite3_stmt* row) {
         parsed &= internal::ReadSessionRow(row, &sessions.emplace_back());
@@ -345,7 +347,7 @@ Result<AssemblyRecord> Database::GetAssembly(const std::string& name) {
   std::optional<AssemblyRecord> found;
   DEMOCAP_RETURN_IF_ERROR(readers_->Run(
       internal::kGetAssembly, "get assembly",
-      [&](sqlite3_stmt* stmt) { internal::BindText(stmt, 1, name); },
+      [&](sqlite3_stmt* stmt) { return internal::BindText(stmt, 1, name); },
       [&](sqlite3_stmt* row) {
         found = AssemblyRecord{internal::ColumnBytes(row, 0), internal::ColumnBytes(row, 1),
                                internal::ColumnBytes(row, 2), sqlite3_column_int64(row, 3)};
@@ -361,9 +363,9 @@ Status Database::ReadFrames(int64_t session, int64_t from_tick, int64_t to_tick,
   return readers_->RunForSession(
       session, internal::kFrames, "read frames",
       [&](sqlite3_stmt* stmt) {
-        sqlite3_bind_int64(stmt, 1, session);
-        sqlite3_bind_int64(stmt, 2, from_tick);
-        sqlite3_bind_int64(stmt, 3, internal::UpperBound(to_tick));
+        return internal::Binds({sqlite3_bind_int64(stmt, 1, session),
+                                sqlite3_bind_int64(stmt, 2, from_tick),
+                                sqlite3_bind_int64(stmt, 3, internal::UpperBound(to_tick))});
       },
       [&](sqlite3_stmt* row) {
         frame.tick = sqlite3_column_int64(row, 0);
@@ -379,9 +381,9 @@ Status Database::ReadFramesByTime(int64_t session, int64_t from_time_us, int64_t
   return readers_->RunForSession(
       session, internal::kFramesByTime, "read frames by time",
       [&](sqlite3_stmt* stmt) {
-        sqlite3_bind_int64(stmt, 1, session);
-        sqlite3_bind_int64(stmt, 2, from_time_us);
-        sqlite3_bind_int64(stmt, 3, internal::UpperBound(to_time_us));
+        return internal::Binds({sqlite3_bind_int64(stmt, 1, session),
+                                sqlite3_bind_int64(stmt, 2, from_time_us),
+                                sqlite3_bind_int64(stmt, 3, internal::UpperBound(to_time_us))});
       },
       [&](sqlite3_stmt* row) {
         frame.tick = sqlite3_column_int64(row, 0);
@@ -398,7 +400,7 @@ Status Database::ReadEvents(int64_t session, const std::vector<int32_t>& kinds,
   // stays prepared; a session has few events.
   return readers_->RunForSession(
       session, internal::kEvents, "read events",
-      [&](sqlite3_stmt* stmt) { sqlite3_bind_int64(stmt, 1, session); },
+      [&](sqlite3_stmt* stmt) { return sqlite3_bind_int64(stmt, 1, session); },
       [&](sqlite3_stmt* row) {
         event.kind = sqlite3_column_int(row, 1);
         if (!kinds.empty() && std::find(kinds.begin(), kinds.end(), event.kind) == kinds.end()) {
@@ -416,9 +418,9 @@ Status Database::ReadInputs(int64_t session, int64_t from_tick, int64_t to_tick,
   return readers_->RunForSession(
       session, internal::kInputs, "read inputs",
       [&](sqlite3_stmt* stmt) {
-        sqlite3_bind_int64(stmt, 1, session);
-        sqlite3_bind_int64(stmt, 2, from_tick);
-        sqlite3_bind_int64(stmt, 3, internal::UpperBound(to_tick));
+        return internal::Binds({sqlite3_bind_int64(stmt, 1, session),
+                                sqlite3_bind_int64(stmt, 2, from_tick),
+                                sqlite3_bind_int64(stmt, 3, internal::UpperBound(to_tick))});
       },
       [&](sqlite3_stmt* row) {
         input.tick = sqlite3_column_int64(row, 0);

@@ -41,6 +41,13 @@ Status Error(sqlite3* db, std::string_view what) {
   return Status(CodeFor(sqlite3_extended_errcode(db)), std::move(message));
 }
 
+Status BindError(sqlite3* db, int rc, std::string_view what) {
+  const char* file = sqlite3_db_filename(db, "main");
+  std::string message = file && *file ? std::string(file) + ": " : std::string();
+  message.append("bind ").append(what).append(": ").append(sqlite3_errstr(rc));
+  return Status(CodeFor(rc), std::move(message));
+}
+
 Status Exec(sqlite3* db, const char* sql) {
   if (sqlite3_exec(db, sql, nullptr, nullptr, nullptr) != SQLITE_OK) return Error(db, sql);
   return Status::Ok();

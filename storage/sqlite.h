@@ -4,6 +4,7 @@
 #include <sqlite3.h>
 
 #include <cstdint>
+#include <initializer_list>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -28,6 +29,18 @@ Code CodeFor(int sqlite_code);
 
 // "<path>: <what>: <SQLite's message for the last call on db>".
 Status Error(sqlite3* db, std::string_view what);
+
+// "<path>: bind <what>: <SQLite's text for rc>", for a failed sqlite3_bind_* (SQLITE_RANGE,
+// SQLITE_TOOBIG: kInvalidArgument; SQLITE_NOMEM: kResourceExhausted).
+Status BindError(sqlite3* db, int rc, std::string_view what);
+
+// The first of a statement's bind results that is not SQLITE_OK; SQLITE_OK if all succeeded.
+// (A braced list is evaluated left to right, so the binds run in order.)
+inline int Binds(std::initializer_list<int> results) {
+  for (int rc : results)
+    if (rc != SQLITE_OK) return rc;
+  return SQLITE_OK;
+}
 
 // Runs one or more statements that return no rows of interest.
 Status Exec(sqlite3* db, const char* sql);

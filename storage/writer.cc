@@ -45,29 +45,23 @@ size_t Cost(const Record& record) {
   return record.data.size() + kRecordOverhead;
 }
 
-void Bind(sqlite3_stmt* stmt, const FrameRecord& f) {
-  sqlite3_bind_int64(stmt, 1, f.session_id);
-  sqlite3_bind_int64(stmt, 2, f.tick);
-  sqlite3_bind_int64(stmt, 3, f.time_us);
-  BindBlob(stmt, 4, f.data);
+// Each returns the first failed bind's code (a blob past SQLITE_LIMIT_LENGTH: SQLITE_TOOBIG).
+int Bind(sqlite3_stmt* stmt, const FrameRecord& f) {
+  return Binds({sqlite3_bind_int64(stmt, 1, f.session_id), sqlite3_bind_int64(stmt, 2, f.tick),
+                sqlite3_bind_int64(stmt, 3, f.time_us), BindBlob(stmt, 4, f.data)});
 }
 
-void Bind(sqlite3_stmt* stmt, const InputRecord& in) {
-  sqlite3_bind_int64(stmt, 1, in.session_id);
-  sqlite3_bind_int64(stmt, 2, in.tick);
-  // Stored as the int64 with the same bits; read back with the inverse cast.
-  sqlite3_bind_int64(stmt, 3, static_cast<int64_t>(in.sequence));
-  sqlite3_bind_int(stmt, 4, in.side);
-  sqlite3_bind_int(stmt, 5, in.applied ? 1 : 0);
-  sqlite3_bind_int64(stmt, 6, in.received_us);
-  BindBlob(stmt, 7, in.data);
+int Bind(sqlite3_stmt* stmt, const InputRecord& in) {
+  return Binds({sqlite3_bind_int64(stmt, 1, in.session_id), sqlite3_bind_int64(stmt, 2, in.tick),
+                // Stored as the int64 with the same bits; read back with the inverse cast.
+                sqlite3_bind_int64(stmt, 3, static_cast<int64_t>(in.sequence)),
+                sqlite3_bind_int(stmt, 4, in.side), sqlite3_bind_int(stmt, 5, in.applied ? 1 : 0),
+                sqlite3_bind_int64(stmt, 6, in.received_us), BindBlob(stmt, 7, in.data)});
 }
 
-void Bind(sqlite3_stmt* stmt, const EventRecord& e) {
-  sqlite3_bind_int64(stmt, 1, e.session_id);
-  sqlite3_bind_int64(stmt, 2, e.tick);
-  sqlite3_bind_int(stmt, 3, e.kind);
-  BindBlob(stmt, 4, e.data);
+int Bind(sqlite3_stmt* stmt, const EventRecord& e) {
+  return Binds({sqlite3_bind_int64(stmt, 1, e.session_id), sqlite3_bind_int64(stmt, 2, e.tick),
+                sqlite3_bind_int(stmt, 3, e.kind), BindBlob(stmt, 4, e.data)});
 }
 
 }  // namespace
@@ -226,7 +220,8 @@ void Writer::Insert(const Record& record) {
 }
 
 Status Writer::InsertRow(const FrameRecord& frame) {
-  Bind(insert_frame_.get(), frame);
+  DEMOCAP_RETURN_IF_ERROR(
+      BindOrReset(insert_frame_.get(), Bind(insert_frame_.get(), frame), "insert frame"));
   DEMOCAP_RETURN_IF_ERROR(Step(insert_frame_.get(), "insert frame"));
   ++txn_.frames;
   auto it = std::find_if(txn_.sessions.begin(), txn_.sessions.end(),
@@ -238,14 +233,16 @@ Status Writer::InsertRow(const FrameRecord& frame) {
 }
 
 Status Writer::InsertRow(const InputRecord& input) {
-  Bind(insert_input_.get(), input);
+  DEMOCAP_RETURN_IF_ERROR(
+      BindOrReset(insert_input_.get(), Bind(insert_input_.get(), input), "insert input"));
   DEMOCAP_RETURN_IF_ERROR(Step(insert_input_.get(), "insert input"));
   ++txn_.inputs;
   return Status::Ok();
 }
 
 Status Writer::InsertRow(const EventRecord& event) {
-  Bind(insert_event_.get(), event);
+  DEMOCAP_RETURN_IF_ERROR(
+      BindOrReset(insert_event_.get(), Bind(insert_event_.get(), event), "insert event"));
   DEMOCAP_RETURN_IF_ERROR(Step(insert_event_.get(), "insert event"));
   ++txn_.events;
   return Status::Ok();
@@ -254,9 +251,11 @@ Status Writer::InsertRow(const EventRecord& event) {
 Status Writer::CommitOpenTransaction() {
   sqlite3_stmt* update = update_counts_.get();
   for (const FrameCounts& counts : txn_.sessions) {
-    sqlite3_bind_int64(update, 1, counts.session);
-    sqlite3_bind_int64(update, 2, counts.frames);
-    sqlite3_bind_int64(update, 3, counts.last_tick);
+    DEMOCAP_RETURN_IF_ERROR(BindOrReset(update,
+                                        Binds({sqlite3_bind_int64(update, 1, counts.session),
+                                               sqlite3_bind_int64(update, 2, counts.frames),
+                                               sqlite3_bind_int64(update, 3, counts.last_tick)}),
+                                        "update frame counts"));
     DEMOCAP_RETURN_IF_ERROR(Step(update, "update frame counts"));
   }
   DEMOCAP_RETURN_IF_ERROR(Step(commit_.get(), "commit batch"));
@@ -322,6 +321,12 @@ void Writer::LogErrors(bool force) {
   next_log_ = now + kLogInterval;
 }
 
+Status Writer::BindOrReset(sqlite3_stmt* stmt, int rc, std::string_view what) {
+  if (rc == SQLITE_OK) return Status::Ok();
+  sqlite3_clear_bindings(stmt);  // no half-bound statement (nor SQLITE_STATIC pointer) remains
+  return BindError(db_.get(), rc, what);
+}
+
 Status Writer::Step(sqlite3_stmt* stmt, std::string_view what) {
   const int rc = sqlite3_step(stmt);
   Status status = rc == SQLITE_DONE || rc == SQLITE_ROW ? Status::Ok() : Error(db_.get(), what);
@@ -333,12 +338,16 @@ Result<int64_t> Writer::CreateSession(const NewSession& session) {
   int64_t id = 0;
   Status status = Call([&] {
     sqlite3_stmt* stmt = create_session_.get();
-    BindText(stmt, 1, session.assembly);
-    BindText(stmt, 2, session.name);
-    BindText(stmt, 3, session.operator_name);
-    sqlite3_bind_int64(stmt, 4, session.created_us);
-    BindBlob(stmt, 5, session.settings);
-    BindText(stmt, 6, session.resimulated_from);
+    if (Status bound =
+            BindOrReset(stmt,
+                        Binds({BindText(stmt, 1, session.assembly), BindText(stmt, 2, session.name),
+                               BindText(stmt, 3, session.operator_name),
+                               sqlite3_bind_int64(stmt, 4, session.created_us),
+                               BindBlob(stmt, 5, session.settings),
+                               BindText(stmt, 6, session.resimulated_from)}),
+                        "create session");
+        !bound.ok())
+      return SyncError(std::move(bound));
     Status inserted = Step(stmt, "create session");
     if (!inserted.ok()) return SyncError(std::move(inserted));
     id = sqlite3_last_insert_rowid(db_.get());
@@ -352,10 +361,14 @@ Status Writer::FinishSession(int64_t id, SessionStatus status, int64_t ended_us,
                              const std::string& stats) {
   return Call([&] {
     sqlite3_stmt* stmt = finish_session_.get();
-    sqlite3_bind_int64(stmt, 1, id);
-    sqlite3_bind_text(stmt, 2, StatusText(status), -1, SQLITE_STATIC);
-    sqlite3_bind_int64(stmt, 3, ended_us);
-    BindBlob(stmt, 4, stats);
+    if (Status bound =
+            BindOrReset(stmt,
+                        Binds({sqlite3_bind_int64(stmt, 1, id),
+                               sqlite3_bind_text(stmt, 2, StatusText(status), -1, SQLITE_STATIC),
+                               sqlite3_bind_int64(stmt, 3, ended_us), BindBlob(stmt, 4, stats)}),
+                        "finish session " + std::to_string(id));
+        !bound.ok())
+      return SyncError(std::move(bound));
     Status updated = Step(stmt, "finish session " + std::to_string(id));
     if (!updated.ok()) return SyncError(std::move(updated));
     if (sqlite3_changes(db_.get()) == 0) {
@@ -369,10 +382,13 @@ Status Writer::UpsertAssembly(const std::string& name, const std::string& spec,
                               const std::string& content_hash) {
   return Call([&] {
     sqlite3_stmt* stmt = upsert_assembly_.get();
-    BindText(stmt, 1, name);
-    BindBlob(stmt, 2, spec);
-    BindText(stmt, 3, content_hash);
-    sqlite3_bind_int64(stmt, 4, WallNowUs());
+    if (Status bound = BindOrReset(
+            stmt,
+            Binds({BindText(stmt, 1, name), BindBlob(stmt, 2, spec),
+                   BindText(stmt, 3, content_hash), sqlite3_bind_int64(stmt, 4, WallNowUs())}),
+            "upsert assembly " + name);
+        !bound.ok())
+      return SyncError(std::move(bound));
     Status upserted = Step(stmt, "upsert assembly " + name);
     return upserted.ok() ? upserted : SyncError(std::move(upserted));
   });

@@ -87,6 +87,8 @@ class Writer {
   // Moves the counters of what was handled since the last call into stats_.
   void Publish();
   void LogErrors(bool force);
+  // OK if rc (a Binds() result) is SQLITE_OK; otherwise clears the bindings and names `what`.
+  Status BindOrReset(sqlite3_stmt* stmt, int rc, std::string_view what);
   Status Step(sqlite3_stmt* stmt, std::string_view what);
 
   const Connection db_;

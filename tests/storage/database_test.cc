@@ -453,6 +453,8 @@ TEST_F(DatabaseTest, BatchesCommitOnTheIntervalWithoutFlush) {
   for (int t = 0; t < 10; ++t) ASSERT_TRUE(db->EnqueueFrame(Frame(id, t)));
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
   while (db->GetSession(id)->frame_count < 10 && std::chrono::steady_clock::now() < deadline) {
+    // Polls the committed count (a wait on state, bounded): a Flush would commit the batch
+    // itself, and what is tested is that the interval alone does.
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   EXPECT_EQ(db->GetSession(id)->frame_count, 10);
@@ -583,6 +585,7 @@ TEST_F(DatabaseTest, ReadersRunConcurrentlyWithTheWriter) {
   }
   for (int t = 0; t < kFrames; ++t) {
     while (!db->EnqueueFrame(Frame(id, t, 512))) std::this_thread::yield();
+    // Part of the test: a writer throttled so that the readers' snapshots fall mid-write.
     if (t % 100 == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   ASSERT_TRUE(db->Flush().ok());

@@ -33,7 +33,8 @@ std::string FrameData(int64_t session, int64_t tick) { return Blob(session << 32
   auto id = (*db)->CreateSession({.assembly = "airplane", .name = "crash"});
   if (!id.ok()) _exit(3);
   for (int64_t tick = 0;; ++tick) {
-    // Retried when the queue is full, so that ticks stay contiguous.
+    // Retried when the queue is full, so that ticks stay contiguous; the 1 ms back-off after a
+    // refusal (observed state) only keeps the child from spinning while the writer commits.
     while (!(*db)->EnqueueFrame({*id, tick, tick * 20'000, FrameData(*id, tick)})) usleep(1000);
     while (!(*db)->EnqueueInput({*id, tick, static_cast<uint64_t>(tick), 1, true, 0, "in"})) {
       usleep(1000);
