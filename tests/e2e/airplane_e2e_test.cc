@@ -31,27 +31,13 @@ TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates)
     ASSERT_TRUE(sessions_->CreateSession(&ctx, req, &s).ok());
   }
   {
-    grpc::ClientContext ctx;
-    ctx.AddMetadata("democap-session", s.id());
-    auto stream = tracker_->StreamHands(&ctx);
-    std::thread reader([&] {
-      democap::v1::HandAck ack;
-      while (stream->Read(&ack)) {
-      }
-    });
-    const auto start = std::chrono::steady_clock::now();
+    std::vector<democap::v1::HandFrame> samples(script.size());
     for (size_t i = 0; i < script.size(); ++i) {
-      democap::v1::HandFrame f;
-      f.set_sequence(i);
-      *f.add_hands() = script[i];
-      ASSERT_TRUE(stream->Write(f));
-      std::this_thread::sleep_until(start + std::chrono::milliseconds(20 * (i + 1)));
+      samples[i].set_sequence(i);
+      *samples[i].add_hands() = script[i];
     }
-    stream->WritesDone();
-    reader.join();
-    ASSERT_TRUE(stream->Finish().ok());
+    ASSERT_TRUE(StreamPaced(s.id(), samples).ok());
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(300));
   auto ended = EndSession(s.id());
   auto frames = Frames(s.id());
   ASSERT_EQ(static_cast<int64_t>(frames.size()), ended.frame_count());

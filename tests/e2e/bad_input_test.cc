@@ -92,21 +92,27 @@ TEST_F(BadInput, SecondTrackerClaimingTheSameHandIsAlreadyExists) {
   auto s = NewSession();
   grpc::ClientContext ctx1;
   auto first = tracker_->StreamHands(&ctx1);
+  democap::v1::HandAck ack;
+  // The ack of sample 0 comes after its tick: the first stream owns the right hand by then.
   ASSERT_TRUE(first->Write(Sample(s.id(), 0)));
-  std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  ASSERT_TRUE(first->Read(&ack));
+  EXPECT_EQ(ack.sequence(), 0u);
+  int applied = ack.result() == democap::v1::HandAck::RESULT_APPLIED;
   auto st = Send({Sample(s.id(), 1)});
   EXPECT_EQ(st.error_code(), grpc::StatusCode::ALREADY_EXISTS);
   EXPECT_NE(st.error_message().find("right hand"), std::string::npos) << st.error_message();
+  // The first stream goes on undisturbed: each sample, sent after the previous one's ack, is
+  // the newest of its tick and applied.
   for (int i = 2; i < 10; ++i) {
     ASSERT_TRUE(first->Write(Sample(s.id(), i)));
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_TRUE(first->Read(&ack));
+    EXPECT_EQ(ack.sequence(), static_cast<uint64_t>(i));
+    applied += ack.result() == democap::v1::HandAck::RESULT_APPLIED;
   }
   first->WritesDone();
-  int applied = 0;
-  democap::v1::HandAck ack;
-  while (first->Read(&ack)) applied += ack.result() == democap::v1::HandAck::RESULT_APPLIED;
+  while (first->Read(&ack)) ADD_FAILURE() << "an ack for no sample: " << ack.sequence();
   EXPECT_TRUE(first->Finish().ok());
-  EXPECT_GT(applied, 0);
+  EXPECT_EQ(applied, 9);
   EndSession(s.id());
   for (const auto& f : Frames(s.id()))
     for (const auto& h : f.hands())

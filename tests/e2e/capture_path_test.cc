@@ -1,6 +1,7 @@
 // The whole capture path through a real server on loopback and a real
 // SQLite file: tracker stream -> 50 Hz ticks -> viewers -> storage -> export.
 #include <cmath>
+#include <future>
 #include <map>
 #include <set>
 
@@ -12,13 +13,28 @@ namespace {
 using democap::v1::HAND_SIDE_LEFT;
 using democap::v1::HAND_SIDE_RIGHT;
 
-class CapturePath : public ServerFixture {};
+// The first and last tick that applied a sample, by the acks of the last Stream(); -1 if none.
+std::pair<int64_t, int64_t> AppliedTicks(const std::vector<democap::v1::HandAck>& acks) {
+  int64_t first = -1, last = -1;
+  for (const auto& a : acks) {
+    if (a.result() != democap::v1::HandAck::RESULT_APPLIED) continue;
+    if (first < 0 || a.tick() < first) first = a.tick();
+    last = std::max(last, a.tick());
+  }
+  return {first, last};
+}
+
+class CapturePath : public ServerFixture {
+ protected:
+  std::pair<int64_t, int64_t> AppliedTickRange() const { return AppliedTicks(acks_); }
+};
 
 // The alignment test is about ticks and storage, not the silent-tracker
 // timeout (tested below): a 1 s timeout keeps a client thread stalled by a
 // loaded machine from dropping the hand for a tick.
 class CapturePathPatient : public ServerFixture {
  protected:
+  std::pair<int64_t, int64_t> AppliedTickRange() const { return AppliedTicks(acks_); }
   void ConfigHook(rpc::ServerConfig* c) override { c->session.hand_timeout_us = 1'000'000; }
 };
 
@@ -32,8 +48,9 @@ TEST_F(CapturePathPatient, PinchAtSpeedOneStoresEveryTickWithTheRightHand) {
   auto rec = leap::LoadLeapJson(LeapFile("pinch.json"));
   ASSERT_TRUE(rec.ok()) << rec.status().ToString();
   auto s = NewSession();
+  // Stream() returns after the server's handler, i.e. after the tick that removed the closed
+  // stream's hands: the last frame has none.
   ASSERT_TRUE(Stream(s.id(), *rec).ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   auto ended = EndSession(s.id());
   EXPECT_EQ(ended.status(), democap::v1::SESSION_STATUS_ENDED);
 
@@ -63,8 +80,10 @@ TEST_F(CapturePathPatient, PinchAtSpeedOneStoresEveryTickWithTheRightHand) {
     // Aligned to ticks: the applied sample is younger than two ticks.
     EXPECT_LT(h->input_age_us(), 40'000) << "tick " << f.tick();
   }
-  EXPECT_GE(with_right, 134);
-  EXPECT_LE(with_right, 137);
+  // From the tick that applied the first sample through (at least) the last applied one.
+  const auto [first_applied, last_applied] = AppliedTickRange();
+  EXPECT_EQ(first, first_applied);
+  EXPECT_GE(last, last_applied);
   EXPECT_EQ(last - first + 1, with_right) << "the right hand's frames are consecutive";
   EXPECT_EQ(HandOf(frames.back(), HAND_SIDE_RIGHT), nullptr) << "closed stream removes the hand";
 
@@ -99,14 +118,26 @@ TEST_F(CapturePath, Confidence2GivesLeftAndRightInEveryFrame) {
     EXPECT_EQ(f.hands(0).hand().side(), HAND_SIDE_LEFT);
     EXPECT_EQ(f.hands(1).hand().side(), HAND_SIDE_RIGHT);
   }
-  // 3.92 s at speed 2 is 98 ticks.
-  EXPECT_GE(tracked, 95);
-  EXPECT_LE(tracked, 100);
+  // Tracked from the tick that applied the first sample through the last applied one, without
+  // a gap (the acks name those ticks; how many there are depends on the machine's pace).
+  const auto [first_applied, last_applied] = AppliedTickRange();
+  ASSERT_GE(first_applied, 0);
+  int64_t first = -1, last = -1;
+  for (const auto& f : frames) {
+    if (f.hands_size() == 0) continue;
+    if (first < 0) first = f.tick();
+    last = f.tick();
+  }
+  EXPECT_EQ(first, first_applied);
+  EXPECT_GE(last, last_applied);
+  EXPECT_EQ(last - first + 1, tracked) << "the tracked frames are consecutive";
 }
 
 TEST_F(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
   auto s = NewSession();
-  auto watch = [&](int delay_ms, int queue, std::vector<democap::v1::SceneUpdate>* out) {
+  std::promise<void> fast_subscribed, slow_subscribed;
+  auto watch = [&](int delay_ms, int queue, std::vector<democap::v1::SceneUpdate>* out,
+                   std::promise<void>* subscribed) {
     // The slow viewer gets a small HTTP/2 window, so that gRPC's own buffers
     // fill as they would over a slow link and the server's queue overflows.
     grpc::ChannelArguments args;
@@ -124,18 +155,22 @@ TEST_F(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
     auto reader = stub->Subscribe(&ctx, req);
     democap::v1::SceneUpdate u;
     while (reader->Read(&u)) {
+      if (out->empty()) subscribed->set_value();
       out->push_back(u);
+      // The slow viewer must be slow: what is tested is how its misses are counted.
       if (delay_ms) std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
     }
+    if (out->empty()) subscribed->set_value();
     EXPECT_TRUE(reader->Finish().ok());
   };
   std::vector<democap::v1::SceneUpdate> fast, slow;
-  std::thread a(watch, 0, 16, &fast), b(watch, 100, 4, &slow);
+  std::thread a(watch, 0, 16, &fast, &fast_subscribed), b(watch, 100, 4, &slow, &slow_subscribed);
   auto rec = leap::LoadLeapJson(LeapFile("wave.json"));
   ASSERT_TRUE(rec.ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  // Both viewers have their first update, so both are subscribed before the hand arrives.
+  fast_subscribed.get_future().wait();
+  slow_subscribed.get_future().wait();
   ASSERT_TRUE(Stream(s.id(), *rec).ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(400));
   auto ended = EndSession(s.id());
   a.join();
   b.join();
@@ -218,25 +253,38 @@ TEST_F(CapturePath, SilentTrackerLosesItsHandsAfterTheTimeout) {
   auto stream = tracker_->StreamHands(&ctx);
   auto msg = rec->frames[0].frame;
   msg.set_session_id(s.id());
+  SessionWatcher watcher(channel_, s.id());
+  ASSERT_TRUE(watcher.subscribed());
   ASSERT_TRUE(stream->Write(msg));
-  std::this_thread::sleep_for(std::chrono::milliseconds(600));  // stream open, silent
+  // The stream stays open and silent; what is observed is the server dropping the hand.
+  auto lost = watcher.WaitForEvent(democap::v1::EVENT_KIND_HAND_LOST);
+  ASSERT_TRUE(lost) << "no HAND_LOST while the tracker was silent";
   auto ended = EndSession(s.id());
   stream->WritesDone();
   democap::v1::HandAck ack;
   while (stream->Read(&ack)) {
   }
   stream->Finish();
-  auto frames = Frames(s.id());
-  int with_hand = 0;
-  for (const auto& f : frames) with_hand += f.hands_size() > 0;
-  // 250 ms timeout = 12 or 13 ticks with the hand, then none while still connected.
-  EXPECT_GE(with_hand, 11);
-  EXPECT_LE(with_hand, 14);
-  EXPECT_GT(frames.size(), 25u);
-  bool lost_event = false;
-  for (const auto& f : frames)
-    for (const auto& e : f.events()) lost_event |= e.kind() == democap::v1::EVENT_KIND_HAND_LOST;
-  EXPECT_TRUE(lost_event);
+  const auto frames = Frames(s.id());
+  for (size_t i = 0; i < frames.size(); ++i) ASSERT_EQ(frames[i].tick(), static_cast<int64_t>(i));
+  // The hand is shown from its sample's tick until the timeout and never after; every frame
+  // that shows it shows a sample no older than 250 ms; the tick that dropped it started more
+  // than 250 ms after the sample arrived (its age one tick earlier plus the wall time between).
+  int64_t last_with_hand = -1;
+  for (const auto& f : frames) {
+    if (f.hands_size() == 0) continue;
+    EXPECT_LE(f.hands(0).input_age_us(), 250'000) << "tick " << f.tick();
+    EXPECT_EQ(f.hands(0).input_sequence(), msg.sequence());
+    last_with_hand = f.tick();
+  }
+  ASSERT_GE(last_with_hand, 0);
+  ASSERT_EQ(lost->tick(), last_with_hand + 1);
+  const auto& before = frames[last_with_hand];
+  const auto& at = frames[lost->tick()];
+  EXPECT_GT(before.hands(0).input_age_us() + (at.wall_time_us() - before.wall_time_us()), 250'000);
+  for (size_t i = lost->tick(); i < frames.size(); ++i)
+    EXPECT_EQ(frames[i].hands_size(), 0) << "tick " << i;
+  EXPECT_EQ(ended.frame_count(), static_cast<int64_t>(frames.size()));
 }
 
 TEST_F(CapturePath, SessionsAreListedFilteredAndEndingTwiceIsHarmless) {

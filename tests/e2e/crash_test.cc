@@ -104,7 +104,6 @@ TEST_F(Crash, SigkillLosesAtMostTheLastBatch) {
     ASSERT_TRUE(
         democap::v1::SessionService::NewStub(server.channel())->CreateSession(&ctx, req, &s).ok());
   }
-  const auto created = std::chrono::steady_clock::now();
   {
     grpc::ClientContext ctx;
     auto stream = democap::v1::TrackerService::NewStub(server.channel())->StreamHands(&ctx);
@@ -113,28 +112,30 @@ TEST_F(Crash, SigkillLosesAtMostTheLastBatch) {
       while (stream->Read(&ack)) {
       }
     });
-    for (size_t i = 0; i < 150; ++i) {  // ~1.3 s of samples
+    // ~1.3 s of samples at the recording's own rate (a tracker's timing, not a wait).
+    const auto start = std::chrono::steady_clock::now();
+    for (size_t i = 0; i < 150; ++i) {
       auto f = rec->frames[i].frame;
       f.set_session_id(s.id());
       stream->Write(f);
-      std::this_thread::sleep_until(created + std::chrono::microseconds(rec->frames[i].t_us));
+      std::this_thread::sleep_until(start + std::chrono::microseconds(rec->frames[i].t_us));
     }
-    const auto killed = std::chrono::steady_clock::now();
+    // The ticks the server says it has run, just before the kill: the expectation comes from
+    // them, not from the time that passed.
+    const int64_t reported = GetSession(server.channel(), s.id()).tick_stats().ticks();
     const int status = server.Kill(SIGKILL);
     EXPECT_TRUE(WIFSIGNALED(status));
     ctx.TryCancel();
     reader.join();
-    const int64_t expected_ticks =
-        std::chrono::duration_cast<std::chrono::milliseconds>(killed - created).count() / 20;
+    ASSERT_GT(reported, 25);
 
     std::string integrity;
     auto ticks = StoredTicks(db, std::stoll(s.id()), &integrity);
     EXPECT_EQ(integrity, "ok");
     ASSERT_FALSE(ticks.empty());
     for (size_t i = 0; i < ticks.size(); ++i) ASSERT_EQ(ticks[i], static_cast<int64_t>(i));
-    // At most the last ~100 ms batch (5 ticks) missing, plus scheduling slack.
-    EXPECT_GE(static_cast<int64_t>(ticks.size()), expected_ticks - 8)
-        << "expected ~" << expected_ticks;
+    // At most the last ~100 ms batch (5 ticks) and the one being committed lost.
+    EXPECT_GE(static_cast<int64_t>(ticks.size()), reported - 10) << "reported " << reported;
   }
   ServerProcess again(db, FreePort());
   ASSERT_TRUE(again.WaitReady());
@@ -157,14 +158,17 @@ TEST_F(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
     ASSERT_TRUE(
         democap::v1::SessionService::NewStub(server.channel())->CreateSession(&ctx, req, &s).ok());
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  {
+    SessionWatcher watcher(server.channel(), s.id());
+    ASSERT_TRUE(watcher.WaitForTick(24)) << "25 ticks run";
+  }
   const int status = server.Kill(SIGTERM);
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 0);
   std::string integrity;
   auto ticks = StoredTicks(db, std::stoll(s.id()), &integrity);
   EXPECT_EQ(integrity, "ok");
-  ASSERT_GE(ticks.size(), 20u);
+  ASSERT_GE(ticks.size(), 25u) << "every tick seen before SIGTERM is stored";
   for (size_t i = 0; i < ticks.size(); ++i) ASSERT_EQ(ticks[i], static_cast<int64_t>(i));
   ServerProcess again(db, FreePort());
   ASSERT_TRUE(again.WaitReady());

@@ -7,10 +7,13 @@
 
 #include <chrono>
 #include <filesystem>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "clients/leap/leap_json.h"
 #include "democap/v1/archive.grpc.pb.h"
@@ -32,6 +35,66 @@ inline std::filesystem::path MakeTempDir(const std::string& tag) {
   std::filesystem::create_directories(dir);
   return dir;
 }
+
+// A viewer of one live session, for waiting on what its ticks show (an event, a tick, a
+// pose) instead of sleeping. Subscribed once constructed (it has read a first update), so it
+// misses nothing that happens afterwards; the server keeps up to 1024 states (20 s of ticks)
+// for it between reads. Every wait is bounded by the deadline given at construction.
+class SessionWatcher {
+ public:
+  SessionWatcher(const std::shared_ptr<grpc::Channel>& channel, const std::string& session,
+                 std::chrono::seconds timeout = std::chrono::seconds(60))
+      : stub_(democap::v1::ViewerService::NewStub(channel)) {
+    ctx_.set_deadline(std::chrono::system_clock::now() + timeout);
+    democap::v1::SubscribeRequest req;
+    req.set_session_id(session);
+    req.set_queue_size(1024);
+    reader_ = stub_->Subscribe(&ctx_, req);
+    pending_ = reader_->Read(&last_);
+    open_ = pending_;
+  }
+  ~SessionWatcher() {
+    ctx_.TryCancel();
+    while (open_ && reader_->Read(&last_)) {
+    }
+    reader_->Finish();
+  }
+  SessionWatcher(const SessionWatcher&) = delete;
+  SessionWatcher& operator=(const SessionWatcher&) = delete;
+
+  bool subscribed() const { return pending_ || open_; }
+
+  // Reads updates not yet examined until `pred` holds for one's frame and returns that frame;
+  // nullopt if the stream ended (session over) or the deadline passed first.
+  std::optional<democap::v1::Frame> WaitFor(
+      const std::function<bool(const democap::v1::Frame&)>& pred) {
+    for (;;) {
+      if (!pending_ && !(open_ = open_ && reader_->Read(&last_))) return std::nullopt;
+      pending_ = false;
+      if (pred(last_.frame())) return last_.frame();
+    }
+  }
+  std::optional<democap::v1::Frame> WaitForEvent(democap::v1::EventKind kind) {
+    return WaitFor([kind](const democap::v1::Frame& f) {
+      for (const auto& e : f.events())
+        if (e.kind() == kind) return true;
+      return false;
+    });
+  }
+  std::optional<democap::v1::Frame> WaitForTick(int64_t tick) {
+    return WaitFor([tick](const democap::v1::Frame& f) { return f.tick() >= tick; });
+  }
+  // States the server dropped for this viewer so far (a wait may have missed them).
+  int64_t dropped() const { return last_.dropped_total(); }
+
+ private:
+  std::unique_ptr<democap::v1::ViewerService::Stub> stub_;
+  grpc::ClientContext ctx_;
+  std::unique_ptr<grpc::ClientReader<democap::v1::SceneUpdate>> reader_;
+  democap::v1::SceneUpdate last_;
+  bool pending_ = false;  // last_ read but not yet examined
+  bool open_ = false;
+};
 
 class ServerFixture : public ::testing::Test {
  protected:
@@ -110,6 +173,30 @@ class ServerFixture : public ::testing::Test {
     }
     stream->WritesDone();
     reader.join();
+    return stream->Finish();
+  }
+
+  // Writes `samples` on one tracker stream, each after the ack of the one before: one sample
+  // per tick however loaded the machine is, so none is superseded (a scripted hand's timing
+  // is its tick count, not the wall clock's). Acks go to acks_. Returns the stream's final
+  // status; by then the server has run the tick that removed the stream's hands.
+  grpc::Status StreamPaced(const std::string& session,
+                           const std::vector<democap::v1::HandFrame>& samples) {
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("democap-session", session);
+    auto stream = tracker_->StreamHands(&ctx);
+    democap::v1::HandAck ack;
+    for (const auto& f : samples) {
+      if (!stream->Write(f)) break;
+      bool acked = false;
+      while (!acked && stream->Read(&ack)) {
+        acks_.push_back(ack);
+        acked = ack.sequence() == f.sequence();
+      }
+      if (!acked) break;
+    }
+    stream->WritesDone();
+    while (stream->Read(&ack)) acks_.push_back(ack);
     return stream->Finish();
   }
 

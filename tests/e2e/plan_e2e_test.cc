@@ -94,7 +94,6 @@ TEST_F(PlanOfSyntheticCapture, SequenceContactsAndViaPointsMatchTheRecording) {
   o.step_timeout_s = 10;
   auto run = synthetic::RunDemonstration(channel_, o);
   ASSERT_TRUE(run.ok()) << run.status().ToString();
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EndSession(s.id());
   const auto frames = Frames(s.id());
   ASSERT_FALSE(frames.empty());

@@ -33,24 +33,16 @@ TEST_F(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
     grpc::ClientContext ctx;
     ASSERT_TRUE(sessions_->CreateSession(&ctx, req, &s).ok());
   }
-  grpc::ClientContext ctx;
-  auto stream = tracker_->StreamHands(&ctx);
-  std::thread reader([&] {
-    democap::v1::HandAck ack;
-    while (stream->Read(&ack)) {
-    }
-  });
   const Eigen::Vector3d grip(0, 0.02, 0), palm = grip + Eigen::Vector3d(0, 0.08, 0.03);
-  uint64_t seq = 0;
+  std::vector<democap::v1::HandFrame> script;
   auto send = [&](const Eigen::Vector3d& offset, double gap, int ticks) {
     for (int i = 0; i < ticks; ++i) {
       democap::v1::HandFrame f;
       f.set_session_id(s.id());
-      f.set_sequence(seq++);
+      f.set_sequence(script.size());
       *f.add_hands() =
           testing::ScriptedPinch(democap::v1::HAND_SIDE_RIGHT, palm + offset, grip + offset, gap);
-      ASSERT_TRUE(stream->Write(f));
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      script.push_back(std::move(f));
     }
   };
   send({0, 0, 0}, 0.06, 10);
@@ -58,10 +50,19 @@ TEST_F(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
   for (int i = 1; i <= 25; ++i) send(Eigen::Vector3d(0.1, 0.05, 0) * (i / 25.0), 0.039, 1);
   send({0.1, 0.05, 0}, 0.039, 10);
   send({0.1, 0.05, 0}, 0.08, 15);
-  stream->WritesDone();
-  reader.join();
-  ASSERT_TRUE(stream->Finish().ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(600));  // the cube falls back to the table
+  SessionWatcher watcher(channel_, s.id());
+  ASSERT_TRUE(watcher.subscribed());
+  ASSERT_TRUE(StreamPaced(s.id(), script).ok());
+  // The cube falls back to the table: wait until it has not moved by 0.1 mm for 10 ticks.
+  Eigen::Vector3d previous(0, 1, 0);
+  int still = 0;
+  ASSERT_TRUE(watcher.WaitFor([&](const democap::v1::Frame& f) {
+    const auto& p = f.parts(0).pose().position_m();
+    const Eigen::Vector3d x(p.x(), p.y(), p.z());
+    still = (x - previous).norm() < 1e-4 ? still + 1 : 0;
+    previous = x;
+    return f.hands_size() == 0 && still >= 10;
+  })) << "the cube did not come to rest";
   EndSession(s.id());
 
   auto frames = Frames(s.id());

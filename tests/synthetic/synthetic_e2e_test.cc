@@ -44,7 +44,6 @@ TEST_F(SyntheticThroughServer, AssemblesTheAirplaneAndDrivesItsBoltWithTheScrewd
   EXPECT_EQ(r->order, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt", "bolt"}));
   EXPECT_EQ(r->assembled, (std::vector<std::string>{"bu_bl", "wt_bu", "c_wt", "bolt"}));
   EXPECT_TRUE(r->skipped.empty()) << r->skipped[0];
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EndSession(s.id());
   std::vector<std::string> assembled;
   int64_t inserted_tick = -1, done_tick = -1;
@@ -130,7 +129,6 @@ TEST_F(SyntheticThroughServer, AWrongOrderForcedThroughTheHookIsRefusedAndReport
   EXPECT_NE(msg.find("mate bolt"), std::string::npos) << msg;
   EXPECT_NE(msg.find("the server REFUSED the join"), std::string::npos) << msg;
   EXPECT_NE(msg.find("not allowed yet by the assembly order"), std::string::npos) << msg;
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EndSession(s.id());
 
   int refused = 0, joined = 0;
@@ -171,7 +169,6 @@ TEST_F(SyntheticThroughServer, AssemblesTheCassetteInAnOrderItsPrecedenceAllows)
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->rejected, 0) << r->first_rejection;
   EXPECT_TRUE(r->skipped.empty());
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EndSession(s.id());
   std::vector<std::string> assembled;
   std::map<std::string, double> screwed;
@@ -206,7 +203,6 @@ TEST_F(SyntheticThroughServer, GraspsLiftsAndPutsBackTheCube) {
   auto r = synthetic::RunDemonstration(channel_, o);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->lifted, (std::vector<std::string>{"cube"}));
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EndSession(s.id());
   double max_y_held = 0;
   int64_t grasp_tick = -1, release_tick = -1;

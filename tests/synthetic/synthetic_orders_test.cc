@@ -66,7 +66,6 @@ TEST_P(AirplaneOrder, Completes) {
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->rejected, 0) << r->first_rejection;
   EXPECT_EQ(r->assembled, order);
-  std::this_thread::sleep_for(std::chrono::milliseconds(200));
   EndSession(s.id());
 
   std::vector<std::string> assembled;
