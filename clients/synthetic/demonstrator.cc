@@ -18,22 +18,13 @@
 #include "democap/v1/session.grpc.pb.h"
 #include "democap/v1/tracker.grpc.pb.h"
 #include "democap/v1/viewer.grpc.pb.h"
+#include "server/core/transforms.h"
 
 namespace democap::synthetic {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 using democap::v1::HandSide;
-
-Eigen::Isometry3d ToIso(const democap::v1::Pose& p) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  if (p.has_orientation()) {
-    const auto& q = p.orientation();
-    t.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
-  }
-  t.translation() = Eigen::Vector3d(p.position_m().x(), p.position_m().y(), p.position_m().z());
-  return t;
-}
 
 std::string RpcError(const std::string& what, const grpc::Status& s) {
   return what + ": " + std::to_string(static_cast<int>(s.error_code())) + " " + s.error_message();
@@ -71,7 +62,7 @@ class LiveState {
     std::lock_guard<std::mutex> lock(mu_);
     auto it = parts_.find(part);
     if (it == parts_.end()) return false;
-    *out = ToIso(it->second.pose());
+    *out = core::ToEigen(it->second.pose());
     return true;
   }
   bool HeldBy(const std::string& part, HandSide side) const {
@@ -181,7 +172,7 @@ class Run {
       return FailedPrecondition("session " + o_.session_id + " demonstrates '" +
                                 session.assembly() + "', not '" + assembly + "'");
     if (session.has_tracker_to_world())
-      T_tracker_world_ = ToIso(session.tracker_to_world()).inverse();
+      T_tracker_world_ = core::ToEigen(session.tracker_to_world()).inverse();
     democap::v1::Assembly proto;
     {
       grpc::ClientContext ctx;

@@ -6,18 +6,10 @@
 #include <numeric>
 #include <random>
 
+#include "server/core/transforms.h"
+
 namespace democap::synthetic {
 namespace {
-
-Eigen::Isometry3d ToIso(const democap::v1::Pose& p) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  if (p.has_orientation()) {
-    const auto& q = p.orientation();
-    t.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
-  }
-  t.translation() = Eigen::Vector3d(p.position_m().x(), p.position_m().y(), p.position_m().z());
-  return t;
-}
 
 Eigen::Isometry3d Raised(const Eigen::Isometry3d& T, double dy) {
   Eigen::Isometry3d out = T;
@@ -87,7 +79,7 @@ Result<PlanModel> FromAssemblyProto(const democap::v1::Assembly& a) {
     p.drive_m = Eigen::Vector3d(cls.drive_m().x(), cls.drive_m().y(), cls.drive_m().z());
     for (const auto& v : cls.vertices_m()) p.vertices_m.emplace_back(v.x(), v.y(), v.z());
     p.indices.assign(cls.indices().begin(), cls.indices().end());
-    p.T_world_initial = ToIso(inst.initial_pose());
+    p.T_world_initial = core::ToEigen(inst.initial_pose());
     p.lo_m = Eigen::Vector3d::Constant(1e9);
     p.hi_m = -p.lo_m;
     for (const auto& v : cls.vertices_m()) {
@@ -106,7 +98,7 @@ Result<PlanModel> FromAssemblyProto(const democap::v1::Assembly& a) {
     m.name = mi.name();
     m.part_a = mi.part_a();
     m.part_b = mi.part_b();
-    m.T_a_b = ToIso(mi.b_in_a());
+    m.T_a_b = core::ToEigen(mi.b_in_a());
     m.threaded = mi.threaded();
     m.pitch_m = mi.pitch_m();
     m.thread_length_m = mi.thread_length_m();

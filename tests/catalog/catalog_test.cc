@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "server/catalog/tools/catalog_meshes.h"
+#include "server/core/transforms.h"
 #include "server/geometry/mesh.h"
 #include "server/geometry/point_collider.h"
 #include "server/scene/assembly_loader.h"
@@ -116,19 +117,9 @@ int InstanceIndex(const PhysicsAssemblyModel& m, const std::string& name) {
   return 0;
 }
 
-Eigen::Isometry3d ToIsometry(const democap::v1::Pose& p) {
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  if (p.has_orientation()) {
-    const auto& q = p.orientation();
-    t.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
-  }
-  t.translation() = Eigen::Vector3d(p.position_m().x(), p.position_m().y(), p.position_m().z());
-  return t;
-}
-
 TriangleMesh Placed(const PhysicsAssemblyModel& m, int instance, const Eigen::Isometry3d& T) {
   return geometry::TransformMesh(m.classes[m.instances[instance].part_class].mesh,
-                                Eigen::Affine3d(T.matrix()));
+                                 Eigen::Affine3d(T.matrix()));
 }
 
 Eigen::AlignedBox3d Box(const TriangleMesh& mesh) {
@@ -167,7 +158,7 @@ std::vector<Eigen::Isometry3d> AssembledPoses(const PhysicsAssemblyModel& m) {
     changed = false;
     for (const auto& mate : m.spec.mates()) {
       const int a = InstanceIndex(m, mate.part_a()), b = InstanceIndex(m, mate.part_b());
-      const Eigen::Isometry3d b_in_a = ToIsometry(mate.b_in_a());
+      const Eigen::Isometry3d b_in_a = core::ToEigen(mate.b_in_a());
       if (known[a] && !known[b]) {
         T[b] = T[a] * b_in_a;
         known[b] = changed = true;
@@ -335,7 +326,7 @@ TEST_P(Assembly, ThreadedPartsGoIntoTheirHoles) {
     double tip_y = 0.0;
     for (const auto& v : bolt.mesh.vertices_m) tip_y = std::min(tip_y, v.y());
     EXPECT_GT(-tip_y, tl) << "shank shorter than the thread";
-    const Eigen::Isometry3d b_in_a = ToIsometry(mate.b_in_a());
+    const Eigen::Isometry3d b_in_a = core::ToEigen(mate.b_in_a());
     const Eigen::Vector3d axis = b_in_a.linear() * Eigen::Vector3d::UnitY();
     const Eigen::Vector3d tip = b_in_a * Eigen::Vector3d(0, tip_y, 0);
     // In A's frame: material just beyond the tip (a blind hole's floor), the
@@ -388,10 +379,10 @@ TEST_P(Assembly, ToolTipsAndAssemblyCentresAreOnTheirParts) {
     Eigen::AlignedBox3d box = Box(pc.mesh);
     box.extend(box.min() - Eigen::Vector3d::Constant(1e-9));
     box.extend(box.max() + Eigen::Vector3d::Constant(1e-9));
-    EXPECT_TRUE(box.contains(ToIsometry(pc.spec.assembly_centre()).translation()));
+    EXPECT_TRUE(box.contains(core::ToEigen(pc.spec.assembly_centre()).translation()));
     if (!pc.spec.tool()) continue;
     // The tip is the shaft's end: on the axis, the part's lowest point along y.
-    const Eigen::Vector3d tip = ToIsometry(pc.spec.tool_tip()).translation();
+    const Eigen::Vector3d tip = core::ToEigen(pc.spec.tool_tip()).translation();
     EXPECT_NEAR(tip.y(), box.min().y(), 1e-6);
     EXPECT_EQ(tip.x(), 0.0);
     EXPECT_EQ(tip.z(), 0.0);
