@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <ctime>
 
+#include "clients/common/grpc_client.h"
+
 namespace democap::cli {
 
 void AddServerFlag(Flags* flags) {
@@ -13,9 +15,7 @@ void AddServerFlag(Flags* flags) {
 }
 
 std::shared_ptr<grpc::Channel> Connect(const Flags& flags) {
-  grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(64 << 20);
-  return grpc::CreateCustomChannel(flags.Get("server"), grpc::InsecureChannelCredentials(), args);
+  return client::OpenChannel(flags.Get("server"));
 }
 
 int Fail(const std::string& command, const std::string& message) {
@@ -24,29 +24,10 @@ int Fail(const std::string& command, const std::string& message) {
 }
 
 int FailRpc(const std::string& command, const grpc::Status& status, const Flags& flags) {
-  static const char* kNames[] = {"OK",
-                                 "CANCELLED",
-                                 "UNKNOWN",
-                                 "INVALID_ARGUMENT",
-                                 "DEADLINE_EXCEEDED",
-                                 "NOT_FOUND",
-                                 "ALREADY_EXISTS",
-                                 "PERMISSION_DENIED",
-                                 "RESOURCE_EXHAUSTED",
-                                 "FAILED_PRECONDITION",
-                                 "ABORTED",
-                                 "OUT_OF_RANGE",
-                                 "UNIMPLEMENTED",
-                                 "INTERNAL",
-                                 "UNAVAILABLE",
-                                 "DATA_LOSS",
-                                 "UNAUTHENTICATED"};
-  const int code = status.error_code();
-  std::string name = code >= 0 && code <= 16 ? kNames[code] : std::to_string(code);
   std::string msg = status.error_message();
   if (status.error_code() == grpc::StatusCode::UNAVAILABLE)
     msg = "cannot reach democap-server at " + flags.Get("server") + " (" + msg + ")";
-  return Fail(command, name + ": " + msg);
+  return Fail(command, client::GrpcCodeName(status.error_code()) + ": " + msg);
 }
 
 int ParseOrExit(const std::string& command, Flags* flags, int argc, char** argv, int first) {

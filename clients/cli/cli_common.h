@@ -19,6 +19,7 @@ inline constexpr char kDefaultServer[] = "127.0.0.1:50551";
 inline constexpr int kExitOk = 0, kExitFailed = 1, kExitUsage = 2;
 
 void AddServerFlag(Flags* flags);
+// A channel to --server (client::OpenChannel).
 std::shared_ptr<grpc::Channel> Connect(const Flags& flags);
 
 // Prints "democap <command>: <message>" on stderr; returns kExitFailed.

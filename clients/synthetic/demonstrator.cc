@@ -11,6 +11,7 @@
 #include <set>
 #include <thread>
 
+#include "clients/common/grpc_client.h"
 #include "clients/synthetic/hand_model.h"
 #include "clients/synthetic/minimum_jerk.h"
 #include "clients/synthetic/planner.h"
@@ -27,7 +28,7 @@ using Clock = std::chrono::steady_clock;
 using democap::v1::HandSide;
 
 std::string RpcError(const std::string& what, const grpc::Status& s) {
-  return what + ": " + std::to_string(static_cast<int>(s.error_code())) + " " + s.error_message();
+  return what + ": " + client::DescribeStatus(s);
 }
 
 // What the Subscribe stream tells: the latest part states and the events.

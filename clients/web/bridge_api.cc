@@ -4,33 +4,12 @@
 #include <ctime>
 #include <sstream>
 
+#include "clients/common/grpc_client.h"
 #include "clients/web/frame_json.h"
 
 namespace democap::web::internal {
 
 using nlohmann::json;
-
-std::string GrpcCodeName(grpc::StatusCode code) {
-  static const char* kNames[] = {"OK",
-                                 "CANCELLED",
-                                 "UNKNOWN",
-                                 "INVALID_ARGUMENT",
-                                 "DEADLINE_EXCEEDED",
-                                 "NOT_FOUND",
-                                 "ALREADY_EXISTS",
-                                 "PERMISSION_DENIED",
-                                 "RESOURCE_EXHAUSTED",
-                                 "FAILED_PRECONDITION",
-                                 "ABORTED",
-                                 "OUT_OF_RANGE",
-                                 "UNIMPLEMENTED",
-                                 "INTERNAL",
-                                 "UNAVAILABLE",
-                                 "DATA_LOSS",
-                                 "UNAUTHENTICATED"};
-  const int c = static_cast<int>(code);
-  return c >= 0 && c <= 16 ? kNames[c] : std::to_string(c);
-}
 
 Reply JsonReply(const json& j, int status) { return Reply{status, "application/json", j.dump()}; }
 
@@ -61,9 +40,8 @@ Reply RpcError(const std::string& param, const grpc::Status& st) {
     default:
       break;
   }
-  const std::string code = GrpcCodeName(st.error_code());
-  json body{{"error", (param.empty() ? "" : param + ": ") + code + ": " + st.error_message()},
-            {"grpc_code", code}};
+  json body{{"error", (param.empty() ? "" : param + ": ") + client::DescribeStatus(st)},
+            {"grpc_code", client::GrpcCodeName(st.error_code())}};
   if (!param.empty()) body["param"] = param;
   return JsonReply(body, status);
 }
@@ -318,14 +296,8 @@ Reply Backend::Frames(const Params& params) {
 }
 
 Backend::Backend(const std::string& address) : address_(address) {
-  grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(64 << 20);
-  // Short reconnect backoff so the page sees the capture server return
-  // within about a second (gRPC's default grows to 120 s).
-  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 200);
-  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 200);
-  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
-  channel_ = grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
+  // The page should see the capture server return within about a second.
+  channel_ = client::OpenChannel(address, {.quick_reconnect = true});
   sessions_ = democap::v1::SessionService::NewStub(channel_);
   archive_ = democap::v1::ArchiveService::NewStub(channel_);
   viewer_ = democap::v1::ViewerService::NewStub(channel_);

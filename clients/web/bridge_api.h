@@ -34,7 +34,6 @@ struct Reply {
 Reply JsonReply(const nlohmann::json& j, int status = 200);
 // 400 {"error": "PARAM: message", "param": PARAM}.
 Reply BadParam(const std::string& param, const std::string& message);
-std::string GrpcCodeName(grpc::StatusCode code);
 
 // Splits a request target into its percent-decoded path and query
 // parameters; a 400 Reply for a malformed target or a parameter given twice.

@@ -19,6 +19,7 @@
 #include <sstream>
 #include <thread>
 
+#include "clients/common/grpc_client.h"
 #include "clients/web/bridge_api.h"
 #include "clients/web/frame_json.h"
 #include "democap/v1/archive.grpc.pb.h"
@@ -37,7 +38,6 @@ using internal::Backend;
 using internal::BadParam;
 using internal::CheckParams;
 using internal::Deadline;
-using internal::GrpcCodeName;
 using internal::JsonReply;
 using internal::Params;
 using internal::ParseInt;
@@ -188,8 +188,8 @@ class LiveSocket : public std::enable_shared_from_this<LiveSocket> {
   void SendError(const std::string& param, const grpc::Status& st) {
     Send(json{{"type", "error"},
               {"param", param},
-              {"grpc_code", GrpcCodeName(st.error_code())},
-              {"error", GrpcCodeName(st.error_code()) + ": " + st.error_message()}},
+              {"grpc_code", client::GrpcCodeName(st.error_code())},
+              {"error", client::DescribeStatus(st)}},
          false);
   }
 
@@ -236,7 +236,7 @@ void LiveSocket::Run() {
       grpc::ClientContext ctx;
       ctx.set_deadline(Deadline(std::chrono::seconds(2)));
       if (auto st = backend_->sessions().ListSessions(&ctx, req, &resp); !st.ok()) {
-        SetServerUp(false, GrpcCodeName(st.error_code()) + ": " + st.error_message());
+        SetServerUp(false, client::DescribeStatus(st));
         WaitOrStop(kRetryDelay);
         continue;
       }
@@ -259,7 +259,7 @@ void LiveSocket::Run() {
       if (auto st = backend_->sessions().GetSession(&ctx, req, &session); !st.ok()) {
         if (st.error_code() == grpc::StatusCode::UNAVAILABLE ||
             st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) {
-          SetServerUp(false, GrpcCodeName(st.error_code()) + ": " + st.error_message());
+          SetServerUp(false, client::DescribeStatus(st));
           WaitOrStop(kRetryDelay);
           continue;
         }
@@ -323,7 +323,7 @@ void LiveSocket::Run() {
       Send(json{{"type", "ended"}, {"session_id", id}}, false);
       if (!latest) break;
     } else if (st.error_code() == grpc::StatusCode::UNAVAILABLE) {
-      SetServerUp(false, GrpcCodeName(st.error_code()) + ": " + st.error_message());
+      SetServerUp(false, client::DescribeStatus(st));
     } else if (st.error_code() == grpc::StatusCode::FAILED_PRECONDITION && !got_update &&
                ++precondition_retries <= kPreconditionRetries) {
       // A session is stored as live a moment before it ticks, and stays so a

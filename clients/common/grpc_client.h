@@ -1,0 +1,38 @@
+// The client side of democap's gRPC: one way to open a channel to
+// democap-server and one way to name a failed call's status, shared by the
+// `democap` subcommands, the web viewer's bridge and the synthetic hands.
+//
+// All functions may be called from any thread.
+#pragma once
+
+#include <grpcpp/grpcpp.h>
+
+#include <memory>
+#include <string>
+
+namespace democap::client {
+
+// The largest message a client accepts: a page of frames or an assembly with
+// its meshes (gRPC's default of 4 MiB is too small for them).
+inline constexpr int kMaxReceiveMessageBytes = 64 << 20;
+
+struct ChannelOptions {
+  // Reconnect within about a second of the server coming back (200 ms to
+  // 1 s backoff; gRPC's default grows to 120 s). For a client that outlives
+  // server restarts, e.g. the web viewer's bridge.
+  bool quick_reconnect = false;
+};
+
+// An insecure channel to `address` (host:port). Connects lazily: a server
+// that is down shows as UNAVAILABLE on the first call, not here.
+std::shared_ptr<grpc::Channel> OpenChannel(const std::string& address,
+                                           const ChannelOptions& options = {});
+
+// "INVALID_ARGUMENT" for grpc::StatusCode::INVALID_ARGUMENT; the number for
+// a code outside gRPC's 0..16.
+std::string GrpcCodeName(grpc::StatusCode code);
+
+// "CODE: message", e.g. "NOT_FOUND: session 'x' not found".
+std::string DescribeStatus(const grpc::Status& status);
+
+}  // namespace democap::client
