@@ -1,11 +1,10 @@
 #include "clients/cli/cli_common.h"
 
-#include <google/protobuf/util/json_util.h>
-
 #include <cstdio>
 #include <ctime>
 
 #include "clients/common/grpc_client.h"
+#include "server/common/proto_json.h"
 
 namespace democap::cli {
 
@@ -43,15 +42,12 @@ int ParseOrExit(const std::string& command, Flags* flags, int argc, char** argv,
 }
 
 std::string ToJson(const google::protobuf::Message& m, bool multiline) {
-  std::string out;
-  google::protobuf::util::JsonPrintOptions o;
-  o.add_whitespace = multiline;
-  o.preserve_proto_field_names = true;
-  (void)google::protobuf::util::MessageToJsonString(m, &out, o);
-  if (!multiline) {
-    while (!out.empty() && out.back() == '\n') out.pop_back();
+  auto json = MessageToJson(m, {.multiline = multiline});
+  if (!json.ok()) {
+    std::fprintf(stderr, "democap: %s\n", json.status().message().c_str());
+    return "";
   }
-  return out;
+  return std::move(json).value();
 }
 
 std::string FormatTime(int64_t unix_us) {

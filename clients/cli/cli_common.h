@@ -31,6 +31,8 @@ int FailRpc(const std::string& command, const grpc::Status& status, const Flags&
 // Parses argv from `first`, handles --help; returns -1 to continue, else an exit code.
 int ParseOrExit(const std::string& command, Flags* flags, int argc, char** argv, int first);
 
+// The message as JSON (MessageToJson in server/common/proto_json.h): one line
+// unless `multiline`. Empty, with the cause on stderr, if protobuf cannot print it.
 std::string ToJson(const google::protobuf::Message& m, bool multiline = false);
 std::string FormatTime(int64_t unix_us);
 

@@ -1,6 +1,4 @@
 // democap plan ID -o plan.json: the robot-independent assembly plan of a stored session.
-#include <google/protobuf/util/json_util.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>

@@ -1,6 +1,6 @@
 #include "clients/web/frame_json.h"
 
-#include <google/protobuf/util/json_util.h>
+#include "server/common/proto_json.h"
 
 namespace democap::web {
 namespace {
@@ -111,13 +111,9 @@ nlohmann::json UpdateToJson(const democap::v1::SceneUpdate& u, int64_t bridge_dr
 }
 
 nlohmann::json ProtoToJson(const google::protobuf::Message& m) {
-  std::string out;
-  google::protobuf::util::JsonPrintOptions o;
-  o.preserve_proto_field_names = true;
-  o.always_print_primitive_fields = true;
-  if (!google::protobuf::util::MessageToJsonString(m, &out, o).ok())
-    return json{{"error", "unprintable"}};
-  return json::parse(out);
+  auto text = MessageToJson(m, {.print_defaults = true});
+  if (!text.ok()) return json{{"error", "unprintable"}};
+  return json::parse(*text);
 }
 
 }  // namespace democap::web
