@@ -39,14 +39,20 @@ void AddSourceFlags(Flags* f) {
 
 namespace {
 
+// --speed, shared by both sources; -1 when usable, else the exit code.
+int ParseSpeed(const std::string& command, const Flags& f, double* out) {
+  auto speed = f.GetDouble("speed");
+  if (!speed.ok() || *speed < 0.1 || *speed > 100)
+    return Fail(command, "--speed: must be 0.1..100"), kExitUsage;
+  *out = *speed;
+  return -1;
+}
+
 // The synthetic source's options; -1 when they are usable, else the exit
 // code (the message printed).
 int ParseSynthetic(const std::string& command, const Flags& f, synthetic::DemoOptions* out) {
   synthetic::DemoOptions& o = *out;
-  auto speed = f.GetDouble("speed");
-  if (!speed.ok() || *speed < 0.1 || *speed > 100)
-    return Fail(command, "--speed: must be 0.1..100"), kExitUsage;
-  o.speed = *speed;
+  if (int rc = ParseSpeed(command, f, &o.speed); rc >= 0) return rc;
   auto seed = f.GetInt("seed");
   if (!seed.ok() || *seed < 0)
     return Fail(command, "--seed: must be a non-negative integer"), kExitUsage;
@@ -89,14 +95,19 @@ int ParseSynthetic(const std::string& command, const Flags& f, synthetic::DemoOp
   return -1;
 }
 
-// The leap-json source's timing options; -1 when usable, else the exit code.
-int ParseLeapTiming(const std::string& command, const Flags& f) {
-  auto speed = f.GetDouble("speed");
-  if (!speed.ok() || *speed < 0.1 || *speed > 100)
-    return Fail(command, "--speed: must be 0.1..100"), kExitUsage;
+// The leap-json source's timing options.
+struct LeapTiming {
+  double speed = 1;       // playback speed factor
+  double duration_s = 0;  // stop after this much streaming; 0: at the source's end
+};
+
+// Fills *out; -1 when the options are usable, else the exit code (the message printed).
+int ParseLeapTiming(const std::string& command, const Flags& f, LeapTiming* out) {
+  if (int rc = ParseSpeed(command, f, &out->speed); rc >= 0) return rc;
   auto duration = f.GetDouble("duration");
   if (!duration.ok() || *duration < 0)
     return Fail(command, "--duration: must be >= 0 seconds"), kExitUsage;
+  out->duration_s = *duration;
   return -1;
 }
 
@@ -142,9 +153,8 @@ int StreamSynthetic(const std::string& command, const Flags& f, const std::strin
 int StreamLeap(const std::string& command, const Flags& f, const std::string& session,
                const std::string& file) {
   const std::string source = f.Get("source");
-  if (int rc = ParseLeapTiming(command, f); rc >= 0) return rc;
-  auto speed = f.GetDouble("speed");
-  auto duration = f.GetDouble("duration");
+  LeapTiming timing;
+  if (int rc = ParseLeapTiming(command, f, &timing); rc >= 0) return rc;
 
   auto rec = leap::LoadLeapJson(file);
   if (!rec.ok()) return Fail(command, rec.status().message());
@@ -177,14 +187,14 @@ int StreamLeap(const std::string& command, const Flags& f, const std::string& se
 
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
-  const auto stop_after = std::chrono::microseconds(static_cast<int64_t>(*duration * 1e6));
+  const auto stop_after = std::chrono::microseconds(static_cast<int64_t>(timing.duration_s * 1e6));
   uint64_t sequence = 0;
   bool write_failed = false;
   for (int64_t loop = 0; !write_failed; ++loop) {
     for (const auto& tf : rec->frames) {
       const int64_t t_us = loop * loop_us + tf.t_us;
-      const auto due = start + std::chrono::microseconds(static_cast<int64_t>(t_us / *speed));
-      if (*duration > 0 && due - start > stop_after) break;
+      const auto due = start + std::chrono::microseconds(static_cast<int64_t>(t_us / timing.speed));
+      if (timing.duration_s > 0 && due - start > stop_after) break;
       std::this_thread::sleep_until(due);
       democap::v1::HandFrame msg = tf.frame;
       msg.set_session_id(session);
@@ -196,7 +206,7 @@ int StreamLeap(const std::string& command, const Flags& f, const std::string& se
       }
     }
     if (!f.GetBool("loop")) break;
-    if (*duration > 0 && Clock::now() - start >= stop_after) break;
+    if (timing.duration_s > 0 && Clock::now() - start >= stop_after) break;
   }
   stream->WritesDone();
   reader.join();
@@ -218,7 +228,8 @@ int StreamLeap(const std::string& command, const Flags& f, const std::string& se
         static_cast<long long>(counts.rejected));
   }
   if (counts.rejected)
-    std::fprintf(stderr, "democap track: first rejection: %s\n", counts.first_rejection.c_str());
+    std::fprintf(stderr, "democap %s: first rejection: %s\n", command.c_str(),
+                 counts.first_rejection.c_str());
   return kExitOk;
 }
 
@@ -226,7 +237,10 @@ int StreamLeap(const std::string& command, const Flags& f, const std::string& se
 
 int CheckSource(const std::string& command, const Flags& f) {
   const std::string source = f.Get("source");
-  if (source.rfind("leap-json:", 0) == 0) return ParseLeapTiming(command, f);
+  if (source.rfind("leap-json:", 0) == 0) {
+    LeapTiming timing;
+    return ParseLeapTiming(command, f, &timing);
+  }
   if (source.rfind("synthetic:", 0) == 0) {
     synthetic::DemoOptions o;
     return ParseSynthetic(command, f, &o);
