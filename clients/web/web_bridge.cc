@@ -9,8 +9,6 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <chrono>
-#include <condition_variable>
-#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <list>
@@ -19,12 +17,8 @@
 #include <sstream>
 #include <thread>
 
-#include "clients/common/grpc_client.h"
 #include "clients/web/bridge_api.h"
-#include "clients/web/frame_json.h"
-#include "democap/v1/archive.grpc.pb.h"
-#include "democap/v1/session.grpc.pb.h"
-#include "democap/v1/viewer.grpc.pb.h"
+#include "clients/web/live_socket.h"
 
 namespace democap::web {
 namespace {
@@ -37,18 +31,13 @@ using tcp = net::ip::tcp;
 using internal::Backend;
 using internal::BadParam;
 using internal::CheckParams;
-using internal::Deadline;
 using internal::JsonReply;
+using internal::LiveSocket;
 using internal::Params;
 using internal::ParseInt;
 using internal::ParseTarget;
 using internal::Reply;
 using nlohmann::json;
-// Updates queued for one page before the oldest droppable one goes (a page
-// that reads slowly loses old states, never slows the bridge: DESIGN.md).
-constexpr size_t kMaxQueuedUpdates = 8;
-constexpr auto kRetryDelay = std::chrono::milliseconds(500);
-constexpr int kPreconditionRetries = 30;  // of 100 ms each
 
 void NameThisThread(const char* name) { pthread_setname_np(pthread_self(), name); }
 
@@ -61,280 +50,6 @@ std::string ContentType(const std::filesystem::path& p) {
   if (ext == ".png") return "image/png";
   if (ext == ".svg") return "image/svg+xml";
   return "application/octet-stream";
-}
-
-}  // namespace
-
-namespace {
-
-// One live page: a WebSocket fed from a Subscribe stream by its own thread.
-// Lifetime: shared by the asynchronous socket operations and that thread (the
-// Asio idiom); it ends when both are done.
-class LiveSocket : public std::enable_shared_from_this<LiveSocket> {
- public:
-  LiveSocket(tcp::socket socket, http::request<http::string_body> upgrade, std::string session,
-             int decimation, Backend* backend)
-      : ws_(std::move(socket)),
-        upgrade_(std::move(upgrade)),
-        session_(std::move(session)),
-        decimation_(decimation),
-        backend_(backend) {}
-
-  // io thread: completes the handshake, then `on_open` spawns Run().
-  template <typename OnOpen>
-  void Accept(OnOpen on_open) {
-    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
-    ws_.async_accept(upgrade_, [self = shared_from_this(), on_open](beast::error_code ec) {
-      if (ec) return;
-      self->open_ = true;
-      on_open(self);
-      self->ReadLoop();
-    });
-  }
-
-  // Any thread: ends Run() soon (cancels its gRPC call).
-  void Stop() {
-    std::lock_guard<std::mutex> lock(mu_);
-    stop_ = true;
-    if (call_) call_->TryCancel();
-    cv_.notify_all();
-  }
-
-  // The live thread's loop: resolve the session (the newest live one for
-  // "latest"), send its assembly and the session, then relay Subscribe;
-  // while the capture server is unreachable, say so and retry.
-  void Run();
-
- private:
-  void ReadLoop() {
-    ws_.async_read(in_, [self = shared_from_this()](beast::error_code ec, size_t n) {
-      if (ec) {
-        self->open_ = false;
-        self->Stop();
-        return;
-      }
-      self->in_.consume(n);
-      self->ReadLoop();
-    });
-  }
-
-  // Any thread: queues a text message. `droppable` ones (updates without
-  // events) may be dropped, oldest first, when the page falls behind.
-  void Send(const json& msg, bool droppable) {
-    net::post(ws_.get_executor(),
-              [self = shared_from_this(), text = msg.dump(), droppable]() mutable {
-                self->Enqueue(std::move(text), droppable);
-              });
-  }
-
-  void Enqueue(std::string text, bool droppable) {
-    if (!open_) return;
-    if (droppable) {
-      size_t queued = 0;
-      for (const auto& m : out_) queued += m.droppable;
-      if (queued >= kMaxQueuedUpdates) {
-        // The front is being written when writing_; never touch it.
-        for (auto it = out_.begin() + (writing_ ? 1 : 0); it != out_.end(); ++it)
-          if (it->droppable) {
-            out_.erase(it);
-            bridge_dropped_.fetch_add(1);
-            break;
-          }
-      }
-    }
-    out_.push_back(Outgoing{std::move(text), droppable});
-    if (!writing_) WriteNext();
-  }
-
-  void WriteNext() {
-    writing_ = true;
-    ws_.text(true);
-    ws_.async_write(net::buffer(out_.front().text),
-                    [self = shared_from_this()](beast::error_code ec, size_t) {
-                      self->out_.pop_front();
-                      if (ec) {
-                        self->open_ = false;
-                        self->out_.clear();
-                        self->writing_ = false;
-                        self->Stop();
-                        return;
-                      }
-                      if (self->out_.empty())
-                        self->writing_ = false;
-                      else
-                        self->WriteNext();
-                    });
-  }
-
-  bool Stopped() {
-    std::lock_guard<std::mutex> lock(mu_);
-    return stop_;
-  }
-  // Sleeps `d` or until Stop().
-  bool WaitOrStop(std::chrono::milliseconds d) {
-    std::unique_lock<std::mutex> lock(mu_);
-    return cv_.wait_for(lock, d, [&] { return stop_; });
-  }
-  void SetServerUp(bool up, const std::string& error) {
-    if (server_up_known_ && server_up_ == up) return;
-    server_up_known_ = true;
-    server_up_ = up;
-    Send(json{{"type", "server"},
-              {"connected", up},
-              {"capture_server", backend_->address()},
-              {"error", error}},
-         false);
-  }
-  void SendError(const std::string& param, const grpc::Status& st) {
-    Send(json{{"type", "error"},
-              {"param", param},
-              {"grpc_code", client::GrpcCodeName(st.error_code())},
-              {"error", client::DescribeStatus(st)}},
-         false);
-  }
-
-  struct Outgoing {
-    std::string text;
-    bool droppable;
-  };
-
-  // io thread only.
-  websocket::stream<beast::tcp_stream> ws_;
-  http::request<http::string_body> upgrade_;
-  beast::flat_buffer in_;
-  std::deque<Outgoing> out_;
-  bool writing_ = false;
-  bool open_ = false;
-
-  // Set at construction.
-  const std::string session_;  // an id or "latest"
-  const int decimation_;
-  Backend* const backend_;
-
-  // Live thread only.
-  bool server_up_known_ = false, server_up_ = false;
-  std::string assembly_sent_ = "\x01";
-
-  std::atomic<int64_t> bridge_dropped_{0};
-  std::mutex mu_;  // guards stop_, call_
-  std::condition_variable cv_;
-  bool stop_ = false;
-  grpc::ClientContext* call_ = nullptr;  // the live thread's current Subscribe
-};
-
-void LiveSocket::Run() {
-  const bool latest = session_ == "latest";
-  bool waiting_sent = false;
-  int precondition_retries = 0;
-  while (!Stopped()) {
-    std::string id = session_;
-    if (latest) {
-      democap::v1::ListSessionsRequest req;
-      req.set_status(democap::v1::SESSION_STATUS_LIVE);
-      req.set_page_size(1);
-      democap::v1::ListSessionsResponse resp;
-      grpc::ClientContext ctx;
-      ctx.set_deadline(Deadline(std::chrono::seconds(2)));
-      if (auto st = backend_->sessions().ListSessions(&ctx, req, &resp); !st.ok()) {
-        SetServerUp(false, client::DescribeStatus(st));
-        WaitOrStop(kRetryDelay);
-        continue;
-      }
-      SetServerUp(true, "");
-      if (resp.sessions().empty()) {
-        if (!waiting_sent) Send(json{{"type", "waiting"}}, false);
-        waiting_sent = true;
-        WaitOrStop(kRetryDelay);
-        continue;
-      }
-      id = resp.sessions(0).id();
-    }
-    waiting_sent = false;
-    democap::v1::Session session;
-    {
-      democap::v1::GetSessionRequest req;
-      req.set_id(id);
-      grpc::ClientContext ctx;
-      ctx.set_deadline(Deadline(std::chrono::seconds(2)));
-      if (auto st = backend_->sessions().GetSession(&ctx, req, &session); !st.ok()) {
-        if (st.error_code() == grpc::StatusCode::UNAVAILABLE ||
-            st.error_code() == grpc::StatusCode::DEADLINE_EXCEEDED) {
-          SetServerUp(false, client::DescribeStatus(st));
-          WaitOrStop(kRetryDelay);
-          continue;
-        }
-        SendError("session", st);
-        if (!latest) break;
-        WaitOrStop(kRetryDelay);
-        continue;
-      }
-    }
-    SetServerUp(true, "");
-    if (session.status() != democap::v1::SESSION_STATUS_LIVE) {
-      Send(json{{"type", "not_live"}, {"session", ProtoToJson(session)}}, false);
-      if (!latest) break;
-      WaitOrStop(kRetryDelay);
-      continue;
-    }
-    if (session.assembly() != assembly_sent_) {
-      democap::v1::Assembly assembly;
-      if (!session.assembly().empty()) {
-        democap::v1::GetAssemblyRequest req;
-        req.set_name(session.assembly());
-        grpc::ClientContext ctx;
-        ctx.set_deadline(Deadline(std::chrono::seconds(10)));
-        if (auto st = backend_->sessions().GetAssembly(&ctx, req, &assembly); !st.ok()) {
-          SendError("assembly", st);
-          WaitOrStop(kRetryDelay);
-          continue;
-        }
-      }
-      Send(json{{"type", "assembly"}, {"assembly", ProtoToJson(assembly)}}, false);
-      assembly_sent_ = session.assembly();
-    }
-    Send(json{{"type", "session"}, {"session", ProtoToJson(session)}}, false);
-
-    grpc::ClientContext ctx;
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      if (stop_) break;
-      call_ = &ctx;
-    }
-    democap::v1::SubscribeRequest req;
-    req.set_session_id(id);
-    req.set_decimation(decimation_);
-    auto reader = backend_->viewer().Subscribe(&ctx, req);
-    democap::v1::SceneUpdate u;
-    bool got_update = false;
-    while (reader->Read(&u)) {
-      got_update = true;
-      precondition_retries = 0;
-      const bool droppable =
-          u.frame().events_size() == 0 && u.session_status() != democap::v1::SESSION_STATUS_ENDED;
-      Send(UpdateToJson(u, bridge_dropped_.load()), droppable);
-    }
-    const grpc::Status st = reader->Finish();
-    {
-      std::lock_guard<std::mutex> lock(mu_);
-      call_ = nullptr;
-    }
-    if (Stopped()) break;
-    if (st.ok()) {
-      Send(json{{"type", "ended"}, {"session_id", id}}, false);
-      if (!latest) break;
-    } else if (st.error_code() == grpc::StatusCode::UNAVAILABLE) {
-      SetServerUp(false, client::DescribeStatus(st));
-    } else if (st.error_code() == grpc::StatusCode::FAILED_PRECONDITION && !got_update &&
-               ++precondition_retries <= kPreconditionRetries) {
-      // A session is stored as live a moment before it ticks, and stays so a
-      // moment after its last tick: look again shortly, quietly.
-      WaitOrStop(std::chrono::milliseconds(100));
-      continue;
-    } else {
-      SendError("session", st);
-    }
-    WaitOrStop(kRetryDelay);
-  }
 }
 
 }  // namespace
