@@ -1,9 +1,10 @@
 #include "clients/cli/cli_common.h"
 
-#include <google/protobuf/util/json_util.h>
-
 #include <cstdio>
 #include <ctime>
+
+#include "clients/common/grpc_client.h"
+#include "server/common/proto_json.h"
 
 namespace democap::cli {
 
@@ -13,9 +14,7 @@ void AddServerFlag(Flags* flags) {
 }
 
 std::shared_ptr<grpc::Channel> Connect(const Flags& flags) {
-  grpc::ChannelArguments args;
-  args.SetMaxReceiveMessageSize(64 << 20);
-  return grpc::CreateCustomChannel(flags.Get("server"), grpc::InsecureChannelCredentials(), args);
+  return client::OpenChannel(flags.Get("server"));
 }
 
 int Fail(const std::string& command, const std::string& message) {
@@ -24,29 +23,10 @@ int Fail(const std::string& command, const std::string& message) {
 }
 
 int FailRpc(const std::string& command, const grpc::Status& status, const Flags& flags) {
-  static const char* kNames[] = {"OK",
-                                 "CANCELLED",
-                                 "UNKNOWN",
-                                 "INVALID_ARGUMENT",
-                                 "DEADLINE_EXCEEDED",
-                                 "NOT_FOUND",
-                                 "ALREADY_EXISTS",
-                                 "PERMISSION_DENIED",
-                                 "RESOURCE_EXHAUSTED",
-                                 "FAILED_PRECONDITION",
-                                 "ABORTED",
-                                 "OUT_OF_RANGE",
-                                 "UNIMPLEMENTED",
-                                 "INTERNAL",
-                                 "UNAVAILABLE",
-                                 "DATA_LOSS",
-                                 "UNAUTHENTICATED"};
-  const int code = status.error_code();
-  std::string name = code >= 0 && code <= 16 ? kNames[code] : std::to_string(code);
   std::string msg = status.error_message();
   if (status.error_code() == grpc::StatusCode::UNAVAILABLE)
     msg = "cannot reach democap-server at " + flags.Get("server") + " (" + msg + ")";
-  return Fail(command, name + ": " + msg);
+  return Fail(command, client::GrpcCodeName(status.error_code()) + ": " + msg);
 }
 
 int ParseOrExit(const std::string& command, Flags* flags, int argc, char** argv, int first) {
@@ -62,15 +42,12 @@ int ParseOrExit(const std::string& command, Flags* flags, int argc, char** argv,
 }
 
 std::string ToJson(const google::protobuf::Message& m, bool multiline) {
-  std::string out;
-  google::protobuf::util::JsonPrintOptions o;
-  o.add_whitespace = multiline;
-  o.preserve_proto_field_names = true;
-  (void)google::protobuf::util::MessageToJsonString(m, &out, o);
-  if (!multiline) {
-    while (!out.empty() && out.back() == '\n') out.pop_back();
+  auto json = MessageToJson(m, {.multiline = multiline});
+  if (!json.ok()) {
+    std::fprintf(stderr, "democap: %s\n", json.status().message().c_str());
+    return "";
   }
-  return out;
+  return std::move(json).value();
 }
 
 std::string FormatTime(int64_t unix_us) {

@@ -19,6 +19,7 @@ inline constexpr char kDefaultServer[] = "127.0.0.1:50551";
 inline constexpr int kExitOk = 0, kExitFailed = 1, kExitUsage = 2;
 
 void AddServerFlag(Flags* flags);
+// A channel to --server (client::OpenChannel).
 std::shared_ptr<grpc::Channel> Connect(const Flags& flags);
 
 // Prints "democap <command>: <message>" on stderr; returns kExitFailed.
@@ -30,6 +31,8 @@ int FailRpc(const std::string& command, const grpc::Status& status, const Flags&
 // Parses argv from `first`, handles --help; returns -1 to continue, else an exit code.
 int ParseOrExit(const std::string& command, Flags* flags, int argc, char** argv, int first);
 
+// The message as JSON (MessageToJson in server/common/proto_json.h): one line
+// unless `multiline`. Empty, with the cause on stderr, if protobuf cannot print it.
 std::string ToJson(const google::protobuf::Message& m, bool multiline = false);
 std::string FormatTime(int64_t unix_us);
 
