@@ -35,6 +35,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
 # The web viewer's bridge (Boost.Beast, header-only) and its page's npm packages.
 find_package(Boost 1.74 REQUIRED)
+# Robots (server/robot): URDF parsing and kinematic chains.
+find_package(urdfdom REQUIRED)
+find_package(orocos_kdl REQUIRED)
 find_program(DEMOCAP_NPM npm REQUIRED)
 if(DEMOCAP_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

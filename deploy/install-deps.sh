@@ -8,6 +8,7 @@ packages=(
   protobuf-compiler protobuf-compiler-grpc libprotobuf-dev libgrpc++-dev
   libsqlite3-dev sqlite3 libspdlog-dev libeigen3-dev libbullet-dev libassimp-dev
   nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
+  liburdfdom-dev liborocos-kdl-dev
   libboost-dev ccache chromium firefox-esr xvfb libgl1-mesa-dri
 )
 # Node.js and npm: the web viewer's npm packages (npm ci at build time) and

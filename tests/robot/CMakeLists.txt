@@ -1,0 +1,6 @@
+foreach(test kinematics)
+  democap_test(robot_${test}_test
+    SOURCES ${test}_test.cc
+    DEPS democap_robot
+    LABELS robot)
+endforeach()
