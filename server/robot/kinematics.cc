@@ -1,6 +1,6 @@
 #include "server/robot/kinematics.h"
 
-#include <chrono>
+#include <time.h>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -327,12 +327,18 @@ Result<Eigen::VectorXd> RobotKinematics::Ik(const Eigen::Isometry3d& T_cell_tcp,
                                             const Eigen::VectorXd& seed,
                                             const IkOptions& options) const {
   if (seed.size() != dof()) std::abort();
-  const auto start = std::chrono::steady_clock::now();
+  // The budget is this thread's CPU time: the same answer on a loaded machine.
+  const auto cpu_s = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+  };
+  const double start = cpu_s();
   const Eigen::Isometry3d T_base_flange =
       (T_cell_root_ * T_root_base_).inverse() * T_cell_tcp * T_flange_tcp_.inverse();
   const KDL::Frame goal = ToKdl(T_base_flange);
   Eigen::Matrix<double, 6, 1> L = Eigen::Matrix<double, 6, 1>::Ones();
-  KDL::ChainIkSolverPos_LMA lma(*chain_, L, 1e-10, 200, 1e-15);
+  KDL::ChainIkSolverPos_LMA lma(*chain_, L, 1e-10, 100, 1e-15);
   std::mt19937 rng(options.seed);
 
   double best_pos = std::numeric_limits<double>::infinity();
@@ -343,10 +349,7 @@ Result<Eigen::VectorXd> RobotKinematics::Ik(const Eigen::Isometry3d& T_cell_tcp,
     if (attempt == 0) {
       q_init.data = seed;
     } else {
-      if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >
-          options.time_budget_s) {
-        break;
-      }
+      if (cpu_s() - start > options.time_budget_s) break;
       for (int i = 0; i < dof(); ++i) {
         const double lo = std::isfinite(limits_[i].lower) ? limits_[i].lower : -M_PI;
         const double hi = std::isfinite(limits_[i].upper) ? limits_[i].upper : M_PI;

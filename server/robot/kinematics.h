@@ -52,9 +52,9 @@ struct LinkMesh {
 
 // Position IK settings; see RobotKinematics::Ik.
 struct IkOptions {
-  uint32_t seed = 1;             // std::mt19937 for the random restarts
-  double time_budget_s = 0.005;  // wall time for all restarts
-  int max_restarts = 200;
+  uint32_t seed = 1;            // std::mt19937 for the random restarts
+  double time_budget_s = 0.01;  // the calling thread's CPU time, all restarts
+  int max_restarts = 500;
   double position_tolerance_m = 1e-6;  // a solution's TCP position residual
   double orientation_tolerance_rad = 1e-6;
 };
@@ -106,7 +106,8 @@ class RobotKinematics {
 
   // A joint configuration whose TCP is at T_cell_tcp within the options'
   // tolerances and within the joint limits: LMA (KDL ChainIkSolverPos_LMA,
-  // weights 1 on position in metres and orientation in radians) from `seed`,
+  // weights 1 on position in metres and orientation in radians; at most 100
+  // iterations an attempt) from `seed`,
   // then from uniform random configurations within the limits until the
   // budget or the restarts run out. Revolute joints are moved by ±2π into
   // their limits where that fits. Of the solutions found (the seed's, else
