@@ -1,0 +1,200 @@
+#include "server/robot/fine_motion.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/SVD>
+
+namespace democap::robot {
+namespace {
+
+// Trapezoidal speed profile over arc length S, rest to rest (a triangle
+// when S is too short to reach the speed).
+struct Trapezoid {
+  double S, v, a, t_acc, t_flat, T;
+  Trapezoid(double S_, double v_, double a_) : S(S_), v(v_), a(a_) {
+    if (S * a < v * v) v = std::sqrt(S * a);
+    t_acc = v > 0 ? v / a : 0;
+    t_flat = v > 0 ? (S - v * t_acc) / v : 0;
+    T = 2 * t_acc + t_flat;
+  }
+  double At(double t) const {  // s(t)
+    if (t <= 0) return 0;
+    if (t >= T) return S;
+    if (t < t_acc) return 0.5 * a * t * t;
+    if (t < t_acc + t_flat) return 0.5 * a * t_acc * t_acc + v * (t - t_acc);
+    const double r = T - t;
+    return S - 0.5 * a * r * r;
+  }
+  double TimeAt(double s) const {  // t(s), the inverse
+    if (s <= 0) return 0;
+    if (s >= S) return T;
+    const double s_acc = 0.5 * a * t_acc * t_acc;
+    if (s < s_acc) return std::sqrt(2 * s / a);
+    if (s < S - s_acc) return t_acc + (s - s_acc) / v;
+    return T - std::sqrt(2 * (S - s) / a);
+  }
+};
+
+Eigen::Isometry3d Interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, double u) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.translation() = a.translation() + u * (b.translation() - a.translation());
+  T.linear() =
+      Eigen::Quaterniond(a.linear()).slerp(u, Eigen::Quaterniond(b.linear())).toRotationMatrix();
+  return T;
+}
+
+}  // namespace
+
+Eigen::Matrix<double, 6, 1> PoseError(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to) {
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = to.translation() - from.translation();
+  const Eigen::AngleAxisd aa(to.linear() * from.linear().transpose());
+  e.tail<3>() = aa.axis() * aa.angle();
+  return e;
+}
+
+std::string DescribePose(const Eigen::Isometry3d& T) {
+  std::ostringstream m;
+  m.setf(std::ios::fixed);
+  m.precision(4);
+  const Eigen::Vector3d p = T.translation();
+  const Eigen::Vector3d rpy = T.linear().eulerAngles(2, 1, 0).reverse() * 180 / M_PI;
+  m << "(" << p.x() << ", " << p.y() << ", " << p.z() << ") m, rpy (";
+  m.precision(2);
+  m << rpy.x() << ", " << rpy.y() << ", " << rpy.z() << ") deg";
+  return m.str();
+}
+
+Eigen::VectorXd DampedLeastSquaresStep(const RobotKinematics& robot, const Eigen::VectorXd& q,
+                                       const Eigen::Matrix<double, 6, 1>& dx,
+                                       const FineMotionSettings& s, double* sigma_min) {
+  const int n = robot.dof();
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J = robot.Jacobian(q);
+  // Angular rows in metres at the rotation radius: one unit for the SVD.
+  J.bottomRows<3>() *= s.rotation_radius_m;
+  Eigen::Matrix<double, 6, 1> e = dx;
+  e.tail<3>() *= s.rotation_radius_m;
+  // Joint-limit weights w = 1 + |∂H/∂q|, H = Σ (u−l)² / (4 (u−q)(q−l))
+  // (Chan & Dubey): 1 mid-range, growing without bound at a limit.
+  Eigen::VectorXd inv_sqrt_w(n);
+  for (int i = 0; i < n; ++i) {
+    const JointLimit& l = robot.limits()[i];
+    double w = 1;
+    if (std::isfinite(l.lower) && std::isfinite(l.upper)) {
+      const double r = l.upper - l.lower;
+      const double du = std::max(l.upper - q[i], 1e-9), dl = std::max(q[i] - l.lower, 1e-9);
+      w += std::abs(r * r * (2 * q[i] - l.upper - l.lower) / (4 * du * du * dl * dl));
+    }
+    inv_sqrt_w[i] = 1 / std::sqrt(w);
+  }
+  const Eigen::MatrixXd Jw = J * inv_sqrt_w.asDiagonal();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(Jw, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::VectorXd& sv = svd.singularValues();
+  const double smin = sv.size() < 6 ? 0.0 : sv[sv.size() - 1];
+  if (sigma_min) *sigma_min = smin;
+  double lambda2 = 0;
+  if (smin < s.singular_band) {
+    const double r = smin / s.singular_band;
+    lambda2 = (1 - r * r) * s.damping_max * s.damping_max;
+  }
+  const Eigen::VectorXd ue = svd.matrixU().transpose() * e;
+  Eigen::VectorXd y(sv.size());
+  for (int i = 0; i < sv.size(); ++i) {
+    const double d = sv[i] * sv[i] + lambda2;
+    y[i] = d > 0 ? sv[i] / d * ue[i] : 0;
+  }
+  return inv_sqrt_w.asDiagonal() * (svd.matrixV() * y);
+}
+
+Result<JointTrajectory> TrackToolPath(const RobotKinematics& robot, const Eigen::VectorXd& q_start,
+                                      const std::vector<Eigen::Isometry3d>& waypoints,
+                                      const FineMotionSettings& s, const std::string& where) {
+  if (!(s.cycle_s > 0) || !(s.max_tool_speed_m_s > 0) || !(s.max_tool_accel_m_s2 > 0)) {
+    return InvalidArgument(where + ": cycle, tool speed and acceleration must be > 0");
+  }
+  // The path: the start pose, then every waypoint.
+  std::vector<Eigen::Isometry3d> pts{robot.Fk(q_start)};
+  pts.insert(pts.end(), waypoints.begin(), waypoints.end());
+  const size_t np = pts.size();
+  std::vector<double> S(np, 0.0);  // arc length at each point
+  for (size_t i = 1; i < np; ++i) {
+    const double dp = (pts[i].translation() - pts[i - 1].translation()).norm();
+    const double dth = Eigen::AngleAxisd(pts[i].linear() * pts[i - 1].linear().transpose()).angle();
+    S[i] = S[i - 1] + std::max(dp, s.rotation_radius_m * dth);
+  }
+  const Trapezoid profile(S.back(), s.max_tool_speed_m_s, s.max_tool_accel_m_s2);
+  // Whole cycles between points, never fewer than the profile's time needs
+  // (a zero-length gap takes none).
+  std::vector<int64_t> K(np, 0);
+  std::vector<double> tn(np, 0.0);
+  for (size_t i = 1; i < np; ++i) {
+    tn[i] = profile.TimeAt(S[i]);
+    const double cycles = (tn[i] - tn[i - 1]) / s.cycle_s;
+    K[i] = K[i - 1] + (S[i] > S[i - 1] ? std::max<int64_t>(1, std::ceil(cycles - 1e-9)) : 0);
+  }
+  JointTrajectory out;
+  out.q.reserve(K.back() + 1);
+  out.q.push_back(q_start);
+  out.target.push_back(pts[0]);
+  out.min_singular_value = std::numeric_limits<double>::infinity();
+  size_t seg = 1;
+  Eigen::VectorXd q = q_start;
+  for (int64_t k = 1; k <= K.back(); ++k) {
+    while (K[seg] < k) ++seg;
+    const double f = static_cast<double>(k - K[seg - 1]) / (K[seg] - K[seg - 1]);
+    const double sk = profile.At(tn[seg - 1] + f * (tn[seg] - tn[seg - 1]));
+    const double u =
+        S[seg] > S[seg - 1] ? std::clamp((sk - S[seg - 1]) / (S[seg] - S[seg - 1]), 0.0, 1.0) : 1.0;
+    const Eigen::Isometry3d target = Interpolate(pts[seg - 1], pts[seg], u);
+    // Feed-forward (the set point's advance) and feedback (the error left
+    // at q) in one twist: the set point at k minus where q puts the TCP.
+    double smin = 0;
+    const Eigen::VectorXd dq =
+        DampedLeastSquaresStep(robot, q, PoseError(robot.Fk(q), target), s, &smin);
+    out.min_singular_value = std::min(out.min_singular_value, smin);
+    const Eigen::VectorXd q_next = q + dq;
+    for (int j = 0; j < robot.dof(); ++j) {
+      const JointLimit& l = robot.limits()[j];
+      std::ostringstream m;
+      m.precision(4);
+      if (q_next[j] < l.lower || q_next[j] > l.upper) {
+        m << where << ": joint \"" << l.joint << "\" would leave its limits [" << l.lower << ", "
+          << l.upper << "] at " << q_next[j] << " rad, " << k * s.cycle_s
+          << " s into the motion, TCP set point " << DescribePose(target);
+        return FailedPrecondition(m.str());
+      }
+      if (std::abs(dq[j]) > l.velocity * s.cycle_s) {
+        m << where << ": joint \"" << l.joint << "\" would move at " << dq[j] / s.cycle_s
+          << " rad/s, above its limit " << l.velocity << ", " << k * s.cycle_s
+          << " s into the motion near " << DescribePose(target) << " (smallest singular value "
+          << smin << " m: near a singularity)";
+        return FailedPrecondition(m.str());
+      }
+    }
+    q = q_next;
+    const Eigen::Matrix<double, 6, 1> e = PoseError(robot.Fk(q), target);
+    const double ep = e.head<3>().norm(), er = e.tail<3>().norm();
+    if (ep > s.position_tolerance_m || er > s.orientation_tolerance_rad) {
+      std::ostringstream m;
+      m.precision(4);
+      m << where << ": tracking error " << ep * 1e3 << " mm, " << er * 180 / M_PI << " deg at "
+        << k * s.cycle_s << " s into the motion, set point " << DescribePose(target)
+        << " (smallest singular value " << smin << " m: near a singularity)";
+      return FailedPrecondition(m.str());
+    }
+    out.max_position_error_m = std::max(out.max_position_error_m, ep);
+    out.max_orientation_error_rad = std::max(out.max_orientation_error_rad, er);
+    out.sum_sq_position_error += ep * ep;
+    out.sum_sq_orientation_error += er * er;
+    ++out.error_samples;
+    out.q.push_back(q);
+    out.target.push_back(target);
+  }
+  for (size_t i = 1; i < np; ++i) out.waypoint_sample.push_back(K[i]);
+  if (!std::isfinite(out.min_singular_value)) out.min_singular_value = 0;
+  return out;
+}
+
+}  // namespace democap::robot
