@@ -1,4 +1,4 @@
-foreach(test kinematics)
+foreach(test kinematics motion)
   democap_test(robot_${test}_test
     SOURCES ${test}_test.cc
     DEPS democap_robot
