@@ -151,8 +151,17 @@ Result<JointTrajectory> TrackToolPath(const RobotKinematics& robot, const Eigen:
     // Feed-forward (the set point's advance) and feedback (the error left
     // at q) in one twist: the set point at k minus where q puts the TCP.
     double smin = 0;
-    const Eigen::VectorXd dq =
-        DampedLeastSquaresStep(robot, q, PoseError(robot.Fk(q), target), s, &smin);
+    Eigen::VectorXd dq = DampedLeastSquaresStep(robot, q, PoseError(robot.Fk(q), target), s, &smin);
+    // The step's second-order residue (large rotations a cycle) corrected
+    // within the cycle: at most two more resolved-rate iterations.
+    for (int it = 0; it < 2; ++it) {
+      const Eigen::Matrix<double, 6, 1> r = PoseError(robot.Fk(q + dq), target);
+      if (r.head<3>().norm() < 0.05 * s.position_tolerance_m &&
+          r.tail<3>().norm() < 0.05 * s.orientation_tolerance_rad) {
+        break;
+      }
+      dq += DampedLeastSquaresStep(robot, q + dq, r, s, nullptr);
+    }
     out.min_singular_value = std::min(out.min_singular_value, smin);
     const Eigen::VectorXd q_next = q + dq;
     for (int j = 0; j < robot.dof(); ++j) {

@@ -4,3 +4,6 @@ foreach(test kinematics motion)
     DEPS democap_robot
     LABELS robot)
 endforeach()
+# A real plan: the airplane demonstrated in-process on the physical scene.
+democap_test(robot_compile_test SOURCES compile_test.cc DEPS democap_robot democap_scene
+  LABELS robot TIMEOUT 600)

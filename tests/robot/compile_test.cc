@@ -1,0 +1,281 @@
+// CompileRobotProgram on a real plan: the airplane demonstrated by the
+// scripted hand in-process (tests/scene/airplane_script.h), compiled for
+// kr5-cell. FK of the trajectory passes through every key location; limits,
+// tool speed, gripper and screw instructions, segment cover; an unreachable
+// key and a too narrow gripper are refused with the step named.
+#include "server/robot/compile.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "server/robot/gripper.h"
+#include "tests/robot/robot_test_plan.h"
+#include "tests/robot/robot_test_util.h"
+
+namespace democap::robot {
+namespace {
+
+namespace v1 = democap::v1;
+using analysis::FromTransform4x4;
+
+constexpr double kTickS = 0.02;
+
+class CompileAirplane : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    capture_ = new testing::ScriptedCapture(
+        testing::Capture("airplane", {"bu_bl", "wt_bu", "c_wt", "bolt"}));
+    auto cell = testing::Kr5Cell();
+    ASSERT_TRUE(cell.ok()) << cell.status().ToString();
+    cell_ = new WorkcellModel(std::move(*cell));
+  }
+  static void TearDownTestSuite() {
+    delete capture_;
+    delete cell_;
+  }
+  Eigen::VectorXd Q(const v1::TrajectorySample& s) {
+    Eigen::VectorXd q(s.position_size());
+    for (int j = 0; j < q.size(); ++j) q[j] = s.position(j);
+    return q;
+  }
+  static testing::ScriptedCapture* capture_;
+  static WorkcellModel* cell_;
+};
+testing::ScriptedCapture* CompileAirplane::capture_ = nullptr;
+WorkcellModel* CompileAirplane::cell_ = nullptr;
+
+double AngleBetween(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+}
+
+TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
+  const v1::AssemblyPlan& plan = capture_->plan;
+  ASSERT_EQ(plan.steps_size(), 4);
+  const auto poses = capture_->PartPoses();
+  auto program = CompileRobotProgram(plan, *cell_, poses, {});
+  ASSERT_TRUE(program.ok()) << program.status().ToString();
+  ASSERT_EQ(program->robots_size(), 1);
+  const v1::RobotTrack& track = program->robots(0);
+  const RobotKinematics& robot = cell_->robots[0];
+  const double dt = 0.004;
+  EXPECT_DOUBLE_EQ(program->control_cycle_s(), dt);
+  ASSERT_EQ(track.joint_names_size(), 6);
+  ASSERT_GT(track.samples_size(), 100);
+
+  // Every sample within the URDF's position and velocity limits, no jump
+  // beyond velocity × cycle, the TCP never faster than the cell's 0.25 m/s.
+  double max_tool_speed = 0;
+  for (int k = 0; k < track.samples_size(); ++k) {
+    const auto& s = track.samples(k);
+    EXPECT_NEAR(s.t_s(), k * dt, 1e-9);
+    const Eigen::VectorXd q = Q(s);
+    for (int j = 0; j < 6; ++j) {
+      const JointLimit& l = robot.limits()[j];
+      ASSERT_GE(q[j], l.lower) << l.joint << " sample " << k;
+      ASSERT_LE(q[j], l.upper) << l.joint << " sample " << k;
+      ASSERT_LE(std::abs(s.velocity(j)), l.velocity) << l.joint << " sample " << k;
+      if (k > 0) {
+        ASSERT_LE(std::abs(q[j] - Q(track.samples(k - 1))[j]), l.velocity * dt)
+            << l.joint << " sample " << k;
+      }
+    }
+    if (k > 0) {
+      const double v =
+          (robot.Fk(q).translation() - robot.Fk(Q(track.samples(k - 1))).translation()).norm() / dt;
+      max_tool_speed = std::max(max_tool_speed, v);
+    }
+  }
+  EXPECT_LE(max_tool_speed, 0.25 * 1.001);
+  EXPECT_GT(max_tool_speed, 0.2);  // the profile does reach its speed
+
+  // Segments cover every sample, in order.
+  ASSERT_GT(track.segments_size(), 0);
+  EXPECT_EQ(track.segments(0).first_sample(), 0);
+  for (int i = 1; i < track.segments_size(); ++i) {
+    EXPECT_EQ(track.segments(i).first_sample(), track.segments(i - 1).last_sample() + 1) << i;
+  }
+  EXPECT_EQ(track.segments().rbegin()->last_sample(), track.samples_size() - 1);
+
+  // FK passes through every key (0.1 mm, 0.1°). Keys after a spindle's
+  // screwing have the demonstration's turning about the screw axis removed
+  // (docs/robot.md "Screwing").
+  int keys_checked = 0, fine_segments = 0;
+  std::optional<Eigen::Vector3d> twist_axis;
+  Eigen::Isometry3d T_screw0 = Eigen::Isometry3d::Identity();
+  int twist_step = -1;
+  for (const auto& seg : track.segments()) {
+    if (seg.kind() == v1::SEGMENT_KIND_GROSS) {
+      EXPECT_FALSE(seg.collision_checked());
+      EXPECT_EQ(seg.note(), "gross, not collision-checked");
+    }
+    if (seg.kind() == v1::SEGMENT_KIND_SCREW && seg.screw_joint().empty()) {
+      const auto& step = plan.steps(seg.step());
+      const auto& op = step.screws(0);
+      auto Ta = poses(step.part_a(), op.start_tick());
+      ASSERT_TRUE(Ta.ok());
+      twist_axis =
+          (Ta->linear() * Eigen::Vector3d(op.axis_x(), op.axis_y(), op.axis_z())).normalized();
+      T_screw0 = robot.Fk(Q(track.samples(seg.first_sample() - 1)));
+      twist_step = seg.step();
+    }
+    if (seg.fine_motion() < 0) continue;
+    ++fine_segments;
+    const auto& step = plan.steps(seg.step());
+    const auto& fm = step.fine(seg.fine_motion());
+    auto g = GraspToGripper(step.grasp(), cell_->spec.robots(0).gripper(), step.index());
+    ASSERT_TRUE(g.ok()) << g.status().ToString();
+    auto untwist = [&](Eigen::Isometry3d T) {
+      if (!twist_axis || twist_step != seg.step()) return T;
+      const Eigen::Quaterniond rel(T.linear() * T_screw0.linear().transpose());
+      const double twist = 2 * std::atan2(rel.vec().dot(*twist_axis), rel.w());
+      const Eigen::Vector3d c = T_screw0.translation();
+      return Eigen::Isometry3d(Eigen::Translation3d(c) * Eigen::AngleAxisd(-twist, *twist_axis) *
+                               Eigen::Translation3d(-c)) *
+             T;
+    };
+    ASSERT_EQ(seg.key_samples_size(), fm.keys_size());
+    for (int k = 0; k < fm.keys_size(); ++k) {
+      if (seg.key_samples(k) < 0) continue;
+      const int64_t tick =
+          fm.reference_fixed() ? fm.reference_tick() : std::llround(fm.keys(k).t_s() / kTickS);
+      auto T_ref = poses(fm.reference_part(), tick);
+      ASSERT_TRUE(T_ref.ok());
+      const Eigen::Isometry3d want =
+          untwist(cell_->T_cell_fixture * *T_ref * FromTransform4x4(fm.keys(k).t_ref_palm()) *
+                  g->T_palm_tcp);
+      const Eigen::Isometry3d got = robot.Fk(Q(track.samples(seg.key_samples(k))));
+      EXPECT_LT((got.translation() - want.translation()).norm(), 1e-4)
+          << "step " << seg.step() << " fine " << seg.fine_motion() << " key " << k;
+      EXPECT_LT(AngleBetween(got, want), 0.1 * M_PI / 180)
+          << "step " << seg.step() << " fine " << seg.fine_motion() << " key " << k;
+      ++keys_checked;
+    }
+    // Starts at the approach point, ends at the departure point.
+    auto via = [&](const v1::ViaPoint& v) {
+      auto T = poses(v.reference_part(), v.reference_tick());
+      EXPECT_TRUE(T.ok());
+      return untwist(cell_->T_cell_fixture * *T * FromTransform4x4(v.t_part_palm()) *
+                     g->T_palm_tcp);
+    };
+    const Eigen::Isometry3d start = robot.Fk(Q(track.samples(seg.first_sample() - 1)));
+    const Eigen::Isometry3d end = robot.Fk(Q(track.samples(seg.last_sample())));
+    const int f = seg.fine_motion();
+    if (f == 0 || (f == 2 && seg.kind() == v1::SEGMENT_KIND_FINE && fm.keys(0).t_s() >= 0 &&
+                   seg.key_samples(0) >= 0)) {
+      const Eigen::Isometry3d a = via(f == 0 ? step.approach_a() : step.approach_b());
+      EXPECT_LT((start.translation() - a.translation()).norm(), 1e-4) << "step " << seg.step();
+      EXPECT_LT(AngleBetween(start, a), 0.1 * M_PI / 180) << "step " << seg.step();
+    }
+    if (f == 1 || f == 3) {
+      const Eigen::Isometry3d d = via(f == 1 ? step.depart_a() : step.depart_assembly());
+      EXPECT_LT((end.translation() - d.translation()).norm(), 1e-4) << "step " << seg.step();
+      EXPECT_LT(AngleBetween(end, d), 0.1 * M_PI / 180) << "step " << seg.step();
+    }
+  }
+  EXPECT_GE(fine_segments, 16);
+  EXPECT_GT(keys_checked, 40);
+
+  // Gripper close at each grasp and open at each release, in order; the
+  // bolt's screwing with its turns and pitch.
+  std::vector<std::pair<v1::InstructionKind, int>> gripper;
+  int64_t last_sample = -1;
+  bool screw_instruction = false;
+  for (const auto& in : track.instructions()) {
+    EXPECT_GE(in.sample(), last_sample);
+    last_sample = in.sample();
+    EXPECT_NEAR(in.t_s(), in.sample() * dt, 1e-9);
+    if (in.kind() == v1::INSTRUCTION_KIND_SCREW) {
+      screw_instruction = true;
+      EXPECT_EQ(in.part(), "bolt");
+      EXPECT_DOUBLE_EQ(in.turns(), plan.steps(3).screws(0).turns());
+      EXPECT_DOUBLE_EQ(in.pitch_m(), plan.steps(3).screws(0).pitch_m());
+      continue;
+    }
+    gripper.push_back({in.kind(), in.step()});
+  }
+  std::vector<std::pair<v1::InstructionKind, int>> want;
+  for (int s = 0; s < 4; ++s) {
+    want.push_back({v1::INSTRUCTION_KIND_GRIPPER_CLOSE, s});
+    want.push_back({v1::INSTRUCTION_KIND_GRIPPER_OPEN, s});
+  }
+  EXPECT_EQ(gripper, want);
+  EXPECT_TRUE(screw_instruction);
+  int screw_segments = 0;
+  for (const auto& seg : track.segments()) {
+    if (seg.kind() != v1::SEGMENT_KIND_SCREW) continue;
+    ++screw_segments;
+    EXPECT_EQ(seg.step(), 3);
+    EXPECT_DOUBLE_EQ(seg.screw_turns(), plan.steps(3).screws(0).turns());
+    EXPECT_DOUBLE_EQ(seg.screw_pitch_m(), plan.steps(3).screws(0).pitch_m());
+  }
+  EXPECT_EQ(screw_segments, 1);
+  EXPECT_NEAR(std::abs(plan.steps(3).screws(0).pitch_m()), 0.0007, 1e-4);
+
+  EXPECT_LT(program->tracking().max_position_error_m(), 1e-4);
+  EXPECT_LT(program->tracking().max_orientation_error_deg(), 0.1);
+  EXPECT_GT(program->tracking().rms_position_error_m(), 0);
+  // Starts and ends at home.
+  EXPECT_LT((Q(track.samples(0)) - robot.home()).norm(), 1e-12);
+  EXPECT_LT((Q(*track.samples().rbegin()) - robot.home()).norm(), 1e-12);
+}
+
+TEST_F(CompileAirplane, KeyOutOfReachNamesTheStepAndKey) {
+  v1::AssemblyPlan plan = capture_->plan;
+  ASSERT_EQ(plan.steps_size(), 4);
+  auto* fm = plan.mutable_steps(1)->mutable_fine(2);
+  ASSERT_GT(fm->keys_size(), 3);
+  auto* m = fm->mutable_keys(3)->mutable_t_ref_palm();
+  m->set_m(11, m->m(11) + 0.5);  // 0.5 m along z, away from the robot's base
+  m->set_m(7, m->m(7) + 0.5);    // and up
+  auto program = CompileRobotProgram(plan, *cell_, capture_->PartPoses(), {});
+  ASSERT_FALSE(program.ok());
+  EXPECT_EQ(program.status().code(), Code::kFailedPrecondition);
+  const std::string& msg = program.status().message();
+  EXPECT_NE(msg.find("step 1"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("PLAN_STEP_ASSEMBLE"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("key 3 of"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("out of reach"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("best residual"), std::string::npos) << msg;
+}
+
+TEST_F(CompileAirplane, GraspWiderThanTheStrokeNamesBothWidths) {
+  WorkcellModel narrow = *cell_;
+  narrow.spec.mutable_robots(0)->mutable_gripper()->set_stroke_m(0.001);
+  auto program = CompileRobotProgram(capture_->plan, narrow, capture_->PartPoses(), {});
+  ASSERT_FALSE(program.ok());
+  EXPECT_EQ(program.status().code(), Code::kFailedPrecondition);
+  EXPECT_NE(program.status().message().find("step 0"), std::string::npos)
+      << program.status().message();
+  EXPECT_NE(program.status().message().find("stroke 1 mm"), std::string::npos)
+      << program.status().message();
+}
+
+}  // namespace
+}  // namespace democap::robot
+
+namespace democap::robot {
+namespace {
+
+// The cassette as far as the scripted hand assembles it (it does not drive
+// the screws: that needs the screwdriver, tests/synthetic): both locks, the
+// release and the top shell. Its plan compiles for the same cell.
+TEST(CompileCassette, LocksReleaseAndTopCompile) {
+  const auto capture = testing::Capture("cassette", {"lock_l", "lock_r", "release", "top_bottom"});
+  ASSERT_EQ(capture.plan.steps_size(), 4);
+  auto cell = testing::Kr5Cell();
+  ASSERT_TRUE(cell.ok()) << cell.status().ToString();
+  auto program = CompileRobotProgram(capture.plan, *cell, capture.PartPoses(), {});
+  ASSERT_TRUE(program.ok()) << program.status().ToString();
+  int closes = 0, opens = 0;
+  for (const auto& in : program->robots(0).instructions()) {
+    closes += in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE;
+    opens += in.kind() == v1::INSTRUCTION_KIND_GRIPPER_OPEN;
+  }
+  EXPECT_EQ(closes, 4);
+  EXPECT_EQ(opens, 4);
+  EXPECT_LT(program->tracking().max_position_error_m(), 1e-4);
+}
+
+}  // namespace
+}  // namespace democap::robot
