@@ -40,8 +40,10 @@ int RobotFor(const WorkcellModel& cell, v1::HandSide hand) {
   return 0;
 }
 
-// Removes from T the rotation about the line (point c, unit axis a) that
-// R_ref·...: the twist of T's orientation relative to R_ref about a.
+// T without its twist about the line through c along the unit axis a: the
+// rotation about a of T's orientation relative to R_ref (swing-twist
+// split), undone about that line. After a spindle's screwing the
+// demonstration's turning with the bolt is the spindle's, not the arm's.
 Eigen::Isometry3d RemoveTwist(const Eigen::Isometry3d& T, const Eigen::Matrix3d& R_ref,
                               const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
   const Eigen::Quaterniond rel(T.linear() * R_ref.transpose());

@@ -95,8 +95,8 @@ class RobotKinematics {
   // Geometric Jacobian of the TCP in the cell frame: rows 0-2 the TCP's
   // linear velocity, rows 3-5 the angular velocity, per unit joint rate.
   Eigen::Matrix<double, 6, Eigen::Dynamic> Jacobian(const Eigen::VectorXd& q) const;
-  // T_cell_link of every link from the root to the flange (the root first),
-  // for drawing and collision checks; names in link_names() order.
+  // T_cell_link of every link from the base link to the flange (the base
+  // first), for drawing and collision checks; names in link_names() order.
   std::vector<Eigen::Isometry3d> LinkPoses(const Eigen::VectorXd& q) const;
   const std::vector<std::string>& link_names() const { return link_names_; }
   const std::vector<LinkMesh>& link_meshes() const { return link_meshes_; }
@@ -110,8 +110,9 @@ class RobotKinematics {
   // iterations an attempt) from `seed`,
   // then from uniform random configurations within the limits until the
   // budget or the restarts run out. Revolute joints are moved by ±2π into
-  // their limits where that fits. Of the solutions found (the seed's, else
-  // the first random one) the one nearest `seed` is returned.
+  // their limits, toward the seed, where that fits. The seed's solution is
+  // returned when it converges (in practice the nearest), else the first
+  // random restart's.
   // FailedPrecondition when none is found, naming the best residual
   // (position in mm, orientation in degrees) and, when its only fault was a
   // limit, the joint.
