@@ -40,6 +40,15 @@ if(DEMOCAP_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
 endif()
 
+# Bit-exact re-simulation (core/resimulate.h: unchanged settings give the
+# stored frames byte for byte, on every platform): no fused multiply-add
+# contraction, which aarch64 would do where x86-64 does not. A tick's
+# arithmetic goes through democap_geometry (colliders), democap_assembly (mates,
+# screws, guidance), democap_core and democap_scene (the tick), a plan's through
+# democap_analysis; set for every target of the project so that a new one (a
+# robot stage) has it too. Bullet's own code is Debian's build.
+add_compile_options(-ffp-contract=off)
+
 # Warnings (and -Werror) on our own targets only.
 function(democap_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow=local
@@ -98,3 +107,4 @@ add_subdirectory(server)
 add_subdirectory(storage)
 add_subdirectory(clients)
 add_subdirectory(tests)
+

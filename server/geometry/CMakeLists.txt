@@ -7,6 +7,3 @@ democap_library(democap_geometry
     point_collider.cc
     point_collider_cache.cc
   DEPS democap_common Eigen3::Eigen assimp::assimp PkgConfig::BULLET Threads::Threads)
-# Bit-identical colliders on every platform: no fused multiply-add contraction
-# (aarch64 would otherwise fuse where x86-64 does not).
-target_compile_options(democap_geometry PRIVATE -ffp-contract=off)
