@@ -5,10 +5,12 @@
 # Leap-model hands assemble the airplane and drive its bolt with the
 # screwdriver) while the terminal viewer watches, ends it, lists the stored
 # sessions, shows the session, exports its CSV and its assembly plan.
+# Builds only what it runs: the server and the client (the catalog is read from
+# server/catalog; no tests, benchmarks or web assets; deploy/test.sh builds all).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash deploy/install-deps.sh
-bash deploy/build.sh
+bash deploy/install-deps.sh --no-browsers
+bash deploy/build.sh democap-server democap
 bin=build
 # The hand source: the synthetic demonstrator assembling the airplane, or e.g.
 # DEMOCAP_SOURCE=leap-json:../shared/data/leap/confidence2.json a real Leap

@@ -1,15 +1,27 @@
 #!/usr/bin/env bash
 # Installs every Debian 12 package democap needs to build, test and run.
-# Run as root (or with sudo) on a fresh machine.
+# Run as root (or with sudo) on a fresh machine. `--no-browsers` (deploy/demo.sh)
+# leaves out what only the web viewer's browser tests run: chromium,
+# firefox-esr, Xvfb and Mesa.
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
+browsers=1
+for arg in "$@"; do
+  case "$arg" in
+    --no-browsers) browsers=0 ;;
+    *) echo "install-deps.sh: unknown option '$arg' (only --no-browsers)" >&2; exit 2 ;;
+  esac
+done
+# ccache: the build's compiler launcher when present (top CMakeLists.txt).
 packages=(
-  build-essential cmake ninja-build pkg-config git
+  build-essential cmake ninja-build pkg-config git ccache
   protobuf-compiler protobuf-compiler-grpc libprotobuf-dev libgrpc++-dev
   libsqlite3-dev sqlite3 libspdlog-dev libeigen3-dev libbullet-dev libassimp-dev
-  nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
-  libboost-dev ccache chromium firefox-esr xvfb libgl1-mesa-dri
+  nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
 )
+if ((browsers)); then
+  packages+=(chromium firefox-esr xvfb libgl1-mesa-dri)
+fi
 # Node.js and npm: the web viewer's npm packages (npm ci at build time) and
 # its browser tests (playwright-core needs Node.js >= 20). Debian's nodejs
 # and npm packages unless a node with npm is already installed (this

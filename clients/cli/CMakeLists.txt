@@ -5,5 +5,7 @@ democap_library(democap_cli_lib
 add_executable(democap main.cc)
 target_link_libraries(democap PRIVATE democap_cli_lib)
 democap_warnings(democap)
-add_dependencies(democap democap_web_assets)
+# `democap view --web` serves build/clients/web/www (democap_web_assets, in
+# the default build): no dependency, so that `--target democap` (deploy/demo.sh)
+# runs no npm.
 install(TARGETS democap RUNTIME DESTINATION bin)
