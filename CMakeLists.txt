@@ -108,3 +108,7 @@ add_subdirectory(storage)
 add_subdirectory(clients)
 add_subdirectory(tests)
 
+# The service's options (deploy/democap-server.service reads them from
+# <prefix>/etc); the server, the client, the catalog and the web assets install
+# from their own folders.
+install(FILES deploy/democap-server.conf DESTINATION etc)

@@ -7,3 +7,12 @@ democap_library(democap_catalog
 add_executable(democap-make-catalog tools/make_catalog.cc)
 target_link_libraries(democap-make-catalog PRIVATE democap_catalog democap_geometry)
 democap_warnings(democap-make-catalog)
+
+# Installed as <prefix>/share/democap/catalog, where an installed
+# democap-server looks by default: every folder holding an assembly.textproto,
+# whole (the file and its meshes).
+file(GLOB assembly_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/assembly.textproto)
+foreach(file ${assembly_files})
+  get_filename_component(dir ${file} DIRECTORY)
+  install(DIRECTORY ${dir} DESTINATION share/democap/catalog)
+endforeach()

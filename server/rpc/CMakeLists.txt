@@ -5,3 +5,4 @@ democap_library(democap_rpc
 add_executable(democap-server server_main.cc)
 target_link_libraries(democap-server PRIVATE democap_rpc)
 democap_warnings(democap-server)
+install(TARGETS democap-server RUNTIME DESTINATION bin)

@@ -19,7 +19,8 @@ int main(int argc, char** argv) {
             "gRPC address to listen on (host:port)");
   flags.Add("db", "PATH", "democap.db", "SQLite database file (created if missing)");
   flags.Add("catalog", "DIR", "server/catalog",
-            "folder of assembly folders; the default is used only if it exists ('' for none)");
+            "folder of assembly folders; if the default is missing, the installed one, "
+            "<binary's dir>/../share/democap/catalog ('' for none)");
   flags.Add("log-level", "LEVEL", "info", "trace, debug, info, warn, error or off");
   flags.Add("tick-threads", "N", "2", "threads that run the sessions' ticks");
   flags.Add("hand-timeout-ms", "MS", "250", "a tracker silent this long loses its hands");
@@ -57,9 +58,20 @@ int main(int argc, char** argv) {
   config.db_path = flags.Get("db");
   config.catalog_dir = flags.Get("catalog");
   if (!flags.IsSet("catalog") && !std::filesystem::is_directory(config.catalog_dir)) {
-    SPDLOG_INFO("no catalog folder '{}' here: built-in assemblies only", config.catalog_dir);
-    config.catalog_dir.clear();
+    // An installed server (cmake --install) finds its catalog beside it.
+    std::error_code ec;
+    const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    const auto installed =
+        (exe.parent_path() / ".." / "share" / "democap" / "catalog").lexically_normal();
+    if (!ec && std::filesystem::is_directory(installed)) {
+      config.catalog_dir = installed.string();
+    } else {
+      SPDLOG_INFO("no catalog folder '{}' here nor '{}': built-in assemblies only",
+                  config.catalog_dir, installed.string());
+      config.catalog_dir.clear();
+    }
   }
+  if (!config.catalog_dir.empty()) SPDLOG_INFO("catalog {}", config.catalog_dir);
   config.insecure_remote = flags.GetBool("insecure-remote");
   auto threads = flags.GetInt("tick-threads");
   auto timeout = flags.GetInt("hand-timeout-ms");
