@@ -57,7 +57,7 @@ Result<std::vector<double>> Numbers(const std::string& text) {
 }
 
 Result<geometry::TriangleMesh> LoadClassMesh(const std::string& where, const std::string& folder,
-                                            const democap::v1::PartClassSpec& c) {
+                                             const democap::v1::PartClassSpec& c) {
   const std::string& m = c.mesh();
   const double scale = c.scale_to_m() == 0 ? 1.0 : c.scale_to_m();
   if (m.empty()) return InvalidArgument(where + ".mesh: missing");

@@ -29,8 +29,8 @@ struct PartClassModel {
   democap::v1::PartClassSpec spec;
   geometry::TriangleMesh mesh;  // class frame, metres
   geometry::MassProperties mass;
-  Eigen::Isometry3d T_class_body;          // principal frame at the centre of mass
-  Eigen::Vector3d inertia_kg_m2;           // principal moments
+  Eigen::Isometry3d T_class_body;           // principal frame at the centre of mass
+  Eigen::Vector3d inertia_kg_m2;            // principal moments
   const geometry::PointCollider* accurate;  // owned by the loader's cache
   const geometry::PointCollider* fast;
 };

@@ -40,6 +40,8 @@ class GraspHysteresis {
   // on this frame (the kHysteresisFrames-th consecutive disagreeing frame).
   bool Update(bool grasping_now);
   bool grasped() const { return grasped_; }
+  int run() const { return run_; }
+  bool operator==(const GraspHysteresis&) const = default;
 
  private:
   bool grasped_ = false;
