@@ -1,6 +1,23 @@
 #include "server/common/status.h"
 
+#include <cstdio>
+#include <cstdlib>
+
 namespace democap {
+namespace internal {
+
+CheckFailure::CheckFailure(const char* file, int line, const char* condition) {
+  message_ << file << ":" << line << ": check failed: " << condition << ": ";
+}
+
+CheckFailure::~CheckFailure() {
+  const std::string text = message_.str();
+  std::fprintf(stderr, "%s\n", text.c_str());
+  std::fflush(stderr);
+  std::abort();
+}
+
+}  // namespace internal
 
 const char* CodeName(Code code) {
   switch (code) {

@@ -3,11 +3,41 @@
 // into a grpc::Status only at the service boundary (server/rpc/).
 #pragma once
 
-#include <cassert>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <variant>
+
+// DEMOCAP_CHECK(cond) << values...: an invariant, checked in every build
+// type (unlike assert). When `cond` is false it prints
+// "file:line: check failed: cond: values" to stderr and aborts. For bugs
+// only; expected failures return a Status.
+#define DEMOCAP_CHECK(cond)                      \
+  (cond) ? (void)0                               \
+         : ::democap::internal::CheckVoidify() & \
+               ::democap::internal::CheckFailure(__FILE__, __LINE__, #cond).stream()
+
+namespace democap::internal {
+
+class CheckFailure {
+ public:
+  CheckFailure(const char* file, int line, const char* condition);
+  CheckFailure(const CheckFailure&) = delete;
+  CheckFailure& operator=(const CheckFailure&) = delete;
+  // Prints the message and aborts.
+  ~CheckFailure();
+  std::ostream& stream() { return message_; }
+
+ private:
+  std::ostringstream message_;
+};
+
+struct CheckVoidify {
+  void operator&(std::ostream&) {}
+};
+
+}  // namespace democap::internal
 
 namespace democap {
 
@@ -63,20 +93,23 @@ class [[nodiscard]] Result {
  public:
   Result(T value) : value_(std::move(value)) {}         // NOLINT: implicit by design
   Result(Status status) : status_(std::move(status)) {  // NOLINT
-    assert(!status_.ok() && "Result from an OK status needs a value");
+    DEMOCAP_CHECK(!status_.ok()) << "a Result made from an OK status needs a value";
   }
 
   bool ok() const { return value_.has_value(); }
   const Status& status() const { return status_; }
-  T& value() & { return *value_; }
-  const T& value() const& { return *value_; }
-  T&& value() && { return std::move(*value_); }
-  T* operator->() { return &*value_; }
-  const T* operator->() const { return &*value_; }
-  T& operator*() & { return *value_; }
-  const T& operator*() const& { return *value_; }
+  // The value; on an error, a failed check that prints the status and aborts.
+  T& value() & { return Checked(), *value_; }
+  const T& value() const& { return Checked(), *value_; }
+  T&& value() && { return Checked(), std::move(*value_); }
+  T* operator->() { return &value(); }
+  const T* operator->() const { return &value(); }
+  T& operator*() & { return value(); }
+  const T& operator*() const& { return value(); }
 
  private:
+  void Checked() const { DEMOCAP_CHECK(ok()) << "value() of an error: " << status_.ToString(); }
+
   std::optional<T> value_;
   Status status_;
 };

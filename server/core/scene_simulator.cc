@@ -25,6 +25,7 @@ bool IsSceneEvent(democap::v1::EventKind kind) {
     case democap::v1::EVENT_KIND_GUIDANCE:
     case democap::v1::EVENT_KIND_TUTORIAL:
     case democap::v1::EVENT_KIND_REFUSED:
+    case democap::v1::EVENT_KIND_ERROR:
       return true;
     default:
       return false;

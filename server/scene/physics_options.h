@@ -1,6 +1,10 @@
 // Settings of one session's scene that are not part of the assembly model.
 #pragma once
 
+#include <functional>
+#include <string>
+
+#include "server/common/status.h"
 #include "server/core/scene_simulator.h"
 
 namespace democap::scene {
@@ -14,6 +18,10 @@ struct PhysicsOptions {
   double engage_distance_m = 0.006;
   double engage_angle_deg = 20;
   core::SceneOverrides overrides;
+  // Fault injection for tests: called before the order state joins a mate
+  // whose conditions hold; an error refuses the join with that cause (as a
+  // failing OrderState::Join would), so nothing of the mate is applied.
+  std::function<Status(const std::string& mate)> join_fault;
 };
 
 }  // namespace democap::scene

@@ -52,7 +52,12 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, SceneState state,
     : model_(model),
       options_(options),
       state_(std::move(state)),
-      world_(model_, options_, &state_) {}
+      world_(model_, options_, &state_) {
+  DEMOCAP_CHECK(state_.parts.size() == model_.instances.size() &&
+                state_.mate_was_satisfied.size() == model_.mates.size())
+      << "a state of another model: " << state_.parts.size() << " parts, "
+      << model_.instances.size() << " instances";
+}
 
 void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame) {
   PoseHands(hands, &state_);
@@ -68,6 +73,7 @@ void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame)
   CheckMates(model_, options_, &state_, &world_, frame);
   Guidance(model_, &state_, frame);
   WriteFrame(model_, state_, contacts, frame);
+  frame->set_state_hash(state_.Hash());
 }
 
 int PhysicsScene::PartIndex(const std::string& instance) const {

@@ -1,9 +1,12 @@
-// Writing a tick's events into its frame (for the stages).
+// Writing a tick's events into its frame, and joins that may fail (for the stages).
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "democap/v1/scene.pb.h"
+#include "server/assembly/order_state.h"
+#include "server/scene/physics_options.h"
 
 namespace democap::scene {
 
@@ -21,5 +24,16 @@ inline democap::v1::Event* AddEvent(democap::v1::Frame* frame, democap::v1::Even
   e->set_detail(detail);
   return e;
 }
+
+// An ERROR event: a step of the tick (a join, merge or screw) that failed
+// and was applied not at all; `cause` says why. Also logged, at most once a
+// second per process (the count of those not logged with the next one).
+void RecordError(democap::v1::Frame* frame, const std::string& part, const std::string& mate,
+                 const std::string& cause);
+
+// OrderState::Join, unless options.join_fault refuses the mate first.
+Status Join(const PhysicsOptions& options, const std::string& mate,
+            const assembly::AndOrGraph& graph, assembly::OrderState* order,
+            std::vector<std::string>* made);
 
 }  // namespace democap::scene

@@ -48,6 +48,8 @@ void CheckMates(const PhysicsAssemblyModel& model, const PhysicsOptions& options
     const bool entered = now && !state->mate_was_satisfied[mi];
     state->mate_was_satisfied[mi] = now;
     if (!now) continue;
+    DEMOCAP_CHECK(order.SubAssemblyOf(m.spec.part_a()) && order.SubAssemblyOf(m.spec.part_b()))
+        << "mate " << name << ": a part the order graph does not know";
     if (!model.graph->CanJoin(*order.SubAssemblyOf(m.spec.part_a()),
                               *order.SubAssemblyOf(m.spec.part_b()), order.mates_done())) {
       if (entered) {
@@ -60,12 +62,17 @@ void CheckMates(const PhysicsAssemblyModel& model, const PhysicsOptions& options
     }
     if (m.threaded) {
       auto joint = assembly::ScrewJoint::Make(m.pitch_m, m.thread_length_m);
-      if (!joint.ok()) continue;  // validated at load
+      if (!joint.ok()) {  // validated at load
+        if (entered)
+          RecordError(frame, m.spec.part_b(), name,
+                      "mate " + name + ": " + joint.status().message());
+        continue;
+      }
       SetFixed(a_body, true, state, world);
       state->bodies[b_body].constrained = true;
       SetFixed(b_body, true, state, world);
       SetPartPose(m.part_b, PartPose(*state, m.part_a) * desired, state, world);
-      state->screws.push_back(ScrewState{static_cast<int>(mi), *joint, 0, std::nullopt});
+      state->screws.push_back(ScrewState{static_cast<int>(mi), *joint, 0, std::nullopt, false});
       auto* e = AddEvent(frame, democap::v1::EVENT_KIND_SCREW_PROGRESS, m.spec.part_b(),
                          m.spec.part_b() + " inserted into " + m.spec.part_a());
       e->set_other_part(m.spec.part_a());
@@ -73,10 +80,15 @@ void CheckMates(const PhysicsAssemblyModel& model, const PhysicsOptions& options
       e->set_value(0);
       continue;
     }
-    // Snap B (and its body) to the exact mated pose, then merge.
-    SetPartPose(m.part_b, PartPose(*state, m.part_a) * m.T_a_b, state, world);
+    // The join first: refused, nothing of the mate is applied. Then B (and
+    // its body) snaps to the exact mated pose and the bodies merge.
     std::vector<std::string> made;
-    if (!order.Join(*model.graph, name, &made).ok()) continue;
+    if (Status joined = Join(options, name, *model.graph, &order, &made); !joined.ok()) {
+      if (entered)
+        RecordError(frame, m.spec.part_b(), name, "mate " + name + ": " + joined.message());
+      continue;
+    }
+    SetPartPose(m.part_b, PartPose(*state, m.part_a) * m.T_a_b, state, world);
     std::vector<int> members = state->bodies[a_body].parts;
     members.insert(members.end(), state->bodies[b_body].parts.begin(),
                    state->bodies[b_body].parts.end());

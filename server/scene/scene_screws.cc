@@ -77,8 +77,19 @@ void DriveScrews(const PhysicsAssemblyModel& model, const PhysicsOptions& option
       ++it;
       continue;
     }
-    // Done: the bolt at its CAD pose (turned by whole turns only), one body with its target, target
-    // freed.
+    // Done: the join first (refused, the bolt stays inserted and seated and
+    // the join is tried again next tick); then the bolt at its CAD pose
+    // (turned by whole turns only), one body with its target, target freed.
+    std::vector<std::string> made;
+    if (Status joined = Join(options, m.spec.name(), *model.graph, &*state->order, &made);
+        !joined.ok()) {
+      if (!s.join_refused)
+        RecordError(frame, m.spec.part_b(), m.spec.name(),
+                    "mate " + m.spec.name() + ": " + joined.message());
+      s.join_refused = true;
+      ++it;
+      continue;
+    }
     SetPartPose(m.part_b,
                 T_world_a * m.T_a_b *
                     Eigen::AngleAxisd(-s.joint.turns() * 2 * M_PI, Eigen::Vector3d::UnitY()),
@@ -88,10 +99,8 @@ void DriveScrews(const PhysicsAssemblyModel& model, const PhysicsOptions& option
     done->set_other_part(m.spec.part_a());
     done->set_mate(m.spec.name());
     done->set_value(s.joint.advance_m());
-    std::vector<std::string> made;
     const int a_body = state->parts[m.part_a].body, b_body = state->parts[m.part_b].body;
     it = state->screws.erase(it);
-    if (!state->order->Join(*model.graph, m.spec.name(), &made).ok()) continue;
     SetFixed(a_body, false, state, world);
     state->bodies[b_body].constrained = false;
     SetFixed(b_body, false, state, world);

@@ -111,6 +111,7 @@ std::string SceneState::Encode() const {
     e.Double(s.reported_deg);
     e.Bool(s.driver_prev.has_value());
     if (s.driver_prev) e.Quat(*s.driver_prev);
+    e.Bool(s.join_refused);
   }
   e.String(last_tutorial);
   return e.Take();

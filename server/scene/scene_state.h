@@ -92,6 +92,7 @@ struct ScrewState {
   assembly::ScrewJoint joint;
   double reported_deg = 0;                        // rotation at the last SCREW_PROGRESS event
   std::optional<Eigen::Quaterniond> driver_prev;  // orientation of what turns it, last tick
+  bool join_refused = false;  // home, but the order refused the join (ERROR raised once)
 };
 
 struct SceneState {

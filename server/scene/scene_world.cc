@@ -182,6 +182,7 @@ SceneWorld::~SceneWorld() {
 }
 
 void SceneWorld::Read(int body, SceneState* state) const {
+  DEMOCAP_CHECK(body < static_cast<int>(bodies_.size()) && bodies_[body]) << "body " << body;
   const btRigidBody& rb = *bodies_[body]->rb;
   BodyState& b = state->bodies[body];
   b.engine_pose = EnginePose(rb.getWorldTransform());
@@ -371,6 +372,7 @@ int BuildBody(const PhysicsAssemblyModel& model, const std::vector<int>& parts,
     mass += mp.mass_kg;
     com += mp.mass_kg * (T_world_part[k] * mp.com_m);
   }
+  DEMOCAP_CHECK(mass > 0) << "a body of " << parts.size() << " parts has mass " << mass;
   com /= mass;
   Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
   for (size_t k = 0; k < parts.size(); ++k) {

@@ -6,3 +6,5 @@ democap_test(determinism_test SOURCES determinism_test.cc DEPS democap_scene LAB
 democap_test(leap_replay_test SOURCES leap_replay_test.cc DEPS democap_scene democap_leap LABELS scene)
 democap_test(assembly_scene_test SOURCES assembly_scene_test.cc DEPS democap_scene LABELS scene)
 democap_test(airplane_scene_test SOURCES airplane_scene_test.cc DEPS democap_scene LABELS scene)
+democap_test(scene_state_test SOURCES scene_state_test.cc DEPS democap_scene LABELS scene)
+democap_test(join_fault_test SOURCES join_fault_test.cc DEPS democap_scene LABELS scene)
