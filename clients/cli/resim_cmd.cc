@@ -35,10 +35,15 @@ int RunResim(int argc, char** argv) {
     std::printf("%s\n", ToJson(resp).c_str());
   } else {
     std::printf("%s\n", resp.new_session_id().c_str());
-    std::fprintf(stderr, "re-simulated %lld frames of session %s into session %s: %s\n",
+    std::fprintf(stderr, "re-simulated %lld frames of session %s into session %s: ",
                  static_cast<long long>(resp.frames()), req.session_id().c_str(),
-                 resp.new_session_id().c_str(),
-                 resp.identical() ? "identical to the original" : "different from the original");
+                 resp.new_session_id().c_str());
+    if (resp.identical())
+      std::fprintf(stderr, "identical to the original\n");
+    else
+      std::fprintf(stderr, "different from the original from tick %lld on (%s)\n",
+                   static_cast<long long>(resp.first_difference_tick()),
+                   resp.first_difference().c_str());
   }
   return kExitOk;
 }

@@ -1,5 +1,7 @@
 #include "server/core/resimulate.h"
 
+#include <google/protobuf/io/zero_copy_stream_impl_lite.h>
+#include <google/protobuf/util/message_differencer.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -19,6 +21,21 @@ Status EnqueueWithRetry(Fn&& enqueue) {
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   return ResourceExhausted("storage queue stayed full for 10 s");
+}
+
+// The first field in which two frames differ, with both values, in
+// MessageDifferencer's report form ("modified: parts[2].pose.position_m.x:
+// 0.1 -> 0.2"); fields are compared in field-number order.
+std::string FirstDifference(const democap::v1::Frame& original, const democap::v1::Frame& now) {
+  std::string report;
+  {
+    google::protobuf::io::StringOutputStream stream(&report);
+    google::protobuf::util::MessageDifferencer::StreamReporter reporter(&stream);
+    google::protobuf::util::MessageDifferencer differencer;
+    differencer.ReportDifferencesTo(&reporter);
+    if (differencer.Compare(original, now)) return "equal fields, different bytes";
+  }
+  return report.substr(0, report.find('\n'));
 }
 
 }  // namespace
@@ -61,6 +78,7 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
   democap::v1::ResimulateResponse resp;
   resp.set_new_session_id(std::to_string(*new_id));
   bool identical = true;
+  resp.set_first_difference_tick(-1);
   Status failure;
   Status read = m.db().ReadFrames(source, 0, -1, [&](const storage::FrameRecord& rec) {
     democap::v1::Frame frame;
@@ -92,7 +110,16 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
       e->set_kind(democap::v1::EVENT_KIND_SESSION_ENDED);
     }
     std::string data = frame.SerializeAsString();
-    identical = identical && data == rec.data;
+    if (identical && data != rec.data) {
+      identical = false;
+      democap::v1::Frame original_frame;
+      if (!original_frame.ParseFromString(rec.data)) {
+        failure = Internal("stored frame of tick " + std::to_string(rec.tick) + " does not parse");
+        return false;
+      }
+      resp.set_first_difference_tick(frame.tick());
+      resp.set_first_difference(FirstDifference(original_frame, frame));
+    }
     failure = EnqueueWithRetry([&] {
       return m.db().EnqueueFrame(
           storage::FrameRecord{*new_id, frame.tick(), frame.time_us(), data});
@@ -114,8 +141,13 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
       WallNowUs(), ""));
   if (!read.ok()) return read;
   resp.set_identical(identical);
-  SPDLOG_INFO("session {} re-simulated into {}: {} frames, {}", original->id(), *new_id,
-              resp.frames(), identical ? "identical" : "different");
+  if (identical)
+    SPDLOG_INFO("session {} re-simulated into {}: {} frames, identical", original->id(), *new_id,
+                resp.frames());
+  else
+    SPDLOG_INFO("session {} re-simulated into {}: {} frames, first different at tick {}: {}",
+                original->id(), *new_id, resp.frames(), resp.first_difference_tick(),
+                resp.first_difference());
   return resp;
 }
 

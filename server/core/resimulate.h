@@ -4,8 +4,9 @@
 // thresholds) into a new stored session. The session's own parts of each
 // frame (hands, input identity, lateness, wall time, session/tracker/hand
 // events) are kept; the scene's parts (part poses, contacts, guidance, scene
-// events) are recomputed. With unchanged settings the new frames equal the
-// originals byte for byte.
+// events, state hash) are recomputed. With unchanged settings the new frames
+// equal the originals byte for byte; otherwise the response names the first
+// tick that differs and its first differing field.
 #pragma once
 
 #include "democap/v1/archive.pb.h"
