@@ -8,6 +8,8 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "server/analysis/arc_length.h"
+#include "server/common/environment.h"
+#include "server/core/transforms.h"
 
 namespace democap::analysis {
 namespace {
@@ -15,23 +17,11 @@ namespace {
 namespace v1 = democap::v1;
 using Eigen::Isometry3d;
 
-Isometry3d ToIso(const v1::Pose& p) {
-  Isometry3d T = Isometry3d::Identity();
-  if (p.has_orientation()) {
-    const auto& q = p.orientation();
-    T.linear() = Eigen::Quaterniond(q.w(), q.x(), q.y(), q.z()).normalized().toRotationMatrix();
-  }
-  T.translation() = Eigen::Vector3d(p.position_m().x(), p.position_m().y(), p.position_m().z());
-  return T;
-}
-
-Eigen::Vector3d ToVec(const v1::Vec3& v) { return {v.x(), v.y(), v.z()}; }
-
 Isometry3d PalmPose(const v1::Hand& h) {
   v1::Pose p;
   *p.mutable_position_m() = h.palm_position_m();
   *p.mutable_orientation() = h.palm_orientation();
-  return ToIso(p);
+  return core::ToEigen(p);
 }
 
 const v1::PartState* FindPart(const v1::Frame& f, const std::string& name) {
@@ -120,7 +110,7 @@ class Session {
   }
   Isometry3d PartPose(size_t i, const std::string& part) const {
     const auto* p = FindPart(frames_[i], part);
-    return p ? ToIso(p->pose()) : Isometry3d::Identity();
+    return p ? core::ToEigen(p->pose()) : Isometry3d::Identity();
   }
   double TimeS(size_t i) const { return static_cast<double>(frames_[i].time_us()) * 1e-6; }
 
@@ -162,27 +152,32 @@ void FillKeys(const Trajectory& in_ref, const PlanOptions& o, v1::FineMotion* ou
   }
 }
 
-// The finger's bones as the scene models them (physics_scene.cc, UpdateHand):
-// capsules between the joints, radius max(4 mm, width / 2); the palm box
-// (palm width × 24 mm × 90 mm) as 17 segments along its length across its
-// width, radius 12 mm (a rounded slab: within 0.3 mm of the box on its faces).
+// The finger's bones as the scene models them (HandCollisionGeometry,
+// server/common/environment.h): capsules between the joints, radius
+// max(4 mm, width / 2); the palm box (palm width × 24 mm × 90 mm) as 17
+// segments along its length across its width, radius its half thickness
+// (a rounded slab: within 0.3 mm of the box on its faces).
 std::vector<Capsule> FingerCapsules(const v1::Hand& h, v1::Finger finger,
                                     const Isometry3d& T_part_world) {
   std::vector<Capsule> out;
   if (finger == v1::FINGER_PALM) {
     const Isometry3d T = T_part_world * PalmPose(h);
-    const double half_w = (h.palm_width_m() > 0.02 ? h.palm_width_m() : 0.085) / 2;
+    const HandCollisionGeometry hand;
+    const double half_w = hand.PalmWidth(h.palm_width_m()) / 2;
+    const double half_l = hand.palm_length_m / 2;
     for (int k = 0; k < 17; ++k) {
       const double x = -half_w + 2 * half_w * k / 16.0;
-      out.push_back({T * Eigen::Vector3d(x, 0, -0.045), T * Eigen::Vector3d(x, 0, 0.045), 0.012});
+      out.push_back({T * Eigen::Vector3d(x, 0, -half_l), T * Eigen::Vector3d(x, 0, half_l),
+                     hand.palm_half_thickness_m});
     }
     return out;
   }
   const int d = static_cast<int>(finger);
   if (d >= h.digits_size()) return out;
   for (const auto& bone : h.digits(d).bones()) {
-    out.push_back({T_part_world * ToVec(bone.prev_joint_m()),
-                   T_part_world * ToVec(bone.next_joint_m()), std::max(0.004, bone.width_m() / 2)});
+    out.push_back({T_part_world * core::ToEigen(bone.prev_joint_m()),
+                   T_part_world * core::ToEigen(bone.next_joint_m()),
+                   HandCollisionGeometry().BoneRadius(bone.width_m())});
   }
   return out;
 }
@@ -411,11 +406,11 @@ Result<v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
         bool touches = false;
         for (const auto& p : c.parts()) touches = touches || p == mv;
         if (!touches) continue;
-        Eigen::Vector3d w = ToVec(hs->hand().palm_position_m());
+        Eigen::Vector3d w = core::ToEigen(hs->hand().palm_position_m());
         const int d = static_cast<int>(c.finger());
         if (c.finger() != v1::FINGER_PALM && d < hs->hand().digits_size() &&
             hs->hand().digits(d).bones_size() == 4) {
-          w = ToVec(hs->hand().digits(d).bones(v1::BONE_DISTAL).next_joint_m());
+          w = core::ToEigen(hs->hand().digits(d).bones(v1::BONE_DISTAL).next_joint_m());
         }
         Eigen::Vector3d p = T_part_world * w;
         auto* cp = gr->add_contacts();

@@ -15,6 +15,7 @@
 #include "democap/v1/assembly_spec.pb.h"
 #include "server/assembly/and_or_graph.h"
 #include "server/assembly/mate_condition.h"
+#include "server/common/environment.h"
 #include "server/common/status.h"
 #include "server/core/catalog.h"
 #include "server/core/scene_simulator.h"
@@ -65,6 +66,8 @@ class PhysicsAssemblyModel final : public core::AssemblyModel {
   std::optional<assembly::AndOrGraph> graph;  // absent when there are no mates
   std::map<std::pair<std::string, std::string>, std::string> tutorials;  // sorted pair -> media
   std::shared_ptr<geometry::PointColliderCache> cache;  // keeps the colliders alive
+  // The table and the hands' collision geometry (the capture setup's).
+  Environment environment;
 };
 
 }  // namespace democap::scene

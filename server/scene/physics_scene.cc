@@ -60,7 +60,7 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, SceneState state,
 }
 
 void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame) {
-  PoseHands(hands, &state_);
+  PoseHands(model_.environment.hand, hands, &state_);
   AdvanceGraspTargets(&state_);
   for (int k = 0; k < options_.substeps; ++k) {
     ServoGrasped(static_cast<double>(k + 1) / options_.substeps, options_.substeps, &state_,

@@ -142,15 +142,16 @@ SceneWorld::SceneWorld(const PhysicsAssemblyModel& model, const PhysicsOptions& 
                                                      solver_.get(), config_.get());
   world_->setGravity(btVector3(0, static_cast<btScalar>(-options_.gravity_m_s2), 0));
 
-  // The table: top face at y = 0, 1.2 m x 0.8 m; a floor 0.75 m below catches
-  // what falls off. The floor is a box, not a btStaticPlaneShape: a plane's
-  // infinite AABB made every sphere of every part a narrow-phase pair with it
-  // in every substep (a third of the tick, docs/physics.md).
+  // The table (the model's, by default 1.2 m x 0.8 m): top face at y = 0; a
+  // floor (0.75 m) below catches what falls off. The floor is a box, not a btStaticPlaneShape: a
+  // plane's infinite AABB made every sphere of every part a narrow-phase pair with it in every
+  // substep (a third of the tick, docs/physics.md).
+  const TableGeometry& table = model_.environment.table;
   table_tag_ = std::make_unique<Tag>();
   table_tag_->table = true;
   auto add_static = [&](std::unique_ptr<btCollisionShape> shape, const btVector3& origin) {
     btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, shape.get());
-    info.m_friction = 0.8f;
+    info.m_friction = static_cast<btScalar>(table.friction);
     auto body = std::make_unique<btRigidBody>(info);
     body->setWorldTransform(btTransform(btQuaternion::getIdentity(), origin));
     body->setUserPointer(table_tag_.get());
@@ -158,8 +159,12 @@ SceneWorld::SceneWorld(const PhysicsAssemblyModel& model, const PhysicsOptions& 
     static_shapes_.push_back(std::move(shape));
     static_bodies_.push_back(std::move(body));
   };
-  add_static(std::make_unique<TableShape>(btVector3(0.6f, 0.025f, 0.4f)), btVector3(0, -0.025f, 0));
-  add_static(std::make_unique<btBoxShape>(btVector3(5, 0.05f, 5)), btVector3(0, -0.8f, 0));
+  const auto m = [](double v) { return static_cast<btScalar>(v); };
+  add_static(std::make_unique<TableShape>(
+                 btVector3(m(table.width_m / 2), m(table.thickness_m / 2), m(table.depth_m / 2))),
+             btVector3(0, m(-table.thickness_m / 2), 0));
+  add_static(std::make_unique<btBoxShape>(btVector3(5, 0.05f, 5)),
+             btVector3(0, m(-(table.floor_depth_m + 0.05)), 0));
 
   for (size_t i = 0; i < state->bodies.size(); ++i) {
     const int b = static_cast<int>(i);
