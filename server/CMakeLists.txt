@@ -4,3 +4,5 @@ foreach(module geometry assembly analysis core scene catalog rpc)
     add_subdirectory(${module})
   endif()
 endforeach()
+# Workcell specs and robot program emitters (their own file: server/robot/program.cmake).
+include(robot/program.cmake)

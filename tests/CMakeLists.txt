@@ -4,3 +4,5 @@ foreach(dir common storage leap geometry scene catalog assembly analysis core e2
     add_subdirectory(${dir})
   endif()
 endforeach()
+# Workcell and robot program tests (their own file: tests/robot/program_tests.cmake).
+include(robot/program_tests.cmake)
