@@ -1,0 +1,149 @@
+// Loading workcells (server/robot/workcell_loader.h): a good folder loads
+// with the KR5's kinematics; what needs the robot's joints (home, the
+// controller table) is checked against them; kinematics errors are named
+// behind the spec's field; a folder of workcells becomes a catalog whose
+// NOT_FOUND names the workcells there are.
+#include "server/robot/workcell_loader.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+namespace democap::robot {
+namespace {
+
+namespace fs = std::filesystem;
+
+const fs::path kModel = fs::path(DEMOCAP_SOURCE_DIR) / "server/workcells/models/kr5";
+
+std::string CellText(const std::string& name, const std::string& urdf,
+                     const std::string& extra = "") {
+  return "name: \"" + name + "\"\nrobots {\n  name: \"kr5\"\n  urdf: \"" + urdf +
+         "\"\n"
+         "  base_pose { position_m { z: -0.45 } orientation { w: 0.7071067811865476 x: "
+         "-0.7071067811865476 } }\n"
+         "  flange_link: \"palm\"\n  tcp_offset { position_m { x: 0.1 } }\n"
+         "  gripper { stroke_m: 0.08 }\n" +
+         extra +
+         "}\n"
+         "fixture_pose { position_m { x: 0.3 y: 0.1 z: -0.2 } }\n";
+}
+
+class Loader : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("democap-workcell-loader-" + std::to_string(::getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path Cell(const std::string& folder, const std::string& text) {
+    fs::create_directories(dir_ / folder);
+    std::ofstream(dir_ / folder / "workcell.textproto") << text;
+    return dir_ / folder;
+  }
+  std::string Urdf() const { return (kModel / "kr5_sixx_r650.urdf").string(); }
+  fs::path dir_;
+};
+
+TEST_F(Loader, GoodFolderLoadsTheRobotsKinematics) {
+  auto cell = LoadWorkcellFolder(Cell("cell", CellText("c", Urdf())).string());
+  ASSERT_TRUE(cell.ok()) << cell.status().ToString();
+  ASSERT_EQ((*cell)->robots.size(), 1u);
+  EXPECT_EQ((*cell)->robots[0].dof(), 6);
+  EXPECT_EQ((*cell)->robots[0].joint_names(),
+            (std::vector<std::string>{"shoulder_yaw", "shoulder_pitch", "elbow_pitch", "elbow_roll",
+                                      "wrist_pitch", "wrist_roll"}));
+  EXPECT_TRUE((*cell)->T_cell_fixture.translation().isApprox(Eigen::Vector3d(0.3, 0.1, -0.2)));
+  EXPECT_DOUBLE_EQ((*cell)->spec.control_cycle_s(), 0.004);
+}
+
+struct JointCase {
+  const char* name;
+  const char* extra;
+  std::string error;
+};
+
+class LoaderJointChecks : public Loader, public ::testing::WithParamInterface<JointCase> {};
+
+TEST_P(LoaderJointChecks, AreNamedByFileAndField) {
+  auto cell = LoadWorkcellFolder(Cell("cell", CellText("c", Urdf(), GetParam().extra)).string());
+  ASSERT_FALSE(cell.ok());
+  EXPECT_EQ(cell.status().code(), Code::kInvalidArgument);
+  EXPECT_EQ(cell.status().message(), GetParam().error);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    EachKind, LoaderJointChecks,
+    ::testing::Values(
+        JointCase{"home_count", "  home_rad: [0, 0, 0, 0, 0]\n",
+                  "cell/workcell.textproto: robots[0].home_rad: 5 values for 6 joints"},
+        JointCase{"sign_count", "  controller_sign: [1, 1, 1, 1, 1, 1, 1]\n",
+                  "cell/workcell.textproto: robots[0].controller_sign: 7 values for 6 joints"},
+        JointCase{"offset_count", "  controller_offset_rad: [0, 0]\n",
+                  "cell/workcell.textproto: robots[0].controller_offset_rad: 2 values for 6 "
+                  "joints"},
+        JointCase{"home_limit", "  home_rad: [0, 2.5, 0, 0, 0, 0]\n",
+                  "cell/workcell.textproto: robots[0].home_rad[1]: 2.500000 outside joint "
+                  "'shoulder_pitch' limits [-1.745329, 2.356194]"}),
+    [](const ::testing::TestParamInfo<JointCase>& p) { return std::string(p.param.name); });
+
+TEST_F(Loader, KinematicsErrorsGoBehindTheUrdfField) {
+  const std::string text = CellText("c", Urdf());
+  auto cell = LoadWorkcellFolder(
+      Cell("cell", std::regex_replace(text, std::regex("\"palm\""), "\"hand\"")).string());
+  ASSERT_FALSE(cell.ok());
+  EXPECT_EQ(cell.status().code(), Code::kInvalidArgument);
+  EXPECT_EQ(cell.status().message().rfind("cell/workcell.textproto: robots[0].urdf: ", 0), 0u)
+      << cell.status().message();
+  EXPECT_NE(cell.status().message().find("hand"), std::string::npos) << cell.status().message();
+}
+
+TEST_F(Loader, UrdfWithAMissingMeshNamesIt) {
+  // The URDF alone, without its meshes/ folder.
+  const fs::path folder = Cell("cell", CellText("c", "kr5.urdf"));
+  fs::copy_file(kModel / "kr5_sixx_r650.urdf", folder / "kr5.urdf");
+  auto cell = LoadWorkcellFolder(folder.string());
+  ASSERT_FALSE(cell.ok());
+  EXPECT_EQ(cell.status().code(), Code::kNotFound) << cell.status().ToString();
+  EXPECT_EQ(cell.status().message().rfind("cell/workcell.textproto: robots[0].urdf: ", 0), 0u)
+      << cell.status().message();
+  EXPECT_NE(cell.status().message().find(".STL"), std::string::npos) << cell.status().message();
+}
+
+TEST_F(Loader, CatalogOfFoldersNamesTheKnownOnesWhenOneIsMissing) {
+  Cell("b", CellText("b-cell", Urdf()));
+  Cell("a", CellText("a-cell", Urdf()));
+  fs::create_directories(dir_ / "models");  // no workcell.textproto: not a workcell
+  auto catalog = LoadWorkcells(dir_.string());
+  ASSERT_TRUE(catalog.ok()) << catalog.status().ToString();
+  EXPECT_EQ((*catalog)->Names(), "a-cell, b-cell");
+  ASSERT_EQ((*catalog)->All().size(), 2u);
+  EXPECT_TRUE((*catalog)->Find("b-cell").ok());
+  auto missing = (*catalog)->Find("kr5");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.status().code(), Code::kNotFound);
+  EXPECT_EQ(missing.status().message(), "workcell 'kr5' not found (workcells: a-cell, b-cell)");
+}
+
+TEST_F(Loader, CatalogRefusesTwoWorkcellsOfOneNameAndABadFolder) {
+  Cell("a", CellText("same", Urdf()));
+  Cell("b", CellText("same", Urdf()));
+  auto twice = LoadWorkcells(dir_.string());
+  ASSERT_FALSE(twice.ok());
+  EXPECT_EQ(twice.status().code(), Code::kAlreadyExists);
+  EXPECT_NE(twice.status().message().find("workcell 'same' is defined twice"), std::string::npos);
+  auto none = LoadWorkcells((dir_ / "nowhere").string());
+  ASSERT_FALSE(none.ok());
+  EXPECT_EQ(none.status().code(), Code::kNotFound);
+  auto empty = LoadWorkcells("");
+  ASSERT_TRUE(empty.ok());
+  EXPECT_EQ((*empty)->Names(), "none");
+}
+
+}  // namespace
+}  // namespace democap::robot
