@@ -41,6 +41,8 @@ int RunResim(int argc, char** argv);
 int RunAssembly(int argc, char** argv);
 int RunRecord(int argc, char** argv);
 int RunPlan(int argc, char** argv);
+int RunWorkcell(int argc, char** argv);
+int RunRobot(int argc, char** argv);
 
 // The hand-source options of `track` and `record` (--source, --speed, ...).
 void AddSourceFlags(Flags* flags);

@@ -20,6 +20,10 @@ constexpr char kUsage[] =
     "  resim ID                    re-simulate a stored session into a new one\n"
     "  assembly list|show|graph    the catalog's assemblies and their And/Or graphs\n"
     "  plan ID -o FILE             the robot-independent assembly plan of a stored session\n"
+    "  workcell list|show          the server's workcells: robots, limits, controller tables\n"
+    "  robot compile ID --workcell NAME -o DIR\n"
+    "                              a robot program (json, csv, krl, urscript) from a stored "
+    "session\n"
     "\n"
     "Every command takes --server ADDR (default 127.0.0.1:50551) and --help.\n"
     "Exit status: 0 ok, 1 the operation failed (reason on stderr), 2 bad usage.\n";
@@ -41,6 +45,8 @@ int main(int argc, char** argv) {
   if (cmd == "resim") return democap::cli::RunResim(argc, argv);
   if (cmd == "assembly") return democap::cli::RunAssembly(argc, argv);
   if (cmd == "plan") return democap::cli::RunPlan(argc, argv);
+  if (cmd == "workcell") return democap::cli::RunWorkcell(argc, argv);
+  if (cmd == "robot") return democap::cli::RunRobot(argc, argv);
   std::fprintf(stderr, "democap: unknown command '%s' (see democap --help)\n", cmd.c_str());
   return democap::cli::kExitUsage;
 }

@@ -8,6 +8,7 @@
 #include "server/core/resimulate.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
+#include "server/rpc/stored_plan.h"
 #include "server/scene/assembly_model.h"
 
 namespace democap::rpc {
@@ -137,43 +138,10 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*,
     options.segmentation.grasp_radius_m = req->fine_radius_m();
     options.segmentation.mate_radius_m = req->fine_radius_m();
   }
-  std::vector<democap::v1::Frame> frames;
-  Status parse;
-  Status s =
-      m_->db().ReadFrames(std::stoll(session->id()), 0, -1, [&](const storage::FrameRecord& rec) {
-        frames.emplace_back();
-        if (!frames.back().ParseFromString(rec.data)) {
-          parse = Internal("stored frame of tick " + std::to_string(rec.tick) + " does not parse");
-          return false;
-        }
-        return true;
-      });
-  if (!s.ok()) return ToGrpc(s);
-  if (!parse.ok()) return ToGrpc(parse);
   options.include_samples = req->include_samples();
-  // Grasp contacts go onto the parts' meshes, as GetAssembly serves them.
-  analysis::PlanModel plan_model;
-  std::map<std::string, analysis::PartMesh>& meshes = plan_model.part_meshes;
-  std::shared_ptr<const core::AssemblyModel> keep;
-  if (auto model = m_->catalog().Find(session->assembly()); model.ok()) {
-    keep = *model;
-    if (const auto* physics = dynamic_cast<const scene::PhysicsAssemblyModel*>(keep.get());
-        physics && physics->graph)
-      plan_model.graph = &*physics->graph;
-    const democap::v1::Assembly& a = (*model)->proto;
-    for (const auto& inst : a.instances()) {
-      for (const auto& cls : a.classes()) {
-        if (cls.name() != inst.part_class()) continue;
-        analysis::PartMesh& mesh = meshes[inst.name()];
-        for (const auto& v : cls.vertices_m()) mesh.vertices_m.emplace_back(v.x(), v.y(), v.z());
-        mesh.indices.assign(cls.indices().begin(), cls.indices().end());
-      }
-    }
-  }
-  auto plan = analysis::BuildAssemblyPlan(session->id(), session->assembly(), frames, {}, options,
-                                          plan_model);
+  auto plan = BuildStoredPlan(m_, req->session_id(), options, "extracting its plan");
   if (!plan.ok()) return ToGrpc(plan.status());
-  *out = std::move(plan).value();
+  *out = std::move(plan->plan);
   return grpc::Status::OK;
 }
 

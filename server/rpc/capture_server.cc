@@ -4,6 +4,7 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include "server/robot/workcell_loader.h"
 #include "server/rpc/services.h"
 #include "server/scene/assembly_loader.h"
 
@@ -47,11 +48,13 @@ grpc::Status ToGrpc(const Status& status) {
 }
 
 struct CaptureServer::Services {
-  explicit Services(core::SessionManager* m) : session(m), tracker(m), viewer(m), archive(m) {}
+  Services(core::SessionManager* m, const robot::WorkcellCatalog* cells)
+      : session(m), tracker(m), viewer(m), archive(m), workcell(m, cells) {}
   SessionServiceImpl session;
   TrackerServiceImpl tracker;
   ViewerServiceImpl viewer;
   ArchiveServiceImpl archive;
+  WorkcellServiceImpl workcell;
 };
 
 Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& config) {
@@ -77,10 +80,13 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
         !st.ok())
       return st;
   }
+  auto workcells = robot::LoadWorkcells(config.workcells_dir);
+  if (!workcells.ok()) return workcells.status();
+  s->workcells_ = std::move(workcells).value();
   s->scheduler_ = std::make_unique<core::TickScheduler>(config.tick_threads);
   s->manager_ = std::make_unique<core::SessionManager>(s->db_.get(), s->catalog_.get(),
                                                        s->scheduler_.get(), config.session);
-  s->services_ = std::make_unique<Services>(s->manager_.get());
+  s->services_ = std::make_unique<Services>(s->manager_.get(), s->workcells_.get());
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -91,6 +97,7 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   builder.RegisterService(&s->services_->tracker);
   builder.RegisterService(&s->services_->viewer);
   builder.RegisterService(&s->services_->archive);
+  builder.RegisterService(&s->services_->workcell);
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0)
     return Unavailable("--listen " + config.listen +

@@ -14,6 +14,10 @@
 #include "server/core/tick_scheduler.h"
 #include "storage/database.h"
 
+namespace democap::robot {
+class WorkcellCatalog;
+}
+
 namespace democap::rpc {
 
 inline constexpr char kDefaultListen[] = "127.0.0.1:50551";
@@ -21,7 +25,8 @@ inline constexpr char kDefaultListen[] = "127.0.0.1:50551";
 struct ServerConfig {
   std::string listen = kDefaultListen;  // "host:port"; port 0 picks a free one
   std::string db_path = "democap.db";
-  std::string catalog_dir;  // assembly folders; empty: built-ins only
+  std::string catalog_dir;    // assembly folders; empty: built-ins only
+  std::string workcells_dir;  // workcell folders (server/robot/workcell_loader.h); empty: none
   int tick_threads = 2;
   // Listening off loopback needs TLS and tokens, which this build does not
   // have yet: it is refused unless this is set.
@@ -57,6 +62,7 @@ class CaptureServer {
   ServerConfig config_;
   std::unique_ptr<storage::Database> db_;
   std::unique_ptr<core::Catalog> catalog_;
+  std::unique_ptr<robot::WorkcellCatalog> workcells_;
   std::unique_ptr<core::TickScheduler> scheduler_;
   std::unique_ptr<core::SessionManager> manager_;
   std::unique_ptr<Services> services_;

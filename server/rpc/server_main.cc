@@ -20,6 +20,9 @@ int main(int argc, char** argv) {
   flags.Add("db", "PATH", "democap.db", "SQLite database file (created if missing)");
   flags.Add("catalog", "DIR", "server/catalog",
             "folder of assembly folders; the default is used only if it exists ('' for none)");
+  flags.Add("workcells", "DIR", "server/workcells",
+            "folder of workcell folders (robot programs); the default is used only if it exists "
+            "('' for none)");
   flags.Add("log-level", "LEVEL", "info", "trace, debug, info, warn, error or off");
   flags.Add("tick-threads", "N", "2", "threads that run the sessions' ticks");
   flags.Add("hand-timeout-ms", "MS", "250", "a tracker silent this long loses its hands");
@@ -59,6 +62,11 @@ int main(int argc, char** argv) {
   if (!flags.IsSet("catalog") && !std::filesystem::is_directory(config.catalog_dir)) {
     SPDLOG_INFO("no catalog folder '{}' here: built-in assemblies only", config.catalog_dir);
     config.catalog_dir.clear();
+  }
+  config.workcells_dir = flags.Get("workcells");
+  if (!flags.IsSet("workcells") && !std::filesystem::is_directory(config.workcells_dir)) {
+    SPDLOG_INFO("no workcells folder '{}' here: no workcells", config.workcells_dir);
+    config.workcells_dir.clear();
   }
   config.insecure_remote = flags.GetBool("insecure-remote");
   auto threads = flags.GetInt("tick-threads");

@@ -4,10 +4,12 @@
 #pragma once
 
 #include "democap/v1/archive.grpc.pb.h"
+#include "democap/v1/robot_program.grpc.pb.h"
 #include "democap/v1/session.grpc.pb.h"
 #include "democap/v1/tracker.grpc.pb.h"
 #include "democap/v1/viewer.grpc.pb.h"
 #include "server/core/session_manager.h"
+#include "server/robot/workcell_loader.h"
 
 namespace democap::rpc {
 
@@ -68,6 +70,27 @@ class ArchiveServiceImpl final : public democap::v1::ArchiveService::Service {
 
  private:
   core::SessionManager* m_;
+};
+
+// Workcells and robot programs (workcell_service.cc). `cells` is filled
+// before serving and only read after.
+class WorkcellServiceImpl final : public democap::v1::WorkcellService::Service {
+ public:
+  WorkcellServiceImpl(core::SessionManager* m, const robot::WorkcellCatalog* cells)
+      : m_(m), cells_(cells) {}
+  grpc::Status ListWorkcells(grpc::ServerContext*, const democap::v1::ListWorkcellsRequest*,
+                             democap::v1::ListWorkcellsResponse*) override;
+  grpc::Status GetWorkcell(grpc::ServerContext*, const democap::v1::GetWorkcellRequest*,
+                           democap::v1::WorkcellInfo*) override;
+  // NOT_FOUND: unknown session or workcell; FAILED_PRECONDITION: a live
+  // session; the compile's errors with their codes.
+  grpc::Status CompileRobotProgram(grpc::ServerContext*,
+                                   const democap::v1::CompileRobotProgramRequest*,
+                                   democap::v1::RobotProgram*) override;
+
+ private:
+  core::SessionManager* m_;
+  const robot::WorkcellCatalog* cells_;
 };
 
 }  // namespace democap::rpc
