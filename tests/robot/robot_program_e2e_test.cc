@@ -1,0 +1,221 @@
+// Robot programs through a real server on loopback (issue 12, "Done when"):
+// a synthetic airplane capture compiled for kr5-cell has one GRIPPER_CLOSE
+// per grasp of its plan, in order; an unknown workcell and an unknown
+// session are NOT_FOUND (naming the known workcells), a live session is
+// FAILED_PRECONDITION; `democap workcell list|show` and `democap robot
+// compile` write the files of every format, and the KRL and URScript written
+// read back with the program's samples as motions.
+#include <google/protobuf/text_format.h>
+#include <gtest/gtest.h>
+
+#include <array>
+#include <fstream>
+#include <sstream>
+
+#include "clients/synthetic/demonstrator.h"
+#include "democap/v1/robot_program.grpc.pb.h"
+#include "server/robot/program_emitters.h"
+#include "server/robot/workcell_spec.h"
+#include "tests/e2e/e2e_util.h"
+#include "tests/robot/program_readers.h"
+
+namespace democap::e2e {
+namespace {
+
+namespace fs = std::filesystem;
+namespace v1 = democap::v1;
+
+const fs::path kWorkcells = fs::path(DEMOCAP_SOURCE_DIR) / "server/workcells";
+
+struct CliRun {
+  int exit_code = -1;
+  std::string output;
+};
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+class RobotProgramE2e : public ServerFixture {
+ protected:
+  // A copy of server/workcells/kr5-cell whose file paths are absolute and
+  // whose KR5 has the controller table of docs/robot-program.md (the KRL
+  // emitter refuses a robot without one), so the test does not depend on
+  // whether the shipped spec carries it.
+  void ConfigHook(rpc::ServerConfig* c) override {
+    c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
+    const fs::path src = kWorkcells / "kr5-cell";
+    auto spec = robot::ReadWorkcellSpec(src.string());
+    ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+    for (auto& r : *spec->mutable_robots()) {
+      r.set_urdf(fs::absolute(src / r.urdf()).lexically_normal().string());
+      if (r.controller_sign_size() == 0) {
+        for (double s : {-1, 1, 1, -1, 1, -1}) r.add_controller_sign(s);
+        r.clear_controller_offset_rad();
+        for (double o : {0.0, -M_PI / 2, M_PI / 2, 0.0, 0.0, 0.0}) r.add_controller_offset_rad(o);
+      }
+    }
+    for (auto& o : *spec->mutable_obstacles())
+      if (o.has_mesh()) o.set_mesh(fs::absolute(src / o.mesh()).lexically_normal().string());
+    std::string text;
+    ASSERT_TRUE(google::protobuf::TextFormat::PrintToString(*spec, &text));
+    fs::create_directories(dir_ / "workcells" / "kr5-cell");
+    std::ofstream(dir_ / "workcells" / "kr5-cell" / robot::kWorkcellFile) << text;
+    c->workcells_dir = (dir_ / "workcells").string();
+  }
+
+  void SetUp() override {
+    ServerFixture::SetUp();
+    grpc::ChannelArguments args;
+    args.SetMaxReceiveMessageSize(256 << 20);
+    big_channel_ =
+        grpc::CreateCustomChannel(server_->address(), grpc::InsecureChannelCredentials(), args);
+    workcells_ = v1::WorkcellService::NewStub(big_channel_);
+  }
+
+  CliRun Democap(const std::string& args) {
+    const std::string cmd = std::string(DEMOCAP_BINARY_DIR) + "/clients/cli/democap " + args +
+                            " --server " + server_->address() + " 2>&1";
+    CliRun r;
+    FILE* p = popen(cmd.c_str(), "r");
+    if (!p) return r;
+    std::array<char, 512> buf;
+    while (fgets(buf.data(), buf.size(), p)) r.output += buf.data();
+    const int status = pclose(p);
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+  }
+
+  grpc::Status Compile(const std::string& session, const std::string& workcell,
+                       v1::RobotProgram* out) {
+    v1::CompileRobotProgramRequest req;
+    req.set_session_id(session);
+    req.set_workcell(workcell);
+    grpc::ClientContext ctx;
+    return workcells_->CompileRobotProgram(&ctx, req, out);
+  }
+
+  std::shared_ptr<grpc::Channel> big_channel_;
+  std::unique_ptr<v1::WorkcellService::Stub> workcells_;
+};
+
+TEST_F(RobotProgramE2e, AirplaneCaptureCompilesForKr5CellAndEveryFormatIsWritten) {
+  v1::Session s;
+  {
+    v1::CreateSessionRequest req;
+    req.set_assembly("airplane");
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(sessions_->CreateSession(&ctx, req, &s).ok());
+  }
+  // A live session cannot be compiled.
+  {
+    v1::RobotProgram p;
+    auto st = Compile(s.id(), "kr5-cell", &p);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << st.error_message();
+    EXPECT_NE(st.error_message().find("is live"), std::string::npos) << st.error_message();
+  }
+  synthetic::DemoOptions o;
+  o.session_id = s.id();
+  o.speed = 2;
+  o.tremor_m = 0.0005;
+  o.seed = 7;
+  o.step_timeout_s = 10;
+  auto run = synthetic::RunDemonstration(channel_, o);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  EndSession(s.id());
+
+  v1::AssemblyPlan plan;
+  {
+    v1::ExtractPlanRequest req;
+    req.set_session_id(s.id());
+    grpc::ClientContext ctx;
+    auto st = archive_->ExtractPlan(&ctx, req, &plan);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+  }
+  v1::RobotProgram program;
+  {
+    auto st = Compile(s.id(), "kr5-cell", &program);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  }
+  EXPECT_EQ(program.session_id(), s.id());
+  EXPECT_EQ(program.assembly(), "airplane");
+  EXPECT_EQ(program.workcell(), "kr5-cell");
+  ASSERT_GE(program.robots_size(), 1);
+
+  // One GRIPPER_CLOSE per grasp of the plan, on the grasped part, in order.
+  std::vector<std::string> grasped, closed;
+  for (const auto& step : plan.steps())
+    if (step.has_grasp()) grasped.push_back(step.grasp().part());
+  ASSERT_FALSE(grasped.empty());
+  std::vector<std::pair<double, std::string>> closes;
+  for (const auto& t : program.robots())
+    for (const auto& in : t.instructions())
+      if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE) closes.emplace_back(in.t_s(), in.part());
+  std::stable_sort(closes.begin(), closes.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& c : closes) closed.push_back(c.second);
+  EXPECT_EQ(closed, grasped);
+
+  // Unknown workcell and session.
+  {
+    v1::RobotProgram p;
+    auto st = Compile(s.id(), "kr6-cell", &p);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND);
+    EXPECT_EQ(st.error_message(), "workcell 'kr6-cell' not found (workcells: kr5-cell)");
+    st = Compile("987654", "kr5-cell", &p);
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message();
+  }
+
+  // The CLI: list, show, and every format written.
+  auto list = Democap("workcell list");
+  EXPECT_EQ(list.exit_code, 0) << list.output;
+  EXPECT_NE(list.output.find("kr5-cell"), std::string::npos) << list.output;
+  auto show = Democap("workcell show kr5-cell");
+  EXPECT_EQ(show.exit_code, 0) << show.output;
+  EXPECT_NE(show.output.find("shoulder_yaw"), std::string::npos) << show.output;
+  auto unknown = Democap("workcell show nope");
+  EXPECT_EQ(unknown.exit_code, 1) << unknown.output;
+  EXPECT_NE(unknown.output.find("NOT_FOUND"), std::string::npos) << unknown.output;
+
+  const auto& track = program.robots(0);
+  for (const std::string format : {"json", "csv", "krl", "urscript"}) {
+    const fs::path out = dir_ / ("out-" + format);
+    auto r = Democap("robot compile " + s.id() + " --workcell kr5-cell -o " + out.string() +
+                     " --format " + format);
+    ASSERT_EQ(r.exit_code, 0) << format << ": " << r.output;
+    if (format == "json") {
+      EXPECT_GT(fs::file_size(out / "program.json"), 1000u);
+    } else if (format == "csv") {
+      std::ifstream in(out / (track.robot() + ".csv"));
+      int lines = 0;
+      for (std::string line; std::getline(in, line);) ++lines;
+      EXPECT_EQ(lines, track.samples_size() + 1);
+    } else if (format == "krl") {
+      const std::string module = "democap_" + track.robot();
+      auto read = robot::testing::ReadKrl(ReadAll(out / (module + ".src")),
+                                          ReadAll(out / (module + ".dat")));
+      EXPECT_TRUE(read.error.empty()) << read.error;
+      EXPECT_EQ(read.motions.size(), static_cast<size_t>(track.samples_size()));
+      size_t calls = 0;
+      for (const auto& m : read.motions) calls += m.calls.size();
+      EXPECT_EQ(calls, static_cast<size_t>(track.instructions_size()));
+    } else {
+      auto read = robot::testing::ReadUrScript(ReadAll(out / (track.robot() + ".script")));
+      EXPECT_TRUE(read.error.empty()) << read.error;
+      EXPECT_EQ(read.motions.size(), static_cast<size_t>(track.samples_size()));
+    }
+  }
+  auto bad = Democap("robot compile " + s.id() + " --workcell kr5-cell -o " +
+                     (dir_ / "x").string() + " --format rapid");
+  EXPECT_EQ(bad.exit_code, 2) << bad.output;
+  auto nowhere =
+      Democap("robot compile " + s.id() + " --workcell kr6-cell -o " + (dir_ / "y").string());
+  EXPECT_EQ(nowhere.exit_code, 1) << nowhere.output;
+  EXPECT_FALSE(fs::exists(dir_ / "y"));
+}
+
+}  // namespace
+}  // namespace democap::e2e
