@@ -145,5 +145,14 @@ TEST_F(Loader, CatalogRefusesTwoWorkcellsOfOneNameAndABadFolder) {
   EXPECT_EQ((*empty)->Names(), "none");
 }
 
+TEST(ShippedWorkcells, LoadAsTheServerLoadsThem) {
+  auto catalog = LoadWorkcells((fs::path(DEMOCAP_SOURCE_DIR) / "server/workcells").string());
+  ASSERT_TRUE(catalog.ok()) << catalog.status().ToString();
+  auto kr5 = (*catalog)->Find("kr5-cell");
+  ASSERT_TRUE(kr5.ok()) << kr5.status().ToString();
+  ASSERT_EQ((*kr5)->robots.size(), 1u);
+  EXPECT_EQ((*kr5)->robots[0].dof(), 6);
+}
+
 }  // namespace
 }  // namespace democap::robot
