@@ -27,18 +27,10 @@ Result<RobotKinematics> LoadRobot(const std::string& where, const std::string& f
   auto kin = RobotKinematics::Load((fs::path(folder) / r.urdf()).string(), r);
   if (!kin.ok()) return Status(kin.status().code(), where + ".urdf: " + kin.status().message());
   const int n = kin->dof();
-  DEMOCAP_RETURN_IF_ERROR(CountMatches(where + ".home_rad", r.home_rad_size(), n));
+  // home_rad's count and limits are checked by Load.
   DEMOCAP_RETURN_IF_ERROR(
       CountMatches(where + ".controller_offset_rad", r.controller_offset_rad_size(), n));
   DEMOCAP_RETURN_IF_ERROR(CountMatches(where + ".controller_sign", r.controller_sign_size(), n));
-  for (int j = 0; j < r.home_rad_size(); ++j) {
-    const JointLimit& l = kin->limits()[static_cast<size_t>(j)];
-    if (r.home_rad(j) < l.lower || r.home_rad(j) > l.upper)
-      return InvalidArgument(where + ".home_rad[" + std::to_string(j) +
-                             "]: " + std::to_string(r.home_rad(j)) + " outside joint '" + l.joint +
-                             "' limits [" + std::to_string(l.lower) + ", " +
-                             std::to_string(l.upper) + "]");
-  }
   return kin;
 }
 

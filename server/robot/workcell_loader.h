@@ -16,10 +16,10 @@
 namespace democap::robot {
 
 // Reads and checks `folder`/workcell.textproto (workcell_spec.h), loads each
-// robot's kinematics (RobotKinematics::Load) and checks what needs its
-// joints: home_rad and the controller table have 0 or one value per joint,
-// home_rad within the limits. Errors name the file, the field and the cause
-// ("kr5-cell/workcell.textproto: robots[0].home_rad: 5 values for 6
+// robot's kinematics (RobotKinematics::Load, which also checks home_rad
+// against the joints) and checks that the controller table has 0 or one
+// value per joint. Errors name the file, the field and the cause
+// ("kr5-cell/workcell.textproto: robots[0].controller_sign: 5 values for 6
 // joints"; a kinematics error behind "robots[0].urdf: "), with the
 // kinematics' code (NOT_FOUND for a missing mesh).
 Result<std::shared_ptr<const WorkcellModel>> LoadWorkcellFolder(const std::string& folder);

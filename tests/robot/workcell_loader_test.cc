@@ -65,7 +65,7 @@ TEST_F(Loader, GoodFolderLoadsTheRobotsKinematics) {
 struct JointCase {
   const char* name;
   const char* extra;
-  std::string error;
+  std::vector<std::string> error;  // the message starts with [0] and holds the rest
 };
 
 class LoaderJointChecks : public Loader, public ::testing::WithParamInterface<JointCase> {};
@@ -74,22 +74,30 @@ TEST_P(LoaderJointChecks, AreNamedByFileAndField) {
   auto cell = LoadWorkcellFolder(Cell("cell", CellText("c", Urdf(), GetParam().extra)).string());
   ASSERT_FALSE(cell.ok());
   EXPECT_EQ(cell.status().code(), Code::kInvalidArgument);
-  EXPECT_EQ(cell.status().message(), GetParam().error);
+  const auto& e = GetParam().error;
+  EXPECT_EQ(cell.status().message().rfind(e[0], 0), 0u) << cell.status().message();
+  for (size_t i = 1; i < e.size(); ++i)
+    EXPECT_NE(cell.status().message().find(e[i]), std::string::npos) << cell.status().message();
 }
 
+// home_rad is the kinematics' check (behind robots[0].urdf), the controller
+// table the loader's.
 INSTANTIATE_TEST_SUITE_P(
     EachKind, LoaderJointChecks,
     ::testing::Values(
-        JointCase{"home_count", "  home_rad: [0, 0, 0, 0, 0]\n",
-                  "cell/workcell.textproto: robots[0].home_rad: 5 values for 6 joints"},
-        JointCase{"sign_count", "  controller_sign: [1, 1, 1, 1, 1, 1, 1]\n",
-                  "cell/workcell.textproto: robots[0].controller_sign: 7 values for 6 joints"},
-        JointCase{"offset_count", "  controller_offset_rad: [0, 0]\n",
-                  "cell/workcell.textproto: robots[0].controller_offset_rad: 2 values for 6 "
-                  "joints"},
-        JointCase{"home_limit", "  home_rad: [0, 2.5, 0, 0, 0, 0]\n",
-                  "cell/workcell.textproto: robots[0].home_rad[1]: 2.500000 outside joint "
-                  "'shoulder_pitch' limits [-1.745329, 2.356194]"}),
+        JointCase{"home_count",
+                  "  home_rad: [0, 0, 0, 0, 0]\n",
+                  {"cell/workcell.textproto: robots[0].urdf: ", "home_rad", "5"}},
+        JointCase{"sign_count",
+                  "  controller_sign: [1, 1, 1, 1, 1, 1, 1]\n",
+                  {"cell/workcell.textproto: robots[0].controller_sign: 7 values for 6 joints"}},
+        JointCase{"offset_count",
+                  "  controller_offset_rad: [0, 0]\n",
+                  {"cell/workcell.textproto: robots[0].controller_offset_rad: 2 values for 6 "
+                   "joints"}},
+        JointCase{"home_limit",
+                  "  home_rad: [0, 2.5, 0, 0, 0, 0]\n",
+                  {"cell/workcell.textproto: robots[0].urdf: ", "home_rad[1]", "shoulder_pitch"}}),
     [](const ::testing::TestParamInfo<JointCase>& p) { return std::string(p.param.name); });
 
 TEST_F(Loader, KinematicsErrorsGoBehindTheUrdfField) {
