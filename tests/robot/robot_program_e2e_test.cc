@@ -181,6 +181,26 @@ TEST_F(RobotProgramE2e, AirplaneCaptureCompilesForKr5CellAndEveryFormatIsWritten
   EXPECT_NE(unknown.output.find("NOT_FOUND"), std::string::npos) << unknown.output;
 
   const auto& track = program.robots(0);
+  v1::WorkcellInfo info;
+  {
+    v1::GetWorkcellRequest req;
+    req.set_name("kr5-cell");
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(workcells_->GetWorkcell(&ctx, req, &info).ok());
+  }
+  ASSERT_EQ(info.spec().robots(0).name(), track.robot());
+  const v1::RobotSpec& kr5 = info.spec().robots(0);
+  // Each motion read back, through the controller table, is its sample.
+  auto expect_samples = [&](const robot::testing::ReadProgram& read, double tolerance_rad) {
+    ASSERT_EQ(read.motions.size(), static_cast<size_t>(track.samples_size()));
+    for (int k = 0; k < track.samples_size(); ++k)
+      for (int j = 0; j < track.joint_names_size(); ++j) {
+        const double a = read.motions[static_cast<size_t>(k)].axes_rad[static_cast<size_t>(j)];
+        const double q = (a - kr5.controller_offset_rad(j)) * kr5.controller_sign(j);
+        ASSERT_NEAR(q, track.samples(k).position(j), tolerance_rad)
+            << "sample " << k << " joint " << j;
+      }
+  };
   for (const std::string format : {"json", "csv", "krl", "urscript"}) {
     const fs::path out = dir_ / ("out-" + format);
     auto r = Democap("robot compile " + s.id() + " --workcell kr5-cell -o " + out.string() +
@@ -198,14 +218,14 @@ TEST_F(RobotProgramE2e, AirplaneCaptureCompilesForKr5CellAndEveryFormatIsWritten
       auto read = robot::testing::ReadKrl(ReadAll(out / (module + ".src")),
                                           ReadAll(out / (module + ".dat")));
       EXPECT_TRUE(read.error.empty()) << read.error;
-      EXPECT_EQ(read.motions.size(), static_cast<size_t>(track.samples_size()));
+      expect_samples(read, 0.6e-4 * M_PI / 180);
       size_t calls = 0;
       for (const auto& m : read.motions) calls += m.calls.size();
       EXPECT_EQ(calls, static_cast<size_t>(track.instructions_size()));
     } else {
       auto read = robot::testing::ReadUrScript(ReadAll(out / (track.robot() + ".script")));
       EXPECT_TRUE(read.error.empty()) << read.error;
-      EXPECT_EQ(read.motions.size(), static_cast<size_t>(track.samples_size()));
+      expect_samples(read, 0.6e-8);
     }
   }
   auto bad = Democap("robot compile " + s.id() + " --workcell kr5-cell -o " +
