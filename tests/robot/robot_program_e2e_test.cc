@@ -98,78 +98,77 @@ class RobotProgramE2e : public ServerFixture {
     return workcells_->CompileRobotProgram(&ctx, req, out);
   }
 
+  // A new airplane session; `record`: the synthetic demonstrator performs
+  // it (leaving out `skip`) and the session is ended.
+  std::string Airplane(bool record, const std::vector<std::string>& skip = {}) {
+    v1::Session s;
+    v1::CreateSessionRequest req;
+    req.set_assembly("airplane");
+    grpc::ClientContext ctx;
+    EXPECT_TRUE(sessions_->CreateSession(&ctx, req, &s).ok());
+    if (!record) return s.id();
+    synthetic::DemoOptions o;
+    o.session_id = s.id();
+    o.speed = 2;
+    o.tremor_m = 0.0005;
+    o.seed = 7;
+    o.step_timeout_s = 10;
+    o.skip = skip;
+    auto run = synthetic::RunDemonstration(channel_, o);
+    EXPECT_TRUE(run.ok()) << run.status().ToString();
+    EndSession(s.id());
+    return s.id();
+  }
+
+  v1::AssemblyPlan Plan(const std::string& session) {
+    v1::ExtractPlanRequest req;
+    req.set_session_id(session);
+    v1::AssemblyPlan plan;
+    grpc::ClientContext ctx;
+    auto st = archive_->ExtractPlan(&ctx, req, &plan);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return plan;
+  }
+
+  // One GRIPPER_CLOSE per grasp of the plan, on the grasped part, in order.
+  static void ExpectOneClosePerGrasp(const v1::AssemblyPlan& plan,
+                                     const v1::RobotProgram& program) {
+    std::vector<std::string> grasped, closed;
+    for (const auto& step : plan.steps())
+      if (step.has_grasp()) grasped.push_back(step.grasp().part());
+    ASSERT_FALSE(grasped.empty());
+    std::vector<std::pair<double, std::string>> closes;
+    for (const auto& t : program.robots())
+      for (const auto& in : t.instructions())
+        if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE)
+          closes.emplace_back(in.t_s(), in.part());
+    std::stable_sort(closes.begin(), closes.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& c : closes) closed.push_back(c.second);
+    EXPECT_EQ(closed, grasped);
+  }
+
   std::shared_ptr<grpc::Channel> big_channel_;
   std::unique_ptr<v1::WorkcellService::Stub> workcells_;
 };
 
-TEST_F(RobotProgramE2e, AirplaneCaptureCompilesForKr5CellAndEveryFormatIsWritten) {
-  v1::Session s;
-  {
-    v1::CreateSessionRequest req;
-    req.set_assembly("airplane");
-    grpc::ClientContext ctx;
-    ASSERT_TRUE(sessions_->CreateSession(&ctx, req, &s).ok());
-  }
-  // A live session cannot be compiled.
-  {
-    v1::RobotProgram p;
-    auto st = Compile(s.id(), "kr5-cell", &p);
-    EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << st.error_message();
-    EXPECT_NE(st.error_message().find("is live"), std::string::npos) << st.error_message();
-  }
-  synthetic::DemoOptions o;
-  o.session_id = s.id();
-  o.speed = 2;
-  o.tremor_m = 0.0005;
-  o.seed = 7;
-  o.step_timeout_s = 10;
-  auto run = synthetic::RunDemonstration(channel_, o);
-  ASSERT_TRUE(run.ok()) << run.status().ToString();
-  EndSession(s.id());
+// Statuses and the workcell CLI, without a compile.
+TEST_F(RobotProgramE2e, UnknownWorkcellOrSessionIsNotFoundALiveSessionFailedPrecondition) {
+  const std::string live = Airplane(false);
+  v1::RobotProgram p;
+  auto st = Compile(live, "kr5-cell", &p);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << st.error_message();
+  EXPECT_EQ(st.error_message(),
+            "session " + live + " is live; end it before compiling a robot program");
+  st = Compile(live, "kr6-cell", &p);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(st.error_message(), "workcell 'kr6-cell' not found (workcells: kr5-cell)");
+  st = Compile("987654", "kr5-cell", &p);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message();
+  st = Compile(live, "", &p);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << st.error_message();
 
-  v1::AssemblyPlan plan;
-  {
-    v1::ExtractPlanRequest req;
-    req.set_session_id(s.id());
-    grpc::ClientContext ctx;
-    auto st = archive_->ExtractPlan(&ctx, req, &plan);
-    ASSERT_TRUE(st.ok()) << st.error_message();
-  }
-  v1::RobotProgram program;
-  {
-    auto st = Compile(s.id(), "kr5-cell", &program);
-    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
-  }
-  EXPECT_EQ(program.session_id(), s.id());
-  EXPECT_EQ(program.assembly(), "airplane");
-  EXPECT_EQ(program.workcell(), "kr5-cell");
-  ASSERT_GE(program.robots_size(), 1);
-
-  // One GRIPPER_CLOSE per grasp of the plan, on the grasped part, in order.
-  std::vector<std::string> grasped, closed;
-  for (const auto& step : plan.steps())
-    if (step.has_grasp()) grasped.push_back(step.grasp().part());
-  ASSERT_FALSE(grasped.empty());
-  std::vector<std::pair<double, std::string>> closes;
-  for (const auto& t : program.robots())
-    for (const auto& in : t.instructions())
-      if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE) closes.emplace_back(in.t_s(), in.part());
-  std::stable_sort(closes.begin(), closes.end(),
-                   [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (const auto& c : closes) closed.push_back(c.second);
-  EXPECT_EQ(closed, grasped);
-
-  // Unknown workcell and session.
-  {
-    v1::RobotProgram p;
-    auto st = Compile(s.id(), "kr6-cell", &p);
-    EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND);
-    EXPECT_EQ(st.error_message(), "workcell 'kr6-cell' not found (workcells: kr5-cell)");
-    st = Compile("987654", "kr5-cell", &p);
-    EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message();
-  }
-
-  // The CLI: list, show, and every format written.
+  // The CLI: list, show, and a live session refused.
   auto list = Democap("workcell list");
   EXPECT_EQ(list.exit_code, 0) << list.output;
   EXPECT_NE(list.output.find("kr5-cell"), std::string::npos) << list.output;
@@ -180,6 +179,29 @@ TEST_F(RobotProgramE2e, AirplaneCaptureCompilesForKr5CellAndEveryFormatIsWritten
   EXPECT_EQ(unknown.exit_code, 1) << unknown.output;
   EXPECT_NE(unknown.output.find("NOT_FOUND"), std::string::npos) << unknown.output;
 
+  auto live_cli =
+      Democap("robot compile " + live + " --workcell kr5-cell -o " + (dir_ / "live").string());
+  EXPECT_EQ(live_cli.exit_code, 1) << live_cli.output;
+  EXPECT_NE(live_cli.output.find("FAILED_PRECONDITION"), std::string::npos) << live_cli.output;
+  EXPECT_FALSE(fs::exists(dir_ / "live"));
+}
+
+// The three pinch mates (the bolt left out: see the next test), compiled
+// and written in every format by the CLI.
+TEST_F(RobotProgramE2e, AirplaneWithoutTheBoltCompilesAndTheCliWritesEveryFormat) {
+  const std::string session = Airplane(true, {"bolt"});
+  const auto plan = Plan(session);
+  ASSERT_EQ(plan.steps_size(), 3);
+  v1::RobotProgram program;
+  {
+    auto st = Compile(session, "kr5-cell", &program);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  }
+  EXPECT_EQ(program.session_id(), session);
+  EXPECT_EQ(program.assembly(), "airplane");
+  EXPECT_EQ(program.workcell(), "kr5-cell");
+  ASSERT_GE(program.robots_size(), 1);
+  ExpectOneClosePerGrasp(plan, program);
   const auto& track = program.robots(0);
   v1::WorkcellInfo info;
   {
@@ -203,7 +225,7 @@ TEST_F(RobotProgramE2e, AirplaneCaptureCompilesForKr5CellAndEveryFormatIsWritten
   };
   for (const std::string format : {"json", "csv", "krl", "urscript"}) {
     const fs::path out = dir_ / ("out-" + format);
-    auto r = Democap("robot compile " + s.id() + " --workcell kr5-cell -o " + out.string() +
+    auto r = Democap("robot compile " + session + " --workcell kr5-cell -o " + out.string() +
                      " --format " + format);
     ASSERT_EQ(r.exit_code, 0) << format << ": " << r.output;
     if (format == "json") {
@@ -228,13 +250,28 @@ TEST_F(RobotProgramE2e, AirplaneCaptureCompilesForKr5CellAndEveryFormatIsWritten
       expect_samples(read, 0.6e-8);
     }
   }
-  auto bad = Democap("robot compile " + s.id() + " --workcell kr5-cell -o " +
+  auto bad = Democap("robot compile " + session + " --workcell kr5-cell -o " +
                      (dir_ / "x").string() + " --format rapid");
   EXPECT_EQ(bad.exit_code, 2) << bad.output;
   auto nowhere =
-      Democap("robot compile " + s.id() + " --workcell kr6-cell -o " + (dir_ / "y").string());
+      Democap("robot compile " + session + " --workcell kr6-cell -o " + (dir_ / "y").string());
   EXPECT_EQ(nowhere.exit_code, 1) << nowhere.output;
   EXPECT_FALSE(fs::exists(dir_ / "y"));
+}
+
+// The whole airplane, the bolt's screwing included.
+TEST_F(RobotProgramE2e, WholeAirplaneCompilesWithOneClosePerGraspAndTheScrew) {
+  const std::string session = Airplane(true);
+  const auto plan = Plan(session);
+  ASSERT_EQ(plan.steps_size(), 4);
+  v1::RobotProgram program;
+  auto st = Compile(session, "kr5-cell", &program);
+  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  ExpectOneClosePerGrasp(plan, program);
+  int screws = 0;
+  for (const auto& t : program.robots())
+    for (const auto& g : t.segments()) screws += g.kind() == v1::SEGMENT_KIND_SCREW;
+  EXPECT_GE(screws, 1);
 }
 
 }  // namespace
