@@ -21,6 +21,9 @@ int main(int argc, char** argv) {
   flags.Add("catalog", "DIR", "server/catalog",
             "folder of assembly folders; if the default is missing, the installed one, "
             "<binary's dir>/../share/democap/catalog ('' for none)");
+  flags.Add("workcells", "DIR", "server/workcells",
+            "folder of workcell folders (robot programs); if the default is missing, the "
+            "installed one, <binary's dir>/../share/democap/workcells ('' for none)");
   flags.Add("log-level", "LEVEL", "info", "trace, debug, info, warn, error or off");
   flags.Add("tick-threads", "N", "2", "threads that run the sessions' ticks");
   flags.Add("hand-timeout-ms", "MS", "250", "a tracker silent this long loses its hands");
@@ -72,6 +75,21 @@ int main(int argc, char** argv) {
     }
   }
   if (!config.catalog_dir.empty()) SPDLOG_INFO("catalog {}", config.catalog_dir);
+  config.workcells_dir = flags.Get("workcells");
+  if (!flags.IsSet("workcells") && !std::filesystem::is_directory(config.workcells_dir)) {
+    std::error_code ec;
+    const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+    const auto installed =
+        (exe.parent_path() / ".." / "share" / "democap" / "workcells").lexically_normal();
+    if (!ec && std::filesystem::is_directory(installed)) {
+      config.workcells_dir = installed.string();
+    } else {
+      SPDLOG_INFO("no workcells folder '{}' here nor '{}': no workcells", config.workcells_dir,
+                  installed.string());
+      config.workcells_dir.clear();
+    }
+  }
+  if (!config.workcells_dir.empty()) SPDLOG_INFO("workcells {}", config.workcells_dir);
   config.insecure_remote = flags.GetBool("insecure-remote");
   auto threads = flags.GetInt("tick-threads");
   auto timeout = flags.GetInt("hand-timeout-ms");
