@@ -38,6 +38,9 @@ find_package(Boost 1.74 REQUIRED)
 # Robots (server/robot): URDF parsing and kinematic chains.
 find_package(urdfdom REQUIRED)
 find_package(orocos_kdl REQUIRED)
+# Gross motion (server/robot/gross.cmake): collision checks and C-space planning.
+find_package(fcl REQUIRED)
+find_package(ompl REQUIRED)
 find_program(DEMOCAP_NPM npm REQUIRED)
 if(DEMOCAP_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

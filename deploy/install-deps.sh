@@ -9,6 +9,7 @@ packages=(
   libsqlite3-dev sqlite3 libspdlog-dev libeigen3-dev libbullet-dev libassimp-dev
   nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
   liburdfdom-dev liborocos-kdl-dev
+  libfcl-dev libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
   libboost-dev ccache chromium firefox-esr xvfb libgl1-mesa-dri
 )
 # Node.js and npm: the web viewer's npm packages (npm ci at build time) and

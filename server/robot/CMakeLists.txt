@@ -3,3 +3,4 @@ democap_library(democap_robot
   DEPS democap_proto democap_common democap_geometry democap_analysis Eigen3::Eigen
     urdfdom::urdfdom_model ${orocos_kdl_LIBRARIES})
 target_include_directories(democap_robot SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
+include(${CMAKE_CURRENT_SOURCE_DIR}/gross.cmake)

@@ -4,3 +4,4 @@ foreach(test kinematics motion)
     DEPS democap_robot
     LABELS robot)
 endforeach()
+include(${CMAKE_CURRENT_SOURCE_DIR}/gross.cmake)

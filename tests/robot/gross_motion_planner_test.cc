@@ -1,0 +1,263 @@
+// Collision world and C-space gross-motion planner (issue 13 items 1-2) on
+// kr5-cell with a wall between a pick area and the fixture. The dense check
+// here is written independently: FCL objects of its own, not CollisionWorld.
+#include <cmath>
+#include <memory>
+
+#include <fcl/fcl.h>
+#include <gtest/gtest.h>
+
+#include "server/robot/cspace_planner.h"
+#include "tests/robot/robot_test_util.h"
+
+namespace democap::robot {
+namespace {
+
+using testing::Kr5Cell;
+
+void AddBoxObstacle(WorkcellModel* cell, const std::string& name, const Eigen::Vector3d& centre,
+                    const Eigen::Vector3d& half) {
+  auto* o = cell->spec.add_obstacles();
+  o->set_name(name);
+  o->mutable_pose()->mutable_position_m()->set_x(centre.x());
+  o->mutable_pose()->mutable_position_m()->set_y(centre.y());
+  o->mutable_pose()->mutable_position_m()->set_z(centre.z());
+  o->mutable_pose()->mutable_orientation()->set_w(1);
+  o->mutable_box_half_extents_m()->set_x(half.x());
+  o->mutable_box_half_extents_m()->set_y(half.y());
+  o->mutable_box_half_extents_m()->set_z(half.z());
+}
+
+// The wall of the benchmark: 4 cm thick, 24 cm tall, 30 cm deep, between
+// x = +0.25 (pick) and x = -0.25 (place).
+const Eigen::Vector3d kWallCentre(0, 0.12, 0.0), kWallHalf(0.02, 0.12, 0.15);
+
+// A tool-down configuration (home's orientation) with the TCP at p.
+Eigen::VectorXd ToolAt(const RobotKinematics& r, const Eigen::Vector3d& p) {
+  Eigen::Isometry3d T = r.Fk(r.home());
+  T.translation() = p;
+  auto q = r.Ik(T, r.home(), IkOptions{.seed = 3, .time_budget_s = 1.0});
+  EXPECT_TRUE(q.ok()) << q.status().message();
+  return q.ok() ? *q : r.home();
+}
+
+// The test's own dense check: every link mesh as an OBBRSS BVH against
+// every box obstacle and the table, FCL directly.
+class DenseChecker {
+ public:
+  explicit DenseChecker(const WorkcellModel& cell) : robot_(cell.robots[0]) {
+    for (const LinkMesh& lm : robot_.link_meshes()) {
+      auto bvh = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
+      std::vector<fcl::Vector3d> v(lm.mesh.vertices_m.begin(), lm.mesh.vertices_m.end());
+      std::vector<fcl::Triangle> t;
+      for (const auto& f : lm.mesh.triangles) t.emplace_back(f[0], f[1], f[2]);
+      bvh->beginModel();
+      bvh->addSubModel(v, t);
+      bvh->endModel();
+      if (lm.link == "base_link") continue;  // bolted to the table top
+      int index = 0;
+      while (robot_.link_names()[index] != lm.link) ++index;
+      links_.push_back({index, std::make_unique<fcl::CollisionObjectd>(bvh)});
+    }
+    for (const auto& o : cell.spec.obstacles()) {
+      const auto& h = o.box_half_extents_m();
+      const auto& p = o.pose().position_m();
+      boxes_.push_back(std::make_unique<fcl::CollisionObjectd>(
+          std::make_shared<fcl::Boxd>(2 * h.x(), 2 * h.y(), 2 * h.z()), Eigen::Matrix3d::Identity(),
+          Eigen::Vector3d(p.x(), p.y(), p.z())));
+    }
+    const auto& t = cell.spec.table_half_extents_m();
+    boxes_.push_back(std::make_unique<fcl::CollisionObjectd>(
+        std::make_shared<fcl::Boxd>(2 * t.x(), 2 * t.y(), 2 * t.z()), Eigen::Matrix3d::Identity(),
+        Eigen::Vector3d(0, -t.y(), 0)));
+  }
+  // Index of the first sample in collision, or -1.
+  int FirstCollision(const std::vector<Eigen::VectorXd>& samples) {
+    for (size_t k = 0; k < samples.size(); ++k) {
+      const auto poses = robot_.LinkPoses(samples[k]);
+      for (auto& [index, obj] : links_) {
+        obj->setTransform(poses[index].linear(), poses[index].translation());
+        for (auto& box : boxes_) {
+          fcl::CollisionRequestd req;
+          fcl::CollisionResultd res;
+          if (fcl::collide(obj.get(), box.get(), req, res) > 0) return static_cast<int>(k);
+        }
+      }
+    }
+    return -1;
+  }
+
+ private:
+  const RobotKinematics& robot_;
+  std::vector<std::pair<int, std::unique_ptr<fcl::CollisionObjectd>>> links_;
+  std::vector<std::unique_ptr<fcl::CollisionObjectd>> boxes_;
+};
+
+class GrossPlannerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto c = Kr5Cell();
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    cell_ = std::move(*c);
+    AddBoxObstacle(&cell_, "wall", kWallCentre, kWallHalf);
+    auto w = CollisionWorld::Build(cell_, 0);
+    ASSERT_TRUE(w.ok()) << w.status().message();
+    world_ = std::move(*w);
+    const RobotKinematics& r = cell_.robots[0];
+    q_pick_ = ToolAt(r, {0.25, 0.06, 0.0});
+    q_place_ = ToolAt(r, {-0.25, 0.06, 0.0});
+  }
+  WorkcellModel cell_;
+  std::unique_ptr<CollisionWorld> world_;
+  Eigen::VectorXd q_pick_, q_place_;
+};
+
+TEST_F(GrossPlannerTest, SelfPairsExcludeAdjacentAndHomeContacts) {
+  int adjacent = 0;
+  for (const auto& p : world_->excluded_pairs()) {
+    std::cout << "excluded: " << p.a << " - " << p.b << " (" << p.reason << ")\n";
+    adjacent += p.reason == "adjacent";
+  }
+  // 7 meshed links (base_link .. palm) and the gripper: 7 adjacent pairs.
+  EXPECT_EQ(adjacent, 7);
+  EXPECT_TRUE(world_->IsValid(cell_.robots[0].home()))
+      << world_->Check(cell_.robots[0].home()).Describe();
+}
+
+TEST_F(GrossPlannerTest, PathAroundTheWallIsFreeWithinLimitsAndAtRest) {
+  const RobotKinematics& r = cell_.robots[0];
+  DenseChecker dense(cell_);
+  // The straight joint-space move (issue 12's) hits the wall: the planner is needed.
+  auto line = JointSpaceMove(r, q_pick_, q_place_, GrossMotionSettings{});
+  ASSERT_TRUE(line.ok());
+  EXPECT_GE(dense.FirstCollision(*line), 0);
+
+  GrossPlanOptions o;
+  auto path = PlanGrossMotion(*world_, q_pick_, q_place_, o);
+  ASSERT_TRUE(path.ok()) << path.status().message();
+  const auto& s = path->samples;
+  ASSERT_GE(s.size(), 3u);
+  EXPECT_EQ(dense.FirstCollision(s), -1);
+  EXPECT_GT(path->collision_checks, 0);
+  std::cout << path->waypoints.size() << " waypoints, " << s.size() << " samples, "
+            << path->collision_checks << " checks, " << path->planning_time_s * 1e3 << " ms\n";
+  // Exactly at the ends, at rest there (the first and last steps are the
+  // trapezoid's slowest: below one cycle's acceleration).
+  EXPECT_EQ(s.front(), q_pick_);
+  EXPECT_EQ(s.back(), q_place_);
+  const double dt = o.timing.cycle_s;
+  for (int j = 0; j < r.dof(); ++j) {
+    const JointLimit& l = r.limits()[j];
+    const double v_max = o.timing.joint_speed_fraction * l.velocity;
+    const double a_max = v_max / o.timing.joint_accel_time_s;
+    EXPECT_LE(std::abs(s[1][j] - s[0][j]) / dt, a_max * dt + 1e-9) << l.joint;
+    EXPECT_LE(std::abs(s.back()[j] - s[s.size() - 2][j]) / dt, a_max * dt + 1e-9) << l.joint;
+    for (size_t k = 0; k < s.size(); ++k) {
+      ASSERT_GE(s[k][j], l.lower) << l.joint << " sample " << k;
+      ASSERT_LE(s[k][j], l.upper) << l.joint << " sample " << k;
+      if (k >= 1) {
+        ASSERT_LE(std::abs(s[k][j] - s[k - 1][j]) / dt, v_max * (1 + 1e-9)) << k;
+      }
+      if (k >= 2) {
+        const double acc = std::abs(s[k][j] - 2 * s[k - 1][j] + s[k - 2][j]) / (dt * dt);
+        ASSERT_LE(acc, a_max * (1 + 1e-6) + 1e-9) << l.joint << " sample " << k;
+      }
+    }
+  }
+}
+
+TEST_F(GrossPlannerTest, SeededPlanIsReproducible) {
+  GrossPlanOptions o;
+  o.seed = 42;
+  auto a = PlanGrossMotion(*world_, q_pick_, q_place_, o);
+  auto b = PlanGrossMotion(*world_, q_pick_, q_place_, o);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a->waypoints.size(), b->waypoints.size());
+  for (size_t i = 0; i < a->waypoints.size(); ++i) EXPECT_EQ(a->waypoints[i], b->waypoints[i]);
+  EXPECT_EQ(a->samples.size(), b->samples.size());
+  EXPECT_EQ(a->collision_checks, b->collision_checks);
+}
+
+TEST_F(GrossPlannerTest, RoadmapPathIsFreeToo) {
+  auto roadmap = CSpaceRoadmap::Build(*world_, 300, 10, 7);
+  ASSERT_GT(roadmap->milestones(), 250);
+  DenseChecker dense(cell_);
+  auto path = PlanGrossMotion(*world_, q_pick_, q_place_, GrossPlanOptions{}, roadmap.get());
+  ASSERT_TRUE(path.ok()) << path.status().message();
+  EXPECT_EQ(dense.FirstCollision(path->samples), -1);
+  EXPECT_EQ(path->samples.back(), q_place_);
+}
+
+TEST_F(GrossPlannerTest, StartInCollisionNamesTheLinkAndTheObstacle) {
+  // A probe box around the wrist at the pick configuration.
+  const auto poses = cell_.robots[0].LinkPoses(q_pick_);
+  AddBoxObstacle(&cell_, "probe", poses[6].translation(), {0.03, 0.03, 0.03});
+  auto w = CollisionWorld::Build(cell_, 0);
+  ASSERT_TRUE(w.ok());
+  auto path = PlanGrossMotion(**w, q_pick_, q_place_, GrossPlanOptions{});
+  ASSERT_FALSE(path.ok());
+  EXPECT_EQ(path.status().code(), Code::kFailedPrecondition);
+  EXPECT_NE(path.status().message().find("start in collision"), std::string::npos);
+  EXPECT_NE(path.status().message().find("link \"wrist\" touches obstacle \"probe\""),
+            std::string::npos)
+      << path.status().message();
+}
+
+TEST_F(GrossPlannerTest, WalledOffGoalGivesNoPathWithTheBudget) {
+  // The plane x = 0 between pick (x > 0) and place (x < 0) walled off
+  // everywhere but a column around joint 1's axis just large enough for the
+  // shoulder: the arm beyond the shoulder (the bicep alone is ~0.3 m long)
+  // cannot pass through it, and joint 1 cannot swing the arm round the back
+  // without crossing the plane either.
+  const RobotKinematics& r = cell_.robots[0];
+  const auto poses = r.LinkPoses(q_pick_);
+  int shoulder = 0;
+  while (r.link_names()[shoulder] != "shoulder") ++shoulder;
+  const Eigen::Vector3d axis = poses[shoulder].translation();
+  double radius = 0, top = 0;
+  for (const LinkMesh& lm : r.link_meshes()) {
+    if (lm.link != "shoulder" && lm.link != "base_link") continue;
+    const int i = lm.link == "shoulder" ? shoulder : shoulder - 1;
+    for (const Eigen::Vector3d& v : lm.mesh.vertices_m) {
+      const Eigen::Vector3d p = poses[i] * v;
+      radius = std::max(radius, std::hypot(p.x() - axis.x(), p.z() - axis.z()));
+      top = std::max(top, p.y());
+    }
+  }
+  const double r0 = radius + 0.01, y_top = top + 0.01, t = 0.005;
+  WorkcellModel cell = cell_;
+  AddBoxObstacle(&cell, "wall-front", {0, 0.75, 0.5 * (axis.z() + r0 + 1.5)},
+                 {t, 0.75, 0.5 * (1.5 - axis.z() - r0)});
+  AddBoxObstacle(&cell, "wall-back", {0, 0.75, 0.5 * (axis.z() - r0 - 1.5)},
+                 {t, 0.75, 0.5 * (1.5 + axis.z() - r0)});
+  AddBoxObstacle(&cell, "wall-top", {0, 0.5 * (y_top + 1.5), axis.z()},
+                 {t, 0.5 * (1.5 - y_top), r0});
+  auto world = CollisionWorld::Build(cell, 0);
+  ASSERT_TRUE(world.ok());
+  ASSERT_TRUE((*world)->IsValid(q_pick_)) << (*world)->Check(q_pick_).Describe();
+  // The place configuration turned further from the plane (joint 1), so
+  // that its bicep clears the wall.
+  Eigen::VectorXd goal = q_place_;
+  goal[0] += 0.6 * (q_place_[0] > q_pick_[0] ? 1 : -1);
+  ASSERT_TRUE((*world)->IsValid(goal)) << (*world)->Check(goal).Describe();
+  GrossPlanOptions o;
+  o.time_budget_s = 0.5;
+  auto path = PlanGrossMotion(**world, q_pick_, goal, o);
+  ASSERT_FALSE(path.ok()) << "a path through the column of radius " << r0 << " m";
+  EXPECT_EQ(path.status().code(), Code::kFailedPrecondition);
+  EXPECT_NE(path.status().message().find("no collision-free path found within the budget of 0.5"),
+            std::string::npos)
+      << path.status().message();
+}
+
+TEST(EdgeCheckTravel, Kr5BoundAtTheDefaultResolution) {
+  auto c = Kr5Cell();
+  ASSERT_TRUE(c.ok());
+  const double travel = EdgeCheckTravel(c->robots[0], 0.02);
+  std::cout << "worst-case point travel per 0.02 rad edge step: " << travel * 1e3 << " mm\n";
+  EXPECT_GT(travel, 0.005);
+  EXPECT_LT(travel, 0.05);
+}
+
+}  // namespace
+}  // namespace democap::robot
