@@ -57,7 +57,20 @@ struct Moving {
   int pose_index = 0;
   Eigen::Isometry3d T_link_obj = Eigen::Isometry3d::Identity();
   bool fixed = false;  // no joint moves it
+  // Its bounding box in its own frame (a pre-check: when the box is free,
+  // so is the mesh), centred at T_obj_bound.
+  std::unique_ptr<fcl::CollisionObjectd> bound;
+  Eigen::Isometry3d T_obj_bound = Eigen::Isometry3d::Identity();
 };
+
+// Fits the pre-check box to a mesh (its axis-aligned box in its own frame).
+void FitBound(Moving* m, const geometry::TriangleMesh& mesh) {
+  Eigen::AlignedBox3d box;
+  for (const Eigen::Vector3d& v : mesh.vertices_m) box.extend(v);
+  m->T_obj_bound = Eigen::Isometry3d::Identity();
+  m->T_obj_bound.translation() = box.center();
+  m->bound = std::make_unique<fcl::CollisionObjectd>(MakeBoxGeom(0.5 * box.sizes()));
+}
 
 struct CollisionWorld::Impl {
   std::vector<std::unique_ptr<Named>> statics;
@@ -94,29 +107,35 @@ namespace {
 
 struct QueryData {
   const std::string* a = nullptr;
+  const fcl::CollisionObjectd* bound = nullptr;  // the query's pre-check box
+  const fcl::CollisionObjectd* mesh = nullptr;   // and its exact object
   bool first_only = true;
   bool hit = false;
   int64_t narrowphase = 0;
   CollisionReport* report = nullptr;
 };
 
-bool Narrow(const fcl::CollisionObjectd* o1, const fcl::CollisionObjectd* o2, QueryData* d) {
-  ++d->narrowphase;
+bool Collide(const fcl::CollisionObjectd* o1, const fcl::CollisionObjectd* o2) {
   fcl::CollisionRequestd request;  // one contact, no contact points: a yes/no answer
   fcl::CollisionResultd result;
   return fcl::collide(o1, o2, request, result) > 0;
 }
 
-// The broadphase's pair callback: o1 or o2 is the query object (user data
-// null for it: only statics carry Named*).
+// The exact (mesh) check, counted.
+bool Narrow(const fcl::CollisionObjectd* o1, const fcl::CollisionObjectd* o2, QueryData* d) {
+  ++d->narrowphase;
+  return Collide(o1, o2);
+}
+
+// The broadphase's pair callback: one object is the query's bound box (no
+// user data), the other a static object.
 bool OnPair(fcl::CollisionObjectd* o1, fcl::CollisionObjectd* o2, void* data) {
   auto* d = static_cast<QueryData*>(data);
-  if (!Narrow(o1, o2, d)) return false;
+  const fcl::CollisionObjectd* other = o1 == d->bound ? o2 : o1;
+  if (!Collide(d->bound, other) || !Narrow(d->mesh, other, d)) return false;
   d->hit = true;
-  const auto* n1 = static_cast<const Named*>(o1->getUserData());
-  const auto* n2 = static_cast<const Named*>(o2->getUserData());
-  const Named* other = n1 && n1->obj.get() == o1 && n1->name != *d->a ? n1 : n2;
-  if (d->report) d->report->contacts.push_back({*d->a, other ? other->name : "?"});
+  const auto* n = static_cast<const Named*>(other->getUserData());
+  if (d->report) d->report->contacts.push_back({*d->a, n ? n->name : "?"});
   return d->first_only;  // true stops the broadphase
 }
 
@@ -182,6 +201,7 @@ Result<std::unique_ptr<CollisionWorld>> CollisionWorld::Build(const WorkcellMode
     Moving m;
     m.named.name = "link \"" + names[i] + "\"";
     m.named.obj = std::make_unique<fcl::CollisionObjectd>(MakeBvh(merged));
+    FitBound(&m, merged);
     m.pose_index = i;
     if (i == im.flange_index) im.flange_object = static_cast<int>(im.links.size());
     im.links.push_back(std::move(m));
@@ -198,6 +218,7 @@ Result<std::unique_ptr<CollisionWorld>> CollisionWorld::Build(const WorkcellMode
     const Eigen::Vector3d half(std::max(g.finger_width_m(), 0.01),
                                0.5 * g.stroke_m() + g.finger_width_m(), 0.5 * depth);
     m.named.obj = std::make_unique<fcl::CollisionObjectd>(MakeBoxGeom(half));
+    m.bound = std::make_unique<fcl::CollisionObjectd>(MakeBoxGeom(half));
     m.pose_index = im.flange_index;
     m.T_link_obj = Eigen::Isometry3d::Identity();
     m.T_link_obj.linear() = r.T_flange_tcp().linear();
@@ -287,6 +308,7 @@ void CollisionWorld::SetCarriedPart(const std::string& name, const geometry::Tri
   m->named.name = "carried part \"" + name + "\"";
   m->named.obj = std::make_unique<fcl::CollisionObjectd>(MakeBvh(mesh));
   m->named.obj->setUserData(&m->named);
+  FitBound(m.get(), mesh);
   m->pose_index = impl_->flange_index;
   m->T_link_obj = robot_.T_flange_tcp() * T_tcp_part;
   impl_->carried = std::move(m);
@@ -310,19 +332,22 @@ bool CollisionWorld::Run(const Eigen::VectorXd& q, bool first_only, CollisionRep
   auto place = [&](Moving& m) {
     const Eigen::Isometry3d T = poses[m.pose_index] * m.T_link_obj;
     m.named.obj->setTransform(T.linear(), T.translation());
-    m.named.obj->computeAABB();
+    const Eigen::Isometry3d Tb = T * m.T_obj_bound;
+    m.bound->setTransform(Tb.linear(), Tb.translation());
+    m.bound->computeAABB();
   };
   for (Moving& m : im.links) place(m);
   if (im.carried) place(*im.carried);
   bool hit = false;
   auto against_statics = [&](Moving& m) {
-    QueryData d{&m.named.name, first_only, false, 0, report};
-    im.manager.collide(m.named.obj.get(), &d, OnPair);
+    QueryData d{&m.named.name, m.bound.get(), m.named.obj.get(), first_only, false, 0, report};
+    im.manager.collide(m.bound.get(), &d, OnPair);
     narrowphase_ += d.narrowphase;
     hit = hit || d.hit;
   };
   auto pair = [&](Moving& a, Moving& b) {
-    if (!a.named.obj->getAABB().overlap(b.named.obj->getAABB())) return;
+    if (!a.bound->getAABB().overlap(b.bound->getAABB())) return;
+    if (!Collide(a.bound.get(), b.bound.get())) return;
     QueryData d;
     if (Narrow(a.named.obj.get(), b.named.obj.get(), &d)) {
       hit = true;

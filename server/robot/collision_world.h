@@ -15,9 +15,12 @@
 // not checked against the static scene: they stand on it.
 //
 // Broadphase: the static scene (obstacles, table, parts, other robots) sits
-// in one fcl::DynamicAABBTreeCollisionManagerd; each link's object is posed,
-// its world AABB computed and the tree queried with it, so only links whose
-// boxes overlap something reach the narrowphase (OBBRSS vs OBBRSS).
+// in one fcl::DynamicAABBTreeCollisionManagerd. Each moving object has a
+// pre-check box (its mesh's bounding box in its own frame, posed with it):
+// the tree is queried with the box's world AABB, the box is tested against
+// each candidate, and only when the box touches it does the exact mesh
+// check (OBBRSS BVH) run. Link-link pairs: world AABBs, then boxes, then
+// meshes. A free box proves a free mesh, so the answer is the mesh's.
 //
 // Building is not thread-safe; once built, Check() mutates the link objects'
 // poses, so one CollisionWorld serves one thread at a time (copy-free

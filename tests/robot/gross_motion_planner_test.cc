@@ -29,7 +29,7 @@ void AddBoxObstacle(WorkcellModel* cell, const std::string& name, const Eigen::V
 }
 
 // The wall of the benchmark: 4 cm thick, 24 cm tall, 30 cm deep, between
-// x = +0.25 (pick) and x = -0.25 (place).
+// x = +0.2 (pick) and x = -0.2 (place), the airplane kit's reach.
 const Eigen::Vector3d kWallCentre(0, 0.12, 0.0), kWallHalf(0.02, 0.12, 0.15);
 
 // A tool-down configuration (home's orientation) with the TCP at p.
@@ -99,13 +99,18 @@ class GrossPlannerTest : public ::testing::Test {
     auto c = Kr5Cell();
     ASSERT_TRUE(c.ok()) << c.status().message();
     cell_ = std::move(*c);
+    // kr5-cell's table (z within +-0.3) reaches under the shoulder and the
+    // bicep, whose meshes dip below the table top at home (see
+    // TableUnderTheShoulderAtHome): these tests use a table ending 0.2 m
+    // short of the stand.
+    cell_.spec.mutable_table_half_extents_m()->set_z(0.2);
     AddBoxObstacle(&cell_, "wall", kWallCentre, kWallHalf);
     auto w = CollisionWorld::Build(cell_, 0);
     ASSERT_TRUE(w.ok()) << w.status().message();
     world_ = std::move(*w);
     const RobotKinematics& r = cell_.robots[0];
-    q_pick_ = ToolAt(r, {0.25, 0.06, 0.0});
-    q_place_ = ToolAt(r, {-0.25, 0.06, 0.0});
+    q_pick_ = ToolAt(r, {0.2, 0.06, 0.0});
+    q_place_ = ToolAt(r, {-0.2, 0.06, 0.0});
   }
   WorkcellModel cell_;
   std::unique_ptr<CollisionWorld> world_;
@@ -120,7 +125,11 @@ TEST_F(GrossPlannerTest, SelfPairsExcludeAdjacentAndHomeContacts) {
   }
   // 7 meshed links (base_link .. palm) and the gripper: 7 adjacent pairs.
   EXPECT_EQ(adjacent, 7);
-  EXPECT_TRUE(world_->IsValid(cell_.robots[0].home()))
+  // Home touches nothing but the wall (in front of the stand at home).
+  for (const Contact& ct : world_->Check(cell_.robots[0].home()).contacts) {
+    EXPECT_EQ(ct.b, "obstacle \"wall\"") << ct.a;
+  }
+  EXPECT_FALSE(world_->IsValid(cell_.robots[0].home()))
       << world_->Check(cell_.robots[0].home()).Describe();
 }
 
@@ -210,21 +219,32 @@ TEST_F(GrossPlannerTest, WalledOffGoalGivesNoPathWithTheBudget) {
   // cannot pass through it, and joint 1 cannot swing the arm round the back
   // without crossing the plane either.
   const RobotKinematics& r = cell_.robots[0];
-  const auto poses = r.LinkPoses(q_pick_);
+  // Pick and place turned further from the plane (joint 1).
+  const double away = q_place_[0] > q_pick_[0] ? 1 : -1;
+  Eigen::VectorXd start = q_pick_, goal = q_place_;
+  start[0] -= 0.6 * away;
+  goal[0] += 0.6 * away;
+  // The column: around the shoulder and the bicep's root where it crosses
+  // the plane (|x| < 3 cm) at start or goal, 1 cm clear.
   int shoulder = 0;
   while (r.link_names()[shoulder] != "shoulder") ++shoulder;
-  const Eigen::Vector3d axis = poses[shoulder].translation();
+  const Eigen::Vector3d axis = r.LinkPoses(start)[shoulder].translation();
   double radius = 0, top = 0;
-  for (const LinkMesh& lm : r.link_meshes()) {
-    if (lm.link != "shoulder" && lm.link != "base_link") continue;
-    const int i = lm.link == "shoulder" ? shoulder : shoulder - 1;
-    for (const Eigen::Vector3d& v : lm.mesh.vertices_m) {
-      const Eigen::Vector3d p = poses[i] * v;
-      radius = std::max(radius, std::hypot(p.x() - axis.x(), p.z() - axis.z()));
-      top = std::max(top, p.y());
+  for (const Eigen::VectorXd& q : {start, goal}) {
+    const auto poses = r.LinkPoses(q);
+    for (const LinkMesh& lm : r.link_meshes()) {
+      if (lm.link != "shoulder" && lm.link != "bicep") continue;
+      const int i = lm.link == "shoulder" ? shoulder : shoulder + 1;
+      for (const Eigen::Vector3d& v : lm.mesh.vertices_m) {
+        const Eigen::Vector3d p = poses[i] * v;
+        if (lm.link == "bicep" && std::abs(p.x()) > 0.03) continue;
+        radius = std::max(radius, std::hypot(p.x() - axis.x(), p.z() - axis.z()));
+        top = std::max(top, p.y());
+      }
     }
   }
   const double r0 = radius + 0.01, y_top = top + 0.01, t = 0.005;
+  std::cout << "column radius " << r0 << " m, top y " << y_top << " m\n";
   WorkcellModel cell = cell_;
   AddBoxObstacle(&cell, "wall-front", {0, 0.75, 0.5 * (axis.z() + r0 + 1.5)},
                  {t, 0.75, 0.5 * (1.5 - axis.z() - r0)});
@@ -234,20 +254,43 @@ TEST_F(GrossPlannerTest, WalledOffGoalGivesNoPathWithTheBudget) {
                  {t, 0.5 * (1.5 - y_top), r0});
   auto world = CollisionWorld::Build(cell, 0);
   ASSERT_TRUE(world.ok());
-  ASSERT_TRUE((*world)->IsValid(q_pick_)) << (*world)->Check(q_pick_).Describe();
-  // The place configuration turned further from the plane (joint 1), so
-  // that its bicep clears the wall.
-  Eigen::VectorXd goal = q_place_;
-  goal[0] += 0.6 * (q_place_[0] > q_pick_[0] ? 1 : -1);
+  ASSERT_TRUE((*world)->IsValid(start)) << (*world)->Check(start).Describe();
   ASSERT_TRUE((*world)->IsValid(goal)) << (*world)->Check(goal).Describe();
   GrossPlanOptions o;
   o.time_budget_s = 0.5;
-  auto path = PlanGrossMotion(**world, q_pick_, goal, o);
+  auto path = PlanGrossMotion(**world, start, goal, o);
   ASSERT_FALSE(path.ok()) << "a path through the column of radius " << r0 << " m";
   EXPECT_EQ(path.status().code(), Code::kFailedPrecondition);
   EXPECT_NE(path.status().message().find("no collision-free path found within the budget of 0.5"),
             std::string::npos)
       << path.status().message();
+}
+
+// A fact about kr5-cell as H5 placed it (reported, not asserted as right):
+// at home the shoulder and the bicep lie inside the table's box.
+TEST(Kr5Cell, TableUnderTheShoulderAtHome) {
+  auto c = Kr5Cell();
+  ASSERT_TRUE(c.ok());
+  auto w = CollisionWorld::Build(*c, 0);
+  ASSERT_TRUE(w.ok());
+  const RobotKinematics& r = c->robots[0];
+  const CollisionReport rep = (*w)->Check(r.home());
+  std::cout << "kr5-cell at home: " << rep.Describe() << "\n";
+  const auto poses = r.LinkPoses(r.home());
+  double z_min = 1e9, y_min = 1e9;
+  for (const LinkMesh& lm : r.link_meshes()) {
+    if (lm.link != "shoulder" && lm.link != "bicep") continue;
+    int i = 0;
+    while (r.link_names()[i] != lm.link) ++i;
+    for (const Eigen::Vector3d& v : lm.mesh.vertices_m) {
+      const Eigen::Vector3d p = poses[i] * v;
+      if (p.y() < 0 && p.y() > -0.04) z_min = std::min(z_min, p.z());
+      y_min = std::min(y_min, p.y());
+    }
+  }
+  std::cout << "shoulder/bicep below the table top: nearest z " << z_min
+            << " m (table edge 0.3), lowest y " << y_min << " m\n";
+  EXPECT_TRUE(rep.in_collision());
 }
 
 TEST(EdgeCheckTravel, Kr5BoundAtTheDefaultResolution) {
