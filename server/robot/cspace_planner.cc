@@ -396,4 +396,18 @@ Result<GrossPath> PlanGrossMotion(CollisionWorld& world, const Eigen::VectorXd& 
   return out;
 }
 
+Result<std::vector<Eigen::VectorXd>> CheckedGrossMove(
+    const RobotKinematics& robot, const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
+    const GrossMotionSettings& settings, CollisionWorld& world, CSpaceRoadmap* roadmap) {
+  if (&world.robot() != &robot) {
+    return InvalidArgument("gross motion: the collision world is built for robot \"" +
+                           world.robot().name() + "\", not \"" + robot.name() + "\"");
+  }
+  GrossPlanOptions o;
+  o.timing = settings;
+  auto path = PlanGrossMotion(world, q0, q1, o, roadmap);
+  if (!path.ok()) return path.status();
+  return std::move(path->samples);
+}
+
 }  // namespace democap::robot

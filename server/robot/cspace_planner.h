@@ -63,6 +63,16 @@ double EdgeCheckTravel(const RobotKinematics& robot, double step_rad);
 
 class CSpaceRoadmap;
 
+// JointSpaceMove's inputs plus the world (server/robot/compile.cc can call
+// it in JointSpaceMove's place): a collision-free gross move from q0 to q1,
+// timed by `settings`, every control cycle from q0 (first) to q1 (last).
+// `world` must be built for `robot` (InvalidArgument otherwise); its static
+// scene must hold the parts at their poses for this moment of the program.
+// Errors as PlanGrossMotion's.
+Result<std::vector<Eigen::VectorXd>> CheckedGrossMove(
+    const RobotKinematics& robot, const Eigen::VectorXd& q0, const Eigen::VectorXd& q1,
+    const GrossMotionSettings& settings, CollisionWorld& world, CSpaceRoadmap* roadmap = nullptr);
+
 // Plans from q_start to q_goal. `roadmap` may be null (direct RRTConnect).
 // Errors:
 //   InvalidArgument     sizes, or a configuration outside the joint limits

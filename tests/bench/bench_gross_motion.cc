@@ -4,6 +4,7 @@
 // start/goal pairs, for RRTConnect per query and for a lazy roadmap built
 // once and reused. Also the cost of one collision check.
 //   build/tests/bench/bench_gross_motion --benchmark_counters_tabular=true
+#include <time.h>
 #include <algorithm>
 #include <chrono>
 #include <random>
@@ -47,6 +48,9 @@ Setup& Shared() {
       out->cell.robots.push_back(RobotKinematics::Load(folder + "/" + r.urdf(), r).value());
     }
     out->cell.T_cell_fixture = PoseOf(out->cell.spec.fixture_pose());
+    // As in the tests: kr5-cell's table (z within +-0.3) overlaps the
+    // shoulder on its stand; end it 0.2 m short of the stand.
+    out->cell.spec.mutable_table_half_extents_m()->set_z(0.2);
     auto* o = out->cell.spec.add_obstacles();  // the tests' wall
     o->set_name("wall");
     o->mutable_pose()->mutable_position_m()->set_y(0.12);
@@ -78,13 +82,24 @@ Setup& Shared() {
   return *s;
 }
 
-void Report(benchmark::State& state, std::vector<double> ms, std::vector<double> checks) {
+// This thread's CPU time: the machine is shared, wall time includes waits.
+double CpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+void Report(benchmark::State& state, std::vector<double> ms, std::vector<double> checks,
+            std::vector<double> cpu) {
   std::sort(ms.begin(), ms.end());
   std::sort(checks.begin(), checks.end());
+  std::sort(cpu.begin(), cpu.end());
   auto pct = [](const std::vector<double>& v, double p) {
     return v[std::min<size_t>(v.size() - 1, static_cast<size_t>(p * (v.size() - 1) + 0.5))];
   };
   state.counters["median_ms"] = pct(ms, 0.5);
+  state.counters["cpu_median_ms"] = pct(cpu, 0.5);
+  state.counters["cpu_p95_ms"] = pct(cpu, 0.95);
   state.counters["p95_ms"] = pct(ms, 0.95);
   state.counters["checks_median"] = pct(checks, 0.5);
   state.counters["checks_p95"] = pct(checks, 0.95);
@@ -116,16 +131,18 @@ BENCHMARK(BM_LinkPoses)->Unit(benchmark::kMicrosecond);
 
 void BM_GrossRrtConnect(benchmark::State& state) {
   Setup& s = Shared();
-  std::vector<double> ms, checks;
+  std::vector<double> ms, checks, cpu;
   for (auto _ : state) {
     for (const auto& [a, b] : s.pairs) {
+      const double c0 = CpuMs();
       auto p = PlanGrossMotion(*s.world, a, b, GrossPlanOptions{});
+      cpu.push_back(CpuMs() - c0);
       if (!p.ok()) state.SkipWithError(p.status().message().c_str());
       ms.push_back(p->planning_time_s * 1e3);
       checks.push_back(p->collision_checks);
     }
   }
-  Report(state, ms, checks);
+  Report(state, ms, checks, cpu);
 }
 BENCHMARK(BM_GrossRrtConnect)->Iterations(1)->Unit(benchmark::kMillisecond);
 
@@ -138,11 +155,13 @@ void BM_GrossRoadmap(benchmark::State& state) {
   state.counters["build_ms"] =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   state.counters["build_checks"] = roadmap->build_checks();
-  std::vector<double> ms, checks;
+  std::vector<double> ms, checks, cpu;
   int from_roadmap = 0;
   for (auto _ : state) {
     for (const auto& [a, b] : s.pairs) {
+      const double c0 = CpuMs();
       auto p = PlanGrossMotion(*s.world, a, b, GrossPlanOptions{}, roadmap.get());
+      cpu.push_back(CpuMs() - c0);
       if (!p.ok()) state.SkipWithError(p.status().message().c_str());
       ms.push_back(p->planning_time_s * 1e3);
       checks.push_back(p->collision_checks);
@@ -150,7 +169,7 @@ void BM_GrossRoadmap(benchmark::State& state) {
     }
   }
   state.counters["from_roadmap"] = from_roadmap;
-  Report(state, ms, checks);
+  Report(state, ms, checks, cpu);
 }
 BENCHMARK(BM_GrossRoadmap)->Arg(300)->Arg(1000)->Iterations(1)->Unit(benchmark::kMillisecond);
 

@@ -187,6 +187,19 @@ TEST_F(GrossPlannerTest, SeededPlanIsReproducible) {
   EXPECT_EQ(a->collision_checks, b->collision_checks);
 }
 
+TEST_F(GrossPlannerTest, CheckedGrossMoveTakesJointSpaceMovesInputs) {
+  GrossMotionSettings gs;
+  auto m = CheckedGrossMove(cell_.robots[0], q_pick_, q_place_, gs, *world_);
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  EXPECT_EQ(m->front(), q_pick_);
+  EXPECT_EQ(m->back(), q_place_);
+  DenseChecker dense(cell_);
+  EXPECT_EQ(dense.FirstCollision(*m), -1);
+  RobotKinematics copy = cell_.robots[0];  // not the world's robot
+  EXPECT_EQ(CheckedGrossMove(copy, q_pick_, q_place_, gs, *world_).status().code(),
+            Code::kInvalidArgument);
+}
+
 TEST_F(GrossPlannerTest, RoadmapPathIsFreeToo) {
   auto roadmap = CSpaceRoadmap::Build(*world_, 300, 10, 7);
   ASSERT_GT(roadmap->milestones(), 250);
