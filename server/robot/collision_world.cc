@@ -276,15 +276,18 @@ Result<std::unique_ptr<CollisionWorld>> CollisionWorld::Build(const WorkcellMode
 
 void CollisionWorld::AddPart(const std::string& name, const geometry::TriangleMesh& mesh,
                              const Eigen::Isometry3d& T_cell_part) {
+  ++generation_;
   impl_->AddStatic("part \"" + name + "\"", MakeBvh(mesh), T_cell_part, true);
 }
 
 void CollisionWorld::AddBox(const std::string& name, const Eigen::Vector3d& half_extents_m,
                             const Eigen::Isometry3d& T_cell_box) {
+  ++generation_;
   impl_->AddStatic("obstacle \"" + name + "\"", MakeBoxGeom(half_extents_m), T_cell_box, false);
 }
 
 void CollisionWorld::AddRobot(const RobotKinematics& other, const Eigen::VectorXd& q) {
+  ++generation_;
   const auto poses = other.LinkPoses(q);
   const auto& names = other.link_names();
   for (int i = 0; i < static_cast<int>(names.size()); ++i) {
@@ -297,6 +300,7 @@ void CollisionWorld::AddRobot(const RobotKinematics& other, const Eigen::VectorX
 }
 
 void CollisionWorld::ClearParts() {
+  ++generation_;
   auto& s = impl_->statics;
   s.erase(std::remove_if(s.begin(), s.end(), [](const auto& n) { return n->part; }), s.end());
   impl_->dirty = true;
@@ -304,6 +308,7 @@ void CollisionWorld::ClearParts() {
 
 void CollisionWorld::SetCarriedPart(const std::string& name, const geometry::TriangleMesh& mesh,
                                     const Eigen::Isometry3d& T_tcp_part) {
+  ++generation_;
   auto m = std::make_unique<Moving>();
   m->named.name = "carried part \"" + name + "\"";
   m->named.obj = std::make_unique<fcl::CollisionObjectd>(MakeBvh(mesh));
@@ -314,7 +319,10 @@ void CollisionWorld::SetCarriedPart(const std::string& name, const geometry::Tri
   impl_->carried = std::move(m);
 }
 
-void CollisionWorld::ClearCarriedPart() { impl_->carried.reset(); }
+void CollisionWorld::ClearCarriedPart() {
+  ++generation_;
+  impl_->carried.reset();
+}
 
 bool CollisionWorld::IsValid(const Eigen::VectorXd& q) { return !Run(q, true, nullptr); }
 

@@ -101,6 +101,9 @@ class CollisionWorld {
   // Narrowphase checks done so far (link-vs-object or link-vs-link pairs
   // that passed the broadphase), and IsValid/Check calls.
   int64_t narrowphase_checks() const { return narrowphase_; }
+  // Changes with every change of what the robot can hit (parts, boxes,
+  // robots, the carried part): caches of validity compare it.
+  int64_t generation() const { return generation_; }
   int64_t queries() const { return queries_; }
 
   struct Impl;
@@ -114,6 +117,7 @@ class CollisionWorld {
   std::vector<ExcludedPair> excluded_;
   int64_t narrowphase_ = 0;
   int64_t queries_ = 0;
+  int64_t generation_ = 0;
 };
 
 }  // namespace democap::robot

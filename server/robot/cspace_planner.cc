@@ -180,7 +180,18 @@ struct CSpaceRoadmap::Impl {
   std::vector<Eigen::VectorXd> nodes;
   std::vector<std::vector<int>> adj;
   std::map<std::pair<int, int>, bool> edge_free;  // checked edges (a < b)
+  std::vector<int8_t> node_free;                  // 1 free, 0 blocked, -1 unknown
+  int64_t generation = 0;                         // the world's, when the caches were filled
   int neighbours = 10;
+
+  // The world changed (parts moved, a part picked up): forget what was
+  // checked; milestones are re-checked lazily when a path uses them.
+  void Refresh() {
+    if (world->generation() == generation) return;
+    generation = world->generation();
+    edge_free.clear();
+    std::fill(node_free.begin(), node_free.end(), -1);
+  }
 
   std::vector<int> Nearest(const Eigen::VectorXd& q, int k, int skip) const {
     std::vector<std::pair<double, int>> d;
@@ -217,6 +228,8 @@ std::unique_ptr<CSpaceRoadmap> CSpaceRoadmap::Build(CollisionWorld& world, int m
     if (world.IsValid(q)) im.nodes.push_back(q);
   }
   im.adj.resize(im.nodes.size());
+  im.node_free.assign(im.nodes.size(), 1);
+  im.generation = world.generation();
   for (int i = 0; i < static_cast<int>(im.nodes.size()); ++i) {
     for (int j : im.Nearest(im.nodes[i], neighbours, i)) {
       im.adj[i].push_back(j);
@@ -240,6 +253,7 @@ namespace {
 std::vector<Eigen::VectorXd> RoadmapQuery(CSpaceRoadmap::Impl& im, const Eigen::VectorXd& q0,
                                           const Eigen::VectorXd& q1, double res,
                                           Clock::time_point t0, double budget_s) {
+  im.Refresh();
   const int n = static_cast<int>(im.nodes.size());
   auto node = [&](int i) -> const Eigen::VectorXd& {
     return i < n ? im.nodes[i] : (i == n ? q0 : q1);
@@ -285,7 +299,7 @@ std::vector<Eigen::VectorXd> RoadmapQuery(CSpaceRoadmap::Impl& im, const Eigen::
       if (f > g[i] + (node(i) - q1).norm() + 1e-12) continue;
       neighbours_of(i, &nb);
       for (int j : nb) {
-        if (known(i, j) == false) continue;
+        if (known(i, j) == false || (j < n && im.node_free[j] == 0)) continue;
         const double gj = g[i] + (node(i) - node(j)).norm();
         if (gj < g[j]) {
           g[j] = gj;
@@ -299,6 +313,10 @@ std::vector<Eigen::VectorXd> RoadmapQuery(CSpaceRoadmap::Impl& im, const Eigen::
     while (ids.back() != n) ids.push_back(parent[ids.back()]);
     std::reverse(ids.begin(), ids.end());
     bool all_free = true;
+    for (int i : ids) {
+      if (i < n && im.node_free[i] < 0) im.node_free[i] = im.world->IsValid(im.nodes[i]) ? 1 : 0;
+      if (i < n && im.node_free[i] == 0) all_free = false;
+    }
     for (size_t e = 0; e + 1 < ids.size() && all_free; ++e) {
       const int a = ids[e], b = ids[e + 1];
       if (known(a, b).has_value()) continue;  // known free (blocked ones are skipped by A*)

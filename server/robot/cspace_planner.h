@@ -86,8 +86,10 @@ Result<GrossPath> PlanGrossMotion(CollisionWorld& world, const Eigen::VectorXd& 
                                   const Eigen::VectorXd& q_goal, const GrossPlanOptions& options,
                                   CSpaceRoadmap* roadmap = nullptr);
 
-// A probabilistic roadmap of one CollisionWorld's free space (its static
-// scene as it was at Build; rebuild it when obstacles or parts move).
+// A probabilistic roadmap of one CollisionWorld's free space. Its caches
+// (milestones' and edges' validity) hold for the world's generation; when
+// the world changes (parts added or cleared, a carried part) they are
+// dropped and milestones are re-checked lazily as paths use them.
 class CSpaceRoadmap {
  public:
   // `milestones` collision-free samples (seeded), each joined to its

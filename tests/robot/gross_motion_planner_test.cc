@@ -210,6 +210,23 @@ TEST_F(GrossPlannerTest, RoadmapPathIsFreeToo) {
   EXPECT_EQ(path->samples.back(), q_place_);
 }
 
+TEST_F(GrossPlannerTest, RoadmapForgetsItsCachesWhenTheWorldChanges) {
+  auto roadmap = CSpaceRoadmap::Build(*world_, 300, 10, 7);
+  auto first = PlanGrossMotion(*world_, q_pick_, q_place_, GrossPlanOptions{}, roadmap.get());
+  ASSERT_TRUE(first.ok()) << first.status().message();
+  // A box where the first path's wrist passed halfway.
+  const Eigen::VectorXd mid = first->samples[first->samples.size() / 2];
+  world_->AddBox(
+      "late", {0.04, 0.04, 0.04},
+      Eigen::Isometry3d(Eigen::Translation3d(cell_.robots[0].LinkPoses(mid)[6].translation())));
+  ASSERT_FALSE(world_->IsValid(mid));
+  auto second = PlanGrossMotion(*world_, q_pick_, q_place_, GrossPlanOptions{}, roadmap.get());
+  ASSERT_TRUE(second.ok()) << second.status().message();
+  for (size_t k = 0; k < second->samples.size(); ++k) {
+    ASSERT_TRUE(world_->IsValid(second->samples[k])) << "sample " << k;
+  }
+}
+
 TEST_F(GrossPlannerTest, StartInCollisionNamesTheLinkAndTheObstacle) {
   // A probe box around the wrist at the pick configuration.
   const auto poses = cell_.robots[0].LinkPoses(q_pick_);
