@@ -66,6 +66,12 @@ class DenseChecker {
           std::make_shared<fcl::Boxd>(2 * h.x(), 2 * h.y(), 2 * h.z()), Eigen::Matrix3d::Identity(),
           Eigen::Vector3d(p.x(), p.y(), p.z())));
     }
+    // The gripper body as docs/robot-gross-motion.md describes it.
+    const auto& g = cell.spec.robots(0).gripper();
+    gripper_depth_ = robot_.T_flange_tcp().translation().norm() - g.finger_length_m();
+    gripper_ = std::make_unique<fcl::CollisionObjectd>(
+        std::make_shared<fcl::Boxd>(2 * std::max(g.finger_width_m(), 0.01),
+                                    g.stroke_m() + 2 * g.finger_width_m(), gripper_depth_));
     const auto& t = cell.spec.table_half_extents_m();
     boxes_.push_back(std::make_unique<fcl::CollisionObjectd>(
         std::make_shared<fcl::Boxd>(2 * t.x(), 2 * t.y(), 2 * t.z()), Eigen::Matrix3d::Identity(),
@@ -75,6 +81,15 @@ class DenseChecker {
   int FirstCollision(const std::vector<Eigen::VectorXd>& samples) {
     for (size_t k = 0; k < samples.size(); ++k) {
       const auto poses = robot_.LinkPoses(samples[k]);
+      Eigen::Isometry3d Tg = poses.back();
+      Tg.linear() = Tg.linear() * robot_.T_flange_tcp().linear();
+      Tg.translate(Eigen::Vector3d(0, 0, 0.5 * gripper_depth_));
+      gripper_->setTransform(Tg.linear(), Tg.translation());
+      for (auto& box : boxes_) {
+        fcl::CollisionRequestd req;
+        fcl::CollisionResultd res;
+        if (fcl::collide(gripper_.get(), box.get(), req, res) > 0) return static_cast<int>(k);
+      }
       for (auto& [index, obj] : links_) {
         obj->setTransform(poses[index].linear(), poses[index].translation());
         for (auto& box : boxes_) {
@@ -91,6 +106,8 @@ class DenseChecker {
   const RobotKinematics& robot_;
   std::vector<std::pair<int, std::unique_ptr<fcl::CollisionObjectd>>> links_;
   std::vector<std::unique_ptr<fcl::CollisionObjectd>> boxes_;
+  std::unique_ptr<fcl::CollisionObjectd> gripper_;
+  double gripper_depth_ = 0;
 };
 
 class GrossPlannerTest : public ::testing::Test {
