@@ -19,6 +19,7 @@ packages=(
   libsqlite3-dev sqlite3 libspdlog-dev libeigen3-dev libbullet-dev libassimp-dev
   nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
   liburdfdom-dev liborocos-kdl-dev
+  libfcl-dev libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
 )
 if ((browsers)); then
   packages+=(chromium firefox-esr xvfb libgl1-mesa-dri)
