@@ -9,6 +9,7 @@
 
 #include "server/analysis/arc_length.h"
 #include "server/common/environment.h"
+#include "server/common/proto_json.h"
 #include "server/core/transforms.h"
 
 namespace democap::analysis {
@@ -493,13 +494,7 @@ Result<v1::AssemblyPlan> BuildAssemblyPlan(const std::string& session_id,
 }
 
 Result<std::string> PlanToJson(const v1::AssemblyPlan& plan) {
-  google::protobuf::util::JsonPrintOptions opt;
-  opt.add_whitespace = true;
-  opt.preserve_proto_field_names = true;
-  std::string out;
-  const auto st = google::protobuf::util::MessageToJsonString(plan, &out, opt);
-  if (!st.ok()) return Internal("plan to JSON: " + std::string(st.message()));
-  return out;
+  return MessageToJson(plan, {.multiline = true});
 }
 
 Result<v1::AssemblyPlan> PlanFromJson(const std::string& json) {
