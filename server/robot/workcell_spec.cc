@@ -9,6 +9,7 @@
 #include <set>
 #include <sstream>
 
+#include "server/common/text_proto_errors.h"
 #include "server/geometry/mesh.h"
 
 namespace democap::robot {
@@ -16,16 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 namespace v1 = democap::v1;
-
-class ErrorCollector final : public google::protobuf::io::ErrorCollector {
- public:
-  void AddError(int line, int column, const std::string& message) override {
-    if (first.empty())
-      first = "line " + std::to_string(line + 1) + ", column " + std::to_string(column + 1) + ": " +
-              message;
-  }
-  std::string first;
-};
 
 std::string Num(double v) {
   std::ostringstream o;
@@ -142,7 +133,7 @@ Result<v1::WorkcellSpec> ReadWorkcellSpec(const std::string& folder) {
   text << in.rdbuf();
   v1::WorkcellSpec spec;
   google::protobuf::TextFormat::Parser parser;
-  ErrorCollector errors;
+  FirstTextProtoError errors;
   parser.RecordErrorsTo(&errors);
   if (!parser.ParseFromString(text.str(), &spec))
     return InvalidArgument(file + ": " + (errors.first.empty() ? "does not parse" : errors.first));

@@ -11,22 +11,13 @@
 #include <map>
 #include <sstream>
 
+#include "server/common/text_proto_errors.h"
 #include "server/core/transforms.h"
 
 namespace democap::scene {
 namespace {
 
 namespace fs = std::filesystem;
-
-class ErrorCollector final : public google::protobuf::io::ErrorCollector {
- public:
-  void AddError(int line, int column, const std::string& message) override {
-    if (first.empty())
-      first = "line " + std::to_string(line + 1) + ", column " + std::to_string(column + 1) + ": " +
-              message;
-  }
-  std::string first;
-};
 
 Status PoseOk(const std::string& where, const democap::v1::Pose& p) {
   const auto& v = p.position_m();
@@ -282,7 +273,7 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> LoadAssemblyFolder(
   text << in.rdbuf();
   democap::v1::AssemblySpec spec;
   google::protobuf::TextFormat::Parser parser;
-  ErrorCollector errors;
+  FirstTextProtoError errors;
   parser.RecordErrorsTo(&errors);
   if (!parser.ParseFromString(text.str(), &spec))
     return InvalidArgument(file + ": " + (errors.first.empty() ? "does not parse" : errors.first));

@@ -89,16 +89,22 @@ void CheckMates(const PhysicsAssemblyModel& model, const PhysicsOptions& options
       continue;
     }
     SetPartPose(m.part_b, PartPose(*state, m.part_a) * m.T_a_b, state, world);
-    std::vector<int> members = state->bodies[a_body].parts;
-    members.insert(members.end(), state->bodies[b_body].parts.begin(),
-                   state->bodies[b_body].parts.end());
-    BuildBody(model, members, {a_body, b_body}, state, world);
-    for (const auto& made_mate : made) {
-      auto* e = AddEvent(frame, democap::v1::EVENT_KIND_ASSEMBLED, m.spec.part_b(),
-                         m.spec.part_b() + " assembled onto " + m.spec.part_a());
-      e->set_other_part(m.spec.part_a());
-      e->set_mate(made_mate);
-    }
+    MergeJoined(model, m, a_body, b_body, made, "onto", state, world, frame);
+  }
+}
+
+void MergeJoined(const PhysicsAssemblyModel& model, const MateModel& m, int a_body, int b_body,
+                 const std::vector<std::string>& made, const char* preposition, SceneState* state,
+                 SceneWorld* world, democap::v1::Frame* frame) {
+  std::vector<int> members = state->bodies[a_body].parts;
+  members.insert(members.end(), state->bodies[b_body].parts.begin(),
+                 state->bodies[b_body].parts.end());
+  BuildBody(model, members, {a_body, b_body}, state, world);
+  for (const auto& made_mate : made) {
+    auto* e = AddEvent(frame, democap::v1::EVENT_KIND_ASSEMBLED, m.spec.part_b(),
+                       m.spec.part_b() + " assembled " + preposition + " " + m.spec.part_a());
+    e->set_other_part(m.spec.part_a());
+    e->set_mate(made_mate);
   }
 }
 

@@ -8,6 +8,9 @@
 // held fixed meanwhile.
 #pragma once
 
+#include <string>
+#include <vector>
+
 #include "democap/v1/scene.pb.h"
 #include "server/scene/assembly_model.h"
 #include "server/scene/physics_options.h"
@@ -24,5 +27,13 @@ namespace democap::scene {
 // does not allow the join yet.
 void CheckMates(const PhysicsAssemblyModel& model, const PhysicsOptions& options, SceneState* state,
                 SceneWorld* world, democap::v1::Frame* frame);
+
+// The last act of a mate the order state has joined (here, and for a bolt
+// screwed home in scene_screws): the bodies of A and B become one body
+// (BuildBody) and an ASSEMBLED event is raised for every mate in `made`
+// (B "assembled <preposition>" A).
+void MergeJoined(const PhysicsAssemblyModel& model, const MateModel& m, int a_body, int b_body,
+                 const std::vector<std::string>& made, const char* preposition, SceneState* state,
+                 SceneWorld* world, democap::v1::Frame* frame);
 
 }  // namespace democap::scene

@@ -6,6 +6,7 @@
 
 #include "server/core/transforms.h"
 #include "server/scene/scene_events.h"
+#include "server/scene/scene_mates.h"
 
 namespace democap::scene {
 namespace {
@@ -104,16 +105,7 @@ void DriveScrews(const PhysicsAssemblyModel& model, const PhysicsOptions& option
     SetFixed(a_body, false, state, world);
     state->bodies[b_body].constrained = false;
     SetFixed(b_body, false, state, world);
-    std::vector<int> members = state->bodies[a_body].parts;
-    members.insert(members.end(), state->bodies[b_body].parts.begin(),
-                   state->bodies[b_body].parts.end());
-    BuildBody(model, members, {a_body, b_body}, state, world);
-    for (const auto& made_mate : made) {
-      auto* e = AddEvent(frame, democap::v1::EVENT_KIND_ASSEMBLED, m.spec.part_b(),
-                         m.spec.part_b() + " assembled into " + m.spec.part_a());
-      e->set_other_part(m.spec.part_a());
-      e->set_mate(made_mate);
-    }
+    MergeJoined(model, m, a_body, b_body, made, "into", state, world, frame);
   }
 }
 
