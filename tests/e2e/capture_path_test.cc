@@ -1,5 +1,6 @@
 // The whole capture path through a real server on loopback and a real
 // SQLite file: tracker stream -> 50 Hz ticks -> viewers -> storage -> export.
+#include <algorithm>
 #include <cmath>
 #include <future>
 #include <map>
@@ -174,7 +175,14 @@ TEST_F(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
   auto ended = EndSession(s.id());
   a.join();
   b.join();
-  ASSERT_GT(fast.size(), 50u);
+  // Subscribed before the hand arrived, the fast viewer saw the hand arrive
+  // and every tick from its first update to the final one (how many ticks
+  // that is depends on the machine's pace, not on the viewer).
+  ASSERT_FALSE(fast.empty());
+  EXPECT_EQ(fast.front().frame().hands_size(), 0);
+  EXPECT_GT(std::count_if(fast.begin(), fast.end(),
+                          [](const auto& u) { return u.frame().hands_size() > 0; }),
+            0);
   for (size_t i = 1; i < fast.size(); ++i)
     ASSERT_EQ(fast[i].frame().tick(), fast[i - 1].frame().tick() + 1)
         << "fast viewer missed a tick";
