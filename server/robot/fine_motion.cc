@@ -45,6 +45,13 @@ Eigen::Isometry3d Interpolate(const Eigen::Isometry3d& a, const Eigen::Isometry3
   return T;
 }
 
+// The refinement's bounds: iterations per sample, and the target error as
+// a fraction of the tolerance (0.01 mm, 0.01°).
+constexpr int kRefineIterations = 12;
+constexpr double kRefineFraction = 0.1;
+// At most this many cycles for one cycle's stretch of path (1/64 the speed).
+constexpr int kMaxSubsteps = 64;
+
 }  // namespace
 
 Eigen::Matrix<double, 6, 1> PoseError(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to) {
@@ -108,6 +115,87 @@ Eigen::VectorXd DampedLeastSquaresStep(const RobotKinematics& robot, const Eigen
   return inv_sqrt_w.asDiagonal() * (svd.matrixV() * y);
 }
 
+namespace {
+
+// The joint increment from q to the set point: feed-forward (the set
+// point's advance) and feedback (the error left at q) in one twist, then
+// refined offline (damped Newton on the pose error) until within a tenth
+// of the tolerance: the step's second-order residue and, near a
+// singularity, what the damping withheld. After the second iteration the
+// damping halves each one; an iteration is kept only if it lowers the error
+// and every joint stays within its velocity limit.
+Eigen::VectorXd Solve(const RobotKinematics& robot, const Eigen::VectorXd& q,
+                      const Eigen::Isometry3d& target, const FineMotionSettings& s,
+                      double* sigma_min) {
+  const auto err = [&](const Eigen::VectorXd& d) {
+    const Eigen::Matrix<double, 6, 1> r = PoseError(robot.Fk(q + d), target);
+    return std::max(r.head<3>().norm() / s.position_tolerance_m,
+                    r.tail<3>().norm() / s.orientation_tolerance_rad);
+  };
+  const auto within_velocity = [&](const Eigen::VectorXd& d) {
+    for (int j = 0; j < robot.dof(); ++j) {
+      if (std::abs(d[j]) > robot.limits()[j].velocity * s.cycle_s) return false;
+    }
+    return true;
+  };
+  Eigen::VectorXd dq =
+      DampedLeastSquaresStep(robot, q, PoseError(robot.Fk(q), target), s, sigma_min);
+  FineMotionSettings refine = s;
+  double e_dq = err(dq);
+  for (int it = 0; it < kRefineIterations && e_dq > kRefineFraction; ++it) {
+    const Eigen::Matrix<double, 6, 1> r = PoseError(robot.Fk(q + dq), target);
+    const Eigen::VectorXd cand = dq + DampedLeastSquaresStep(robot, q + dq, r, refine, nullptr);
+    const double e_cand = err(cand);
+    const bool better = e_cand < e_dq && within_velocity(cand);
+    if (better) {
+      dq = cand;
+      e_dq = e_cand;
+    }
+    if (!better || it >= 1) refine.damping_max *= 0.5;
+  }
+  return dq;
+}
+
+// Empty when q + dq is a good sample for `target`, else why not (a joint
+// leaving its limits or above its velocity, or the tracking error above the
+// tolerance; between waypoints in the singular band, above its bound).
+std::string Check(const RobotKinematics& robot, const Eigen::VectorXd& q, const Eigen::VectorXd& dq,
+                  const Eigen::Isometry3d& target, const FineMotionSettings& s, double smin,
+                  bool at_waypoint, double t_s, const std::string& where) {
+  const Eigen::VectorXd q_next = q + dq;
+  std::ostringstream m;
+  m.precision(4);
+  for (int j = 0; j < robot.dof(); ++j) {
+    const JointLimit& l = robot.limits()[j];
+    if (q_next[j] < l.lower || q_next[j] > l.upper) {
+      m << where << ": joint \"" << l.joint << "\" would leave its limits [" << l.lower << ", "
+        << l.upper << "] at " << q_next[j] << " rad, " << t_s
+        << " s into the motion, TCP set point " << DescribePose(target);
+      return m.str();
+    }
+    if (std::abs(dq[j]) > l.velocity * s.cycle_s) {
+      m << where << ": joint \"" << l.joint << "\" would move at " << dq[j] / s.cycle_s
+        << " rad/s, above its limit " << l.velocity << ", " << t_s << " s into the motion near "
+        << DescribePose(target) << " (smallest singular value " << smin
+        << " m: near a singularity)";
+      return m.str();
+    }
+  }
+  const Eigen::Matrix<double, 6, 1> e = PoseError(robot.Fk(q_next), target);
+  const double ep = e.head<3>().norm(), er = e.tail<3>().norm();
+  const bool band = !at_waypoint && smin < s.singular_band;
+  if (ep > (band ? s.singular_position_tolerance_m : s.position_tolerance_m) ||
+      er > (band ? s.singular_orientation_tolerance_rad : s.orientation_tolerance_rad)) {
+    m << where << ": tracking error " << ep * 1e3 << " mm, " << er * 180 / M_PI << " deg at " << t_s
+      << " s into the motion, set point " << DescribePose(target) << " (smallest singular value "
+      << smin << " m: near a singularity)";
+    return m.str();
+  }
+  return "";
+}
+
+}  // namespace
+
 Result<JointTrajectory> TrackToolPath(const RobotKinematics& robot, const Eigen::VectorXd& q_start,
                                       const std::vector<Eigen::Isometry3d>& waypoints,
                                       const FineMotionSettings& s, const std::string& where) {
@@ -139,7 +227,11 @@ Result<JointTrajectory> TrackToolPath(const RobotKinematics& robot, const Eigen:
   out.q.push_back(q_start);
   out.target.push_back(pts[0]);
   out.min_singular_value = std::numeric_limits<double>::infinity();
-  size_t seg = 1;
+  size_t seg = 1, wp = 1;
+  while (wp < np && K[wp] == 0) {
+    out.waypoint_sample.push_back(0);
+    ++wp;
+  }
   Eigen::VectorXd q = q_start;
   for (int64_t k = 1; k <= K.back(); ++k) {
     while (K[seg] < k) ++seg;
@@ -148,60 +240,56 @@ Result<JointTrajectory> TrackToolPath(const RobotKinematics& robot, const Eigen:
     const double u =
         S[seg] > S[seg - 1] ? std::clamp((sk - S[seg - 1]) / (S[seg] - S[seg - 1]), 0.0, 1.0) : 1.0;
     const Eigen::Isometry3d target = Interpolate(pts[seg - 1], pts[seg], u);
-    // Feed-forward (the set point's advance) and feedback (the error left
-    // at q) in one twist: the set point at k minus where q puts the TCP.
-    double smin = 0;
-    Eigen::VectorXd dq = DampedLeastSquaresStep(robot, q, PoseError(robot.Fk(q), target), s, &smin);
-    // The step's second-order residue (large rotations a cycle) corrected
-    // within the cycle: at most two more resolved-rate iterations.
-    for (int it = 0; it < 2; ++it) {
-      const Eigen::Matrix<double, 6, 1> r = PoseError(robot.Fk(q + dq), target);
-      if (r.head<3>().norm() < 0.05 * s.position_tolerance_m &&
-          r.tail<3>().norm() < 0.05 * s.orientation_tolerance_rad) {
-        break;
+    // The cycle from the last set point to `target`; where it cannot be
+    // tracked (near a singularity: joint rates or the damping's residue),
+    // the same stretch of path again in 2, 4, ... up to kMaxSubsteps cycles:
+    // the profile slowed there. The first attempt's failure is reported.
+    const Eigen::Isometry3d from = out.target.back();
+    const bool at_waypoint = wp < np && K[wp] == k;
+    std::string failure;
+    bool done = false;
+    for (int m = 1; m <= kMaxSubsteps && !done; m *= 2) {
+      Eigen::VectorXd qs = q;
+      std::vector<Eigen::VectorXd> qv;
+      std::vector<Eigen::Isometry3d> tv;
+      double smin_m = std::numeric_limits<double>::infinity();
+      std::string why;
+      for (int j = 1; j <= m && why.empty(); ++j) {
+        const Eigen::Isometry3d tj = j == m ? target : Interpolate(from, target, double(j) / m);
+        const double t_s = (static_cast<int64_t>(out.q.size()) + j - 1) * s.cycle_s;
+        double smin = 0;
+        const Eigen::VectorXd dq = Solve(robot, qs, tj, s, &smin);
+        smin_m = std::min(smin_m, smin);
+        why = Check(robot, qs, dq, tj, s, smin, j == m && at_waypoint, t_s, where);
+        qs += dq;
+        qv.push_back(qs);
+        tv.push_back(tj);
       }
-      dq += DampedLeastSquaresStep(robot, q + dq, r, s, nullptr);
-    }
-    out.min_singular_value = std::min(out.min_singular_value, smin);
-    const Eigen::VectorXd q_next = q + dq;
-    for (int j = 0; j < robot.dof(); ++j) {
-      const JointLimit& l = robot.limits()[j];
-      std::ostringstream m;
-      m.precision(4);
-      if (q_next[j] < l.lower || q_next[j] > l.upper) {
-        m << where << ": joint \"" << l.joint << "\" would leave its limits [" << l.lower << ", "
-          << l.upper << "] at " << q_next[j] << " rad, " << k * s.cycle_s
-          << " s into the motion, TCP set point " << DescribePose(target);
-        return FailedPrecondition(m.str());
+      if (!why.empty()) {
+        if (failure.empty()) failure = why;
+        continue;
       }
-      if (std::abs(dq[j]) > l.velocity * s.cycle_s) {
-        m << where << ": joint \"" << l.joint << "\" would move at " << dq[j] / s.cycle_s
-          << " rad/s, above its limit " << l.velocity << ", " << k * s.cycle_s
-          << " s into the motion near " << DescribePose(target) << " (smallest singular value "
-          << smin << " m: near a singularity)";
-        return FailedPrecondition(m.str());
+      for (size_t j = 0; j < qv.size(); ++j) {
+        const Eigen::Matrix<double, 6, 1> e = PoseError(robot.Fk(qv[j]), tv[j]);
+        const double ep = e.head<3>().norm(), er = e.tail<3>().norm();
+        out.max_position_error_m = std::max(out.max_position_error_m, ep);
+        out.max_orientation_error_rad = std::max(out.max_orientation_error_rad, er);
+        out.sum_sq_position_error += ep * ep;
+        out.sum_sq_orientation_error += er * er;
+        ++out.error_samples;
+        out.q.push_back(qv[j]);
+        out.target.push_back(tv[j]);
       }
+      out.min_singular_value = std::min(out.min_singular_value, smin_m);
+      q = qs;
+      done = true;
     }
-    q = q_next;
-    const Eigen::Matrix<double, 6, 1> e = PoseError(robot.Fk(q), target);
-    const double ep = e.head<3>().norm(), er = e.tail<3>().norm();
-    if (ep > s.position_tolerance_m || er > s.orientation_tolerance_rad) {
-      std::ostringstream m;
-      m.precision(4);
-      m << where << ": tracking error " << ep * 1e3 << " mm, " << er * 180 / M_PI << " deg at "
-        << k * s.cycle_s << " s into the motion, set point " << DescribePose(target)
-        << " (smallest singular value " << smin << " m: near a singularity)";
-      return FailedPrecondition(m.str());
+    if (!done) return FailedPrecondition(failure);
+    while (wp < np && K[wp] <= k) {
+      out.waypoint_sample.push_back(static_cast<int64_t>(out.q.size()) - 1);
+      ++wp;
     }
-    out.max_position_error_m = std::max(out.max_position_error_m, ep);
-    out.max_orientation_error_rad = std::max(out.max_orientation_error_rad, er);
-    out.sum_sq_position_error += ep * ep;
-    out.sum_sq_orientation_error += er * er;
-    ++out.error_samples;
-    out.q.push_back(q);
-    out.target.push_back(target);
   }
-  for (size_t i = 1; i < np; ++i) out.waypoint_sample.push_back(K[i]);
   if (!std::isfinite(out.min_singular_value)) out.min_singular_value = 0;
   return out;
 }

@@ -37,6 +37,11 @@ struct FineMotionSettings {
   // Tracking tolerance at every sample: above it the motion fails.
   double position_tolerance_m = 1e-4;
   double orientation_tolerance_rad = 0.1 * M_PI / 180;
+  // Between waypoints inside the singular band (σ_min < ε), where the
+  // damping trades accuracy for bounded joint rates (Maciejewski & Klein),
+  // the bound instead; every waypoint (each key) keeps the tolerance above.
+  double singular_position_tolerance_m = 1e-3;
+  double singular_orientation_tolerance_rad = 1.0 * M_PI / 180;
 };
 
 struct JointTrajectory {
