@@ -7,10 +7,14 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <regex>
+#include <sstream>
 
 namespace democap::robot {
 namespace {
@@ -160,6 +164,43 @@ TEST(ShippedWorkcells, LoadAsTheServerLoadsThem) {
   ASSERT_TRUE(kr5.ok()) << kr5.status().ToString();
   ASSERT_EQ((*kr5)->robots.size(), 1u);
   EXPECT_EQ((*kr5)->robots[0].dof(), 6);
+}
+
+// At home every vertex of the KR5's link meshes lies at least 2 cm from the
+// table (the box table_half_extents_m about the fixture frame's origin,
+// shifted down so its top is at y = 0): the stand keeps the arm off it.
+TEST(ShippedWorkcells, Kr5ClearsTheTableAtHome) {
+  auto cell =
+      LoadWorkcellFolder((fs::path(DEMOCAP_SOURCE_DIR) / "server/workcells/kr5-cell").string());
+  ASSERT_TRUE(cell.ok()) << cell.status().ToString();
+  const RobotKinematics& kr5 = (*cell)->robots[0];
+  const std::vector<Eigen::Isometry3d> poses = kr5.LinkPoses(kr5.home());
+  const Eigen::Isometry3d T_fixture_cell = (*cell)->T_cell_fixture.inverse();
+  const auto& h = (*cell)->spec.table_half_extents_m();
+  const Eigen::Vector3d lo(-h.x(), -2 * h.y(), -h.z()), hi(h.x(), 0, h.z());
+  double clearance = std::numeric_limits<double>::infinity();
+  std::string closest;
+  size_t vertices = 0;
+  for (const LinkMesh& m : kr5.link_meshes()) {
+    const auto at = std::find(kr5.link_names().begin(), kr5.link_names().end(), m.link);
+    ASSERT_NE(at, kr5.link_names().end()) << m.link << " is not on the chain";
+    const Eigen::Isometry3d T = T_fixture_cell * poses[at - kr5.link_names().begin()];
+    for (const Eigen::Vector3d& v : m.mesh.vertices_m) {
+      const Eigen::Vector3d p = T * v;
+      const double d = (p - p.cwiseMax(lo).cwiseMin(hi)).norm();  // 0 inside
+      if (d < clearance) {
+        clearance = d;
+        std::ostringstream o;
+        o << m.link << " at (" << p.x() << ", " << p.y() << ", " << p.z() << ")";
+        closest = o.str();
+      }
+      ++vertices;
+    }
+  }
+  ASSERT_GT(vertices, 1000u);
+  EXPECT_GE(clearance, 0.02) << closest;
+  std::printf("kr5-cell at home: %.1f mm from the table, closest %s\n", clearance * 1e3,
+              closest.c_str());
 }
 
 }  // namespace
