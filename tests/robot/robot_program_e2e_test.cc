@@ -259,14 +259,10 @@ TEST_F(RobotProgramE2e, AirplaneWithoutTheBoltCompilesAndTheCliWritesEveryFormat
   EXPECT_FALSE(fs::exists(dir_ / "y"));
 }
 
-// The whole airplane, the bolt's screwing included. Disabled until the
-// compile tracks the bolt's assembly of a real capture: three runs on
-// 2026-12-18 (merge of robot-compile at 88fd469) all ended in
-// FAILED_PRECONDITION "step 3 (mate bolt) PLAN_STEP_ASSEMBLE: tracking
-// error 0.04254 mm, 0.1306 deg ... near a singularity" (and 0.1009 deg,
-// 0.1006 mm), just over the 0.1 mm / 0.1° tolerance. Run it with
-// --gtest_also_run_disabled_tests.
-TEST_F(RobotProgramE2e, DISABLED_WholeAirplaneCompilesWithOneClosePerGraspAndTheScrew) {
+// The whole airplane, the bolt's screwing included: its assembly passes
+// the wrist singularity (σ_min down to 1e-7 m), tracked by the fine
+// motion's refinement and singular band (docs/robot.md).
+TEST_F(RobotProgramE2e, WholeAirplaneCompilesWithOneClosePerGraspAndTheScrew) {
   const std::string session = Airplane(true);
   const auto plan = Plan(session);
   ASSERT_EQ(plan.steps_size(), 4);
