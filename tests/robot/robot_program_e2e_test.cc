@@ -259,12 +259,12 @@ TEST_F(RobotProgramE2e, AirplaneWithoutTheBoltCompilesAndTheCliWritesEveryFormat
   EXPECT_FALSE(fs::exists(dir_ / "y"));
 }
 
-// The whole airplane, the bolt's screwing included. Disabled until the
-// compile tracks the bolt's assembly of a real capture: three runs on
-// 2026-12-18 (merge of robot-compile at 88fd469) all ended in
-// FAILED_PRECONDITION "step 3 (mate bolt) PLAN_STEP_ASSEMBLE: tracking
-// error 0.04254 mm, 0.1306 deg ... near a singularity" (and 0.1009 deg,
-// 0.1006 mm), just over the 0.1 mm / 0.1° tolerance. Run it with
+// The whole airplane, the bolt's screwing included. Still disabled: with
+// the fine motion's refinement and singular band (4e5a7f2) and the stand at
+// (0, 0.17, 0.48) it passed 7 of 8 runs on 2026-12-18; the eighth ended in
+// "step 3 (mate bolt) PLAN_STEP_ASSEMBLE key 16 of 26: ... out of reach:
+// best residual 14.85 mm": the bolt's pick from the kit (y 0.18, z -0.16)
+// lies at the edge of the KR5's reach from there. Run it with
 // --gtest_also_run_disabled_tests.
 TEST_F(RobotProgramE2e, DISABLED_WholeAirplaneCompilesWithOneClosePerGraspAndTheScrew) {
   const std::string session = Airplane(true);
