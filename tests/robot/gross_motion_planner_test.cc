@@ -116,10 +116,8 @@ class GrossPlannerTest : public ::testing::Test {
     auto c = Kr5Cell();
     ASSERT_TRUE(c.ok()) << c.status().message();
     cell_ = std::move(*c);
-    // kr5-cell's table (z within +-0.3) reaches under the shoulder and the
-    // bicep, whose meshes dip below the table top at home (see
-    // TableUnderTheShoulderAtHome): these tests use a table ending 0.2 m
-    // short of the stand.
+    // A table ending 0.2 m short of the stand, as these tests were written
+    // for (kr5-cell's reaches within 13 mm of the arm at home).
     cell_.spec.mutable_table_half_extents_m()->set_z(0.2);
     AddBoxObstacle(&cell_, "wall", kWallCentre, kWallHalf);
     auto w = CollisionWorld::Build(cell_, 0);
@@ -313,31 +311,28 @@ TEST_F(GrossPlannerTest, WalledOffGoalGivesNoPathWithTheBudget) {
       << path.status().message();
 }
 
-// A fact about kr5-cell as H5 placed it (reported, not asserted as right):
-// at home the shoulder and the bicep lie inside the table's box.
-TEST(Kr5Cell, TableUnderTheShoulderAtHome) {
+// kr5-cell as shipped: its stand clears the table (ShippedWorkcells.
+// Kr5ClearsTheTableAtHome measures 13.4 mm from the link meshes), and the
+// collision world, from its own BVHs, agrees that home touches nothing. With
+// the table grown by 2 cm towards the stand it does touch it: the check sees
+// the table where it is.
+TEST(Kr5Cell, HomeIsFreeAndATableGrownUnderTheStandIsSeen) {
   auto c = Kr5Cell();
   ASSERT_TRUE(c.ok());
   auto w = CollisionWorld::Build(*c, 0);
   ASSERT_TRUE(w.ok());
   const RobotKinematics& r = c->robots[0];
   const CollisionReport rep = (*w)->Check(r.home());
-  std::cout << "kr5-cell at home: " << rep.Describe() << "\n";
-  const auto poses = r.LinkPoses(r.home());
-  double z_min = 1e9, y_min = 1e9;
-  for (const LinkMesh& lm : r.link_meshes()) {
-    if (lm.link != "shoulder" && lm.link != "bicep") continue;
-    int i = 0;
-    while (r.link_names()[i] != lm.link) ++i;
-    for (const Eigen::Vector3d& v : lm.mesh.vertices_m) {
-      const Eigen::Vector3d p = poses[i] * v;
-      if (p.y() < 0 && p.y() > -0.04) z_min = std::min(z_min, p.z());
-      y_min = std::min(y_min, p.y());
-    }
-  }
-  std::cout << "shoulder/bicep below the table top: nearest z " << z_min
-            << " m (table edge 0.3), lowest y " << y_min << " m\n";
-  EXPECT_TRUE(rep.in_collision());
+  EXPECT_FALSE(rep.in_collision()) << rep.Describe();
+
+  WorkcellModel grown = *c;
+  auto* half = grown.spec.mutable_table_half_extents_m();
+  half->set_z(half->z() + 0.02);
+  auto wg = CollisionWorld::Build(grown, 0);
+  ASSERT_TRUE(wg.ok());
+  const CollisionReport grown_rep = (*wg)->Check(r.home());
+  EXPECT_TRUE(grown_rep.in_collision());
+  std::cout << "kr5-cell at home with the table 2 cm longer: " << grown_rep.Describe() << "\n";
 }
 
 TEST(EdgeCheckTravel, Kr5BoundAtTheDefaultResolution) {
