@@ -288,7 +288,10 @@ void BM_AirplaneAssemblyTick(benchmark::State& state) {
   Report(state, std::move(seconds), "tick_");
   Report(state, std::move(cpu_seconds), "tick_cpu_");
 }
-BENCHMARK(BM_AirplaneAssemblyTick)->UseManualTime()->Iterations(Ticks())->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_AirplaneAssemblyTick)
+    ->UseManualTime()
+    ->Iterations(Ticks())
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace democap::scene

@@ -88,8 +88,8 @@ RunResult Simulate(const std::vector<core::TickHands>& stream) {
   democap::v1::AssemblySpec spec;
   EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(kSpec, &spec));
   // A fresh collider cache: the colliders are rebuilt for each run too.
-  auto model =
-      scene::BuildAssemblyModel(spec, ".", "test", std::make_shared<geometry::PointColliderCache>());
+  auto model = scene::BuildAssemblyModel(spec, ".", "test",
+                                         std::make_shared<geometry::PointColliderCache>());
   EXPECT_TRUE(model.ok()) << model.status().ToString();
   SceneDriver d(**model);
   RunResult r;

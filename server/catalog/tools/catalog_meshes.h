@@ -15,8 +15,8 @@
 namespace democap::catalog {
 
 struct CatalogMesh {
-  std::string path;               // relative to the catalog folder, e.g. "airplane/bolt.obj"
-  std::string comment;            // one line for the file's header: what the part is
+  std::string path;                // relative to the catalog folder, e.g. "airplane/bolt.obj"
+  std::string comment;             // one line for the file's header: what the part is
   geometry::TriangleMesh mesh_mm;  // part frame, millimetres, closed, outward-wound
 };
 
