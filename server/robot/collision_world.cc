@@ -5,6 +5,8 @@
 
 #include <fcl/fcl.h>
 
+#include "server/core/transforms.h"
+
 namespace democap::robot {
 namespace {
 
@@ -27,18 +29,6 @@ std::shared_ptr<fcl::CollisionGeometryd> MakeBoxGeom(const Eigen::Vector3d& half
   auto box = std::make_shared<fcl::Boxd>(2 * half.x(), 2 * half.y(), 2 * half.z());
   box->computeLocalAABB();
   return box;
-}
-
-Eigen::Isometry3d PoseOf(const democap::v1::Pose& p) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = Eigen::Vector3d(p.position_m().x(), p.position_m().y(), p.position_m().z());
-  if (p.has_orientation()) {
-    T.linear() = Eigen::Quaterniond(p.orientation().w(), p.orientation().x(), p.orientation().y(),
-                                    p.orientation().z())
-                     .normalized()
-                     .toRotationMatrix();
-  }
-  return T;
 }
 
 }  // namespace
@@ -166,14 +156,14 @@ Result<std::unique_ptr<CollisionWorld>> CollisionWorld::Build(const WorkcellMode
     const std::string name = "obstacle \"" + o.name() + "\"";
     if (o.has_box_half_extents_m()) {
       const auto& h = o.box_half_extents_m();
-      im.AddStatic(name, MakeBoxGeom({h.x(), h.y(), h.z()}), PoseOf(o.pose()), false);
+      im.AddStatic(name, MakeBoxGeom({h.x(), h.y(), h.z()}), core::ToEigen(o.pose()), false);
     } else {
       auto mesh = geometry::LoadMesh(cell.folder + "/" + o.mesh(), 1.0);
       if (!mesh.ok()) {
         return Status(mesh.status().code(),
                       "workcell obstacle \"" + o.name() + "\" mesh: " + mesh.status().message());
       }
-      im.AddStatic(name, MakeBvh(*mesh), PoseOf(o.pose()), false);
+      im.AddStatic(name, MakeBvh(*mesh), core::ToEigen(o.pose()), false);
     }
   }
   const auto& t = cell.spec.table_half_extents_m();

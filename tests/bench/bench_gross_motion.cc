@@ -16,6 +16,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "server/core/transforms.h"
 #include "server/robot/cspace_planner.h"
 
 namespace democap::robot {
@@ -29,12 +30,6 @@ struct Setup {
   std::vector<std::pair<Eigen::VectorXd, Eigen::VectorXd>> pairs;
 };
 
-Eigen::Isometry3d PoseOf(const democap::v1::Pose& p) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = Eigen::Vector3d(p.position_m().x(), p.position_m().y(), p.position_m().z());
-  return T;
-}
-
 Setup& Shared() {
   static Setup* s = [] {
     auto* out = new Setup;
@@ -47,7 +42,7 @@ Setup& Shared() {
     for (const auto& r : out->cell.spec.robots()) {
       out->cell.robots.push_back(RobotKinematics::Load(folder + "/" + r.urdf(), r).value());
     }
-    out->cell.T_cell_fixture = PoseOf(out->cell.spec.fixture_pose());
+    out->cell.T_cell_fixture = core::ToEigen(out->cell.spec.fixture_pose());
     // As in the tests: kr5-cell's table (z within +-0.3) overlaps the
     // shoulder on its stand; end it 0.2 m short of the stand.
     out->cell.spec.mutable_table_half_extents_m()->set_z(0.2);

@@ -9,6 +9,7 @@
 #include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
 
+#include "server/core/transforms.h"
 #include "server/robot/workcell_model.h"
 
 namespace democap::robot::testing {
@@ -31,18 +32,6 @@ inline democap::v1::WorkcellSpec Kr5CellSpec() {
   return spec;
 }
 
-inline Eigen::Isometry3d PoseOf(const democap::v1::Pose& p) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.translation() = Eigen::Vector3d(p.position_m().x(), p.position_m().y(), p.position_m().z());
-  if (p.has_orientation()) {
-    T.linear() = Eigen::Quaterniond(p.orientation().w(), p.orientation().x(), p.orientation().y(),
-                                    p.orientation().z())
-                     .normalized()
-                     .toRotationMatrix();
-  }
-  return T;
-}
-
 inline Result<WorkcellModel> Kr5Cell() {
   WorkcellModel cell;
   cell.spec = Kr5CellSpec();
@@ -52,7 +41,7 @@ inline Result<WorkcellModel> Kr5Cell() {
     if (!k.ok()) return k.status();
     cell.robots.push_back(std::move(*k));
   }
-  cell.T_cell_fixture = PoseOf(cell.spec.fixture_pose());
+  cell.T_cell_fixture = core::ToEigen(cell.spec.fixture_pose());
   return cell;
 }
 
