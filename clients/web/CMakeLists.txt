@@ -1,6 +1,6 @@
 # The web viewer: the bridge library (`democap view --web`) and the page.
 democap_library(democap_web
-  SOURCES frame_json.cc bridge_api.cc live_socket.cc web_bridge.cc
+  SOURCES frame_json.cc bridge_api.cc robot_api.cc robot_timeline.cc live_socket.cc web_bridge.cc
   DEPS democap_proto democap_common democap_proto_json democap_client_common gRPC::grpc++ Boost::headers nlohmann_json::nlohmann_json Threads::Threads)
 
 # The page's npm packages, pinned by package-lock.json: three.js (served to

@@ -18,8 +18,6 @@ Reply BadParam(const std::string& param, const std::string& message) {
   return JsonReply(json{{"error", param + ": " + message}, {"param", param}}, 400);
 }
 
-namespace {
-
 Reply RpcError(const std::string& param, const grpc::Status& st) {
   int status = 502;
   switch (st.error_code()) {
@@ -45,6 +43,8 @@ Reply RpcError(const std::string& param, const grpc::Status& st) {
   if (!param.empty()) body["param"] = param;
   return JsonReply(body, status);
 }
+
+namespace {
 
 int HexValue(char c) {
   if (c >= '0' && c <= '9') return c - '0';
@@ -151,6 +151,8 @@ Reply Backend::Handle(const std::string& path, const Params& params) {
   if (path == "/api/assembly") return Assembly(params);
   if (path == "/api/events") return Events(params);
   if (path == "/api/frames") return Frames(params);
+  if (path == "/api/workcell") return Workcell(params);
+  if (path == "/api/robot_program") return RobotProgram(params);
   return JsonReply(json{{"error", "no such API path: " + path}}, 404);
 }
 
@@ -301,6 +303,7 @@ Backend::Backend(const std::string& address) : address_(address) {
   sessions_ = democap::v1::SessionService::NewStub(channel_);
   archive_ = democap::v1::ArchiveService::NewStub(channel_);
   viewer_ = democap::v1::ViewerService::NewStub(channel_);
+  workcells_ = democap::v1::WorkcellService::NewStub(channel_);
 }
 
 }  // namespace democap::web::internal

@@ -15,6 +15,7 @@
 #include <string_view>
 
 #include "democap/v1/archive.grpc.pb.h"
+#include "democap/v1/robot_program.grpc.pb.h"
 #include "democap/v1/session.grpc.pb.h"
 #include "democap/v1/viewer.grpc.pb.h"
 
@@ -38,6 +39,9 @@ Reply BadParam(const std::string& param, const std::string& message);
 // Splits a request target into its percent-decoded path and query
 // parameters; a 400 Reply for a malformed target or a parameter given twice.
 std::optional<Reply> ParseTarget(std::string_view target, std::string* path, Params* params);
+// The gRPC status as an HTTP error naming `param` (NOT_FOUND 404,
+// INVALID_ARGUMENT 400, FAILED_PRECONDITION 409, UNAVAILABLE 503, else 502).
+Reply RpcError(const std::string& param, const grpc::Status& st);
 // A 400 Reply naming the first parameter not in `allowed`, or the first of
 // `required` that is missing or empty.
 std::optional<Reply> CheckParams(const Params& params, const std::set<std::string>& allowed,
@@ -53,6 +57,7 @@ class Backend {
   democap::v1::SessionService::Stub& sessions() { return *sessions_; }
   democap::v1::ArchiveService::Stub& archive() { return *archive_; }
   democap::v1::ViewerService::Stub& viewer() { return *viewer_; }
+  democap::v1::WorkcellService::Stub& workcells() { return *workcells_; }
 
   // Answers one /api/ request (blocking; called on an rpc thread).
   Reply Handle(const std::string& path, const Params& params);
@@ -63,12 +68,16 @@ class Backend {
   Reply Assembly(const Params& params);
   Reply Events(const Params& params);
   Reply Frames(const Params& params);
+  // The robot preview (robot_api.cc).
+  Reply Workcell(const Params& params);
+  Reply RobotProgram(const Params& params);
 
   std::string address_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<democap::v1::SessionService::Stub> sessions_;
   std::unique_ptr<democap::v1::ArchiveService::Stub> archive_;
   std::unique_ptr<democap::v1::ViewerService::Stub> viewer_;
+  std::unique_ptr<democap::v1::WorkcellService::Stub> workcells_;
 };
 
 }  // namespace democap::web::internal

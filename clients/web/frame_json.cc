@@ -93,6 +93,16 @@ nlohmann::json FrameToJson(const democap::v1::Frame& f) {
            {"hands", std::move(hands)},
            {"arrows", std::move(arrows)},
            {"events", std::move(events)}};
+  if (f.robots_size() > 0) {
+    json robots = json::array();
+    for (const auto& r : f.robots())
+      robots.push_back(
+          json{{"robot", r.robot()},
+               {"q", json(std::vector<double>(r.position().begin(), r.position().end()))},
+               {"sample", r.program_sample()},
+               {"gripper_m", r.gripper_width_m()}});
+    out["robots"] = std::move(robots);
+  }
   if (f.has_tutorial())
     out["tutorial"] = json{{"part_a", f.tutorial().part_a()},
                            {"part_b", f.tutorial().part_b()},

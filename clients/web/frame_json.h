@@ -17,7 +17,7 @@
 namespace democap::web {
 
 // Compact frame: {tick, time_us, wall_time_us, lateness_us, parts[], hands[],
-// arrows[], tutorial?, events[]} (field by field in docs/web-viewer.md).
+// arrows[], tutorial?, robots?, events[]} (field by field in docs/web-viewer.md).
 nlohmann::json FrameToJson(const democap::v1::Frame& frame);
 
 // One live message: {"type":"update", frame, dropped_total, dropped_since_last,

@@ -323,6 +323,31 @@ std::vector<Eigen::Isometry3d> RobotKinematics::LinkPoses(const Eigen::VectorXd&
   return poses;
 }
 
+std::vector<ChainSegment> RobotKinematics::Segments() const {
+  std::vector<ChainSegment> out;
+  int q = 0;
+  for (unsigned s = 0; s < chain_->getNrOfSegments(); ++s) {
+    const KDL::Segment& seg = chain_->getSegment(s);
+    const KDL::Joint& j = seg.getJoint();
+    ChainSegment c;
+    c.link = seg.getName();
+    c.joint = j.getName();
+    // Load builds each movable joint about an axis through the origin of
+    // the joint frame, so the tip frame at q = 0 is the URDF origin.
+    const KDL::Frame F = seg.getFrameToTip();
+    c.T_parent_joint = ToEigen(F);
+    if (j.getType() == KDL::Joint::RotAxis || j.getType() == KDL::Joint::TransAxis) {
+      c.type = j.getType() == KDL::Joint::RotAxis ? ChainSegment::Type::kRevolute
+                                                  : ChainSegment::Type::kPrismatic;
+      const KDL::Vector a = F.M.Inverse() * j.JointAxis();
+      c.axis = Eigen::Vector3d(a.x(), a.y(), a.z()).normalized();
+      c.q_index = q++;
+    }
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
 Result<Eigen::VectorXd> RobotKinematics::Ik(const Eigen::Isometry3d& T_cell_tcp,
                                             const Eigen::VectorXd& seed,
                                             const IkOptions& options) const {

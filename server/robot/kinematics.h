@@ -50,6 +50,19 @@ struct LinkMesh {
   geometry::TriangleMesh mesh;
 };
 
+// One segment of the chain, as the URDF gives it, for drawing the robot
+// elsewhere (the web viewer's forward kinematics): T_parent_link(q) =
+// T_parent_joint · motion(axis, q).
+struct ChainSegment {
+  enum class Type { kFixed, kRevolute, kPrismatic };  // continuous: kRevolute
+  std::string link;                                   // the child link
+  std::string joint;                                  // its parent joint
+  Type type = Type::kFixed;
+  Eigen::Isometry3d T_parent_joint = Eigen::Isometry3d::Identity();  // at q = 0
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();                   // unit, joint frame
+  int q_index = -1;  // into the joint vector; -1 for a fixed joint
+};
+
 // Position IK settings; see RobotKinematics::Ik.
 struct IkOptions {
   uint32_t seed = 1;            // std::mt19937 for the random restarts
@@ -100,6 +113,12 @@ class RobotKinematics {
   std::vector<Eigen::Isometry3d> LinkPoses(const Eigen::VectorXd& q) const;
   const std::vector<std::string>& link_names() const { return link_names_; }
   const std::vector<LinkMesh>& link_meshes() const { return link_meshes_; }
+  // The chain base to flange, one entry per link after the base
+  // (link_names()[1..]), read from the KDL chain.
+  std::vector<ChainSegment> Segments() const;
+  // The base link in the cell: T_cell_root() times the URDF's fixed joints
+  // from the root to the base (LinkPoses(q)[0] for every q).
+  Eigen::Isometry3d T_cell_base() const { return T_cell_root_ * T_root_base_; }
 
   const Eigen::Isometry3d& T_cell_root() const { return T_cell_root_; }
   const Eigen::Isometry3d& T_flange_tcp() const { return T_flange_tcp_; }

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "server/core/transforms.h"
 #include "server/robot/compile.h"
 #include "server/robot/workcell_loader.h"
 #include "server/rpc/capture_server.h"
@@ -13,6 +14,36 @@ namespace democap::rpc {
 namespace {
 
 namespace v1 = democap::v1;
+
+// The chain for a viewer's forward kinematics (RobotInfo.links), with each
+// link's visual meshes merged into one.
+void AddChain(const robot::RobotKinematics& kin, v1::RobotInfo* r) {
+  *r->mutable_base_pose() = core::ToProtoPose(kin.T_cell_base());
+  *r->mutable_tcp_offset() = core::ToProtoPose(kin.T_flange_tcp());
+  r->add_links()->set_name(kin.link_names().front());
+  r->mutable_links(0)->set_position_index(-1);
+  for (const auto& s : kin.Segments()) {
+    auto* l = r->add_links();
+    l->set_name(s.link);
+    l->set_joint(s.joint);
+    using T = robot::ChainSegment::Type;
+    l->set_type(s.type == T::kRevolute    ? v1::CHAIN_JOINT_TYPE_REVOLUTE
+                : s.type == T::kPrismatic ? v1::CHAIN_JOINT_TYPE_PRISMATIC
+                                          : v1::CHAIN_JOINT_TYPE_FIXED);
+    *l->mutable_origin() = core::ToProtoPose(s.T_parent_joint);
+    core::ToProto(s.axis, l->mutable_axis());
+    l->set_position_index(s.q_index);
+  }
+  for (const auto& m : kin.link_meshes()) {
+    for (auto& l : *r->mutable_links()) {
+      if (l.name() != m.link) continue;
+      const auto base = static_cast<uint32_t>(l.vertices_m_size());
+      for (const auto& v : m.mesh.vertices_m) core::ToProto(v, l.add_vertices_m());
+      for (const auto& t : m.mesh.triangles)
+        for (int k = 0; k < 3; ++k) l.add_indices(base + static_cast<uint32_t>(t[k]));
+    }
+  }
+}
 
 v1::WorkcellInfo InfoOf(const robot::WorkcellModel& cell) {
   v1::WorkcellInfo info;
@@ -33,6 +64,7 @@ v1::WorkcellInfo InfoOf(const robot::WorkcellModel& cell) {
       j->set_prismatic(l.prismatic);
       if (i == 0) info.add_joint_names(l.joint);
     }
+    AddChain(kin, r);
   }
   return info;
 }
@@ -96,7 +128,12 @@ grpc::Status WorkcellServiceImpl::ListWorkcells(grpc::ServerContext*,
                                                 v1::ListWorkcellsResponse* out) {
   for (const auto& cell : cells_->All()) {
     v1::WorkcellInfo info = InfoOf(*cell);
-    info.clear_spec();  // GetWorkcell has it; the list stays short
+    info.clear_spec();  // GetWorkcell has it and the meshes; the list stays short
+    for (auto& r : *info.mutable_robot_info())
+      for (auto& l : *r.mutable_links()) {
+        l.clear_vertices_m();
+        l.clear_indices();
+      }
     *out->add_workcells() = std::move(info);
   }
   return grpc::Status::OK;

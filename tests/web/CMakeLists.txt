@@ -18,7 +18,13 @@ if(NOT DEMOCAP_FIREFOX)
   set(DEMOCAP_FIREFOX /usr/bin/firefox-esr)
 endif()
 
-foreach(t viewer bad_input firefox)
+# The robot preview's session (storage layer) and forward kinematics
+# (RobotKinematics) for robot.test.mjs.
+add_executable(robot_run_fixture robot_run_fixture.cc)
+target_link_libraries(robot_run_fixture PRIVATE democap_workcells democap_storage democap_proto)
+democap_warnings(robot_run_fixture)
+
+foreach(t viewer bad_input firefox robot)
   add_test(NAME web_${t} COMMAND ${DEMOCAP_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${t}.test.mjs)
   set_tests_properties(web_${t} PROPERTIES LABELS web TIMEOUT 300
     ENVIRONMENT "DEMOCAP_SOURCE_DIR=${PROJECT_SOURCE_DIR};DEMOCAP_BINARY_DIR=${PROJECT_BINARY_DIR};DEMOCAP_NODE_MODULES=${DEMOCAP_WEB_NPM_DIR}/node_modules;DEMOCAP_CHROMIUM=${DEMOCAP_CHROMIUM};DEMOCAP_FIREFOX=${DEMOCAP_FIREFOX}")
@@ -34,3 +40,4 @@ add_executable(two_hand_pick two_hand_pick.cc)
 target_link_libraries(two_hand_pick PRIVATE democap_synthetic gRPC::grpc++)
 democap_warnings(two_hand_pick)
 democap_test(bridge_api_test SOURCES bridge_api_test.cc DEPS democap_web LABELS web)
+democap_test(robot_timeline_test SOURCES robot_timeline_test.cc DEPS democap_web LABELS web)

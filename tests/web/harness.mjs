@@ -84,7 +84,8 @@ class Proc {
 
 export async function startServer(dir, port) {
   const p = new Proc(SERVER, ['--listen', `127.0.0.1:${port}`, '--db', path.join(dir, 'democap.db'),
-    '--catalog', path.join(SRC, 'server/catalog'), '--log-level', 'warn'], 'democap-server');
+    '--catalog', path.join(SRC, 'server/catalog'), '--workcells', path.join(SRC, 'server/workcells'),
+    '--log-level', 'warn'], 'democap-server');
   await until(`democap-server on port ${port}`, () => portOpen(port), 15000);
   return p;
 }
@@ -134,6 +135,14 @@ export function twoHandPick(serverPort, id) {
     if (code !== 0) throw new Error(`two_hand_pick exited ${code}: ${p.out}`);
   });
   return p;
+}
+
+// tests/web/robot_run_fixture.cc: `write DB FOLDER TICKS` -> session id;
+// `fk FOLDER ROBOT q...` -> {links: [{name, T}]}.
+export async function robotFixture(...args) {
+  const { stdout } = await execFileP(path.join(BIN, 'tests/web/robot_run_fixture'), args.map(String),
+    { maxBuffer: 16 << 20 });
+  return stdout.trim();
 }
 
 export async function probe(serverPort, ...args) {

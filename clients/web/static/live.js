@@ -2,7 +2,8 @@
 // the bridge itself reconnects to the capture server and says so. States are
 // shown about 40 ms behind the newest one, interpolated between the two
 // received states that bracket the display time (positions linearly,
-// orientations by slerp), so motion is smooth at any display rate.
+// orientations by slerp, robot joints linearly), so motion is smooth at any
+// display rate.
 import * as THREE from 'three';
 
 const DISPLAY_DELAY_MS = 40;
@@ -35,7 +36,13 @@ export function interpolate(a, b, t) {
       ? { ...h, palm: lerpArr(h.palm, g.palm, t), joints: lerpArr(h.joints, g.joints, t) }
       : h;
   });
-  return { ...a, parts, hands };
+  // Robots: joint values linearly (the program's own interpolation between samples).
+  const bRobots = new Map((b.robots || []).map((r) => [r.robot, r]));
+  const robots = (a.robots || []).map((r) => {
+    const s = bRobots.get(r.robot);
+    return s && s.q.length === r.q.length ? { ...r, q: lerpArr(r.q, s.q, t) } : r;
+  });
+  return { ...a, parts, hands, robots };
 }
 
 export class LiveClient {

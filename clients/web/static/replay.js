@@ -7,7 +7,8 @@ const CHUNK = 500;
 const TICK_MS = 20;
 
 export class Replay {
-  // handlers: onAssembly(asm), onFrame(frame), onEvents(list), onError(text)
+  // handlers: onAssembly(asm), onSession(session) (awaited before the first
+  // frame is shown), onFrame(frame), onEvents(list), onError(text)
   constructor(sessionId, handlers) {
     this.id = sessionId;
     this.h = handlers;
@@ -26,6 +27,7 @@ export class Replay {
       ? await getJson(`/api/assembly?name=${encodeURIComponent(this.session.assembly)}`)
       : { name: '', classes: [], instances: [] };
     this.h.onAssembly(asm);
+    if (this.h.onSession) await this.h.onSession(this.session);
     const ev = await getJson(`/api/events?session=${encodeURIComponent(this.id)}`);
     this.events = (ev.events || []).map((e) => ({ ...e, tick: Number(e.tick) }));
     this.h.onEvents(this.events);

@@ -1,10 +1,12 @@
 // The 3D view: parts from the assembly's meshes, both hands as joints and
 // bones, grasp outlines, per-finger contacts, merged bodies, guidance arrows
-// and a camera that follows the work. Poses are applied exactly as given
+// a camera that follows the work, and a robot run's workcell (workcell.js).
+// Poses are applied exactly as given
 // (world frame, metres, quaternions w,x,y,z); interpolation is done by the
 // caller (live.js), so a replayed tick shows the stored values untouched.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { WorkcellView } from './workcell.js';
 
 export const HAND_COLORS = { left: 0xff8c1a, right: 0xd03cff, both: 0xffffff };
 const CONTACT_COLOR = 0x7dff5a;
@@ -142,6 +144,7 @@ export class SceneView {
       h.group.visible = false;
       this.scene.add(h.group);
     }
+    this.workcell = new WorkcellView(this.scene);
     this.arrows = [];
     this.bodyBoxes = [];
     this.assemblyName = null;
@@ -196,8 +199,16 @@ export class SceneView {
     this.frameAll();
   }
 
+  // The workcell of a robot run (WorkcellInfo), or null for none.
+  setWorkcell(info) {
+    if (info) this.workcell.set(info);
+    else this.workcell.clear();
+    this.frameAll();
+  }
+
   frameAll() {
     const box = new THREE.Box3().setFromObject(this.partsGroup);
+    if (this.workcell.robots.size) box.union(new THREE.Box3().setFromObject(this.workcell.cell));
     if (box.isEmpty()) return;
     const center = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3()).length();
@@ -243,6 +254,7 @@ export class SceneView {
       a.group.visible = i < arrows.length;
       if (a.group.visible) a.set(arrows[i]);
     });
+    this.workcell.apply(frame.robots);
     this.lastFrame = frame;
   }
 
@@ -275,6 +287,7 @@ export class SceneView {
     for (const [, part] of this.parts)
       if (part.grasped !== 'none') { pts.push(part.mesh.position); held = true; }
     for (const h of Object.values(this.hands)) if (h.group.visible) pts.push(h.palm.position);
+    if (this.workcell.robots.size) pts.push(...this.workcell.tcpPositions());
     if (!pts.length) for (const [, part] of this.parts) pts.push(part.mesh.position);
     if (!pts.length) return;
     const c = new THREE.Vector3();
@@ -325,6 +338,10 @@ export class SceneView {
         transparent: a.material.transparent,
       };
     });
+  }
+
+  robotsSnapshot() {
+    return this.workcell.snapshot();
   }
 
   bodiesSnapshot() {

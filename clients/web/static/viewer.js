@@ -2,11 +2,14 @@
 // scrub their timeline). URL parameters: mode=live|replay, session=ID (live
 // also "latest": the newest live session, followed from one to the next),
 // tick=N (replay), maxfps=N (cap the drawing rate), decimation=N (live: every
-// Nth tick only, for a slow link). window.democapViewer exposes the shown state to tests.
+// Nth tick only, for a slow link), workcell=NAME (draw that workcell with the
+// session; default: a robot run's Session.workcell). window.democapViewer
+// exposes the shown state to tests.
 import { SceneView } from './scene.js';
 import { LiveClient } from './live.js';
 import { Replay } from './replay.js';
 import { getJson } from './api.js';
+import { RobotPreview } from './robot_preview.js';
 
 const $ = (id) => document.getElementById(id);
 const params = new URLSearchParams(location.search);
@@ -18,13 +21,14 @@ function makeView() {
   } catch (e) {
     setTimeout(() => showError(`3D view unavailable: ${e.message}`), 0);
     const none = () => [];
-    return { setAssembly() {}, apply() {}, render() {}, partsSnapshot: none, arrowsSnapshot: none,
-      handsSnapshot: none, parts: new Map(), controls: { target: { toArray: () => [0, 0, 0] } } };
+    return { setAssembly() {}, setWorkcell() {}, apply() {}, render() {}, partsSnapshot: none, arrowsSnapshot: none,
+      handsSnapshot: none, robotsSnapshot: none, parts: new Map(), controls: { target: { toArray: () => [0, 0, 0] } } };
   }
 }
 const view = makeView();
 let mode = null, live = null, replay = null, shownTick = null, shownFrame = null;
 const eventLog = [];
+const robots = new RobotPreview(params.get('workcell'), (text) => showError(text));
 const MAX_LOG = 300;
 
 function showError(text) {
@@ -105,6 +109,19 @@ function setUrl(p) {
   history.replaceState(null, '', `${location.pathname}?${q}`);
 }
 
+// A session's workcell into the view (none: cleared), its program's
+// segments onto the timeline once compiled.
+async function showRobots(session, lastTick) {
+  $('segments').replaceChildren();
+  const info = await robots.load(session, () => {
+    if (replay) robots.drawTimeline($('segments'), replay.lastTick, (n) => replay && replay.seek(n));
+  });
+  if (robots.session !== session) return;  // a later session won
+  view.setWorkcell(info);
+  if (shownFrame) view.apply(shownFrame);
+  $('segments').hidden = !info || lastTick === undefined;
+}
+
 function stopAll() {
   if (live) live.close();
   live = null;
@@ -140,7 +157,7 @@ function startLive(session) {
   $('session-label').textContent = session && session !== 'latest' ? `session ${session}` : 'newest live session';
   live = new LiveClient(session, {
     onAssembly: (asm) => view.setAssembly(asm),
-    onSession: () => { resetLog(); liveStatus(); },
+    onSession: (s) => { resetLog(); liveStatus(); showRobots(s); },
     onEvents: (events) => logEvents(events, false),
     onStatus: liveStatus,
     onError: showError,
@@ -159,6 +176,7 @@ async function startReplay(id, tick) {
   }
   const r = new Replay(id, {
     onAssembly: (asm) => view.setAssembly(asm),
+    onSession: (s) => showRobots(s, Math.max(0, Number(s.frame_count) - 1)),
     onFrame: (f) => {
       view.apply(f);
       shownFrame = f;
@@ -255,6 +273,11 @@ function counters() {
   return '';
 }
 
+function robotCounters() {
+  const text = robots.label(shownFrame);
+  return text ? ` · ${text}` : '';
+}
+
 // maxfps=N caps the drawing rate (a software-rendered page on a small
 // machine competes with the capture for the CPU).
 const minFrameMs = params.get('maxfps') > 0 ? 1000 / Number(params.get('maxfps')) : 0;
@@ -278,7 +301,7 @@ function frameLoop(t) {
   if (replay) replay.update(dt);
   $('play').textContent = replay && replay.playing ? 'pause' : 'play';
   if (t - lastCounters > 100) {
-    $('counters').textContent = counters();
+    $('counters').textContent = counters() + robotCounters();
     lastCounters = t;
   }
   view.render(dt);
@@ -293,6 +316,11 @@ window.democapViewer = {
   arrows: () => view.arrowsSnapshot(),
   hands: () => view.handsSnapshot(),
   bodies: () => (view.bodiesSnapshot ? view.bodiesSnapshot() : []),
+  robots: () => view.robotsSnapshot(),
+  workcell: () => (robots.workcell ? robots.workcell.name : null),
+  program: () => robots.program,
+  segments: () => (robots.shown || []).slice(),
+  segmentAt: (robot, sample) => robots.segmentAt(robot, sample),
   tutorial: () => (shownFrame && shownFrame.tutorial) || null,
   events: () => eventLog.slice(),
   errors: () => [...$('errors').children].map((e) => e.textContent),
