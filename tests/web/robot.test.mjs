@@ -63,7 +63,10 @@ test('the workcell route gives each robot its chain and link meshes; errors name
   const movable = kr5.links.filter((l) => l.position_index >= 0);
   assert.deepEqual(movable.map((l) => l.position_index), kr5.joints.map((_, i) => i), 'one link per joint, in order');
   assert.deepEqual(movable.map((l) => l.joint), kr5.joints.map((j) => j.name));
-  for (const l of kr5.links) {
+  // The chain's root is the URDF's `world` (no visual), fixed to base_link.
+  assert.equal(kr5.links[0].name, 'world');
+  assert.equal(kr5.links[0].vertices_m.length, 0);
+  for (const l of kr5.links.slice(1)) {
     assert.ok(l.vertices_m.length > 100 && l.indices.length % 3 === 0, `link ${l.name}: a mesh (${l.vertices_m.length} vertices)`);
     assert.ok(l.indices.every((i) => i < l.vertices_m.length), `link ${l.name}: indices in range`);
   }
@@ -103,12 +106,18 @@ test('replay: at two scrubbed ticks the links in the scene graph are FK of the s
     assert.ok(worst <= 1e-6, `tick ${n}: largest difference ${worst}`);
     shownAt[n] = shown.links;
   }
-  // The two ticks differ: every link after the base is posed differently,
-  // the flange by more than a centimetre; the base stays.
+  // The two ticks differ: every link from the first joint on is posed
+  // differently, the flange by more than a centimetre; world and base_link
+  // (fixed to it) stay.
   const diff = (a, b) => Math.max(...a.T.map((v, k) => Math.abs(v - b.T[k])));
   const [a, b] = [shownAt[60], shownAt[170]];
-  assert.equal(diff(a[0], b[0]), 0, 'the base link does not move');
-  for (let i = 1; i < a.length; ++i) assert.ok(diff(a[i], b[i]) > 1e-3, `link ${a[i].name} moved`);
+  const chain = (await api('/api/workcell?name=kr5-cell')).body.robot_info[0].links;
+  const firstMoving = chain.findIndex((l) => l.position_index >= 0);
+  assert.equal(firstMoving, 2);
+  for (let i = 0; i < a.length; ++i) {
+    if (i < firstMoving) assert.equal(diff(a[i], b[i]), 0, `link ${a[i].name} does not move`);
+    else assert.ok(diff(a[i], b[i]) > 1e-3, `link ${a[i].name} moved`);
+  }
   const flange = a.length - 1;
   const moved = Math.hypot(a[flange].T[3] - b[flange].T[3], a[flange].T[7] - b[flange].T[7], a[flange].T[11] - b[flange].T[11]);
   assert.ok(moved > 0.01, `the flange moved ${moved} m`);

@@ -25,6 +25,8 @@
 #include <string>
 #include <vector>
 
+#include <spdlog/spdlog.h>
+
 #include "democap/v1/scene.pb.h"
 #include "democap/v1/session.pb.h"
 #include "server/robot/workcell_loader.h"
@@ -136,6 +138,7 @@ int Fk(const std::string& folder, const std::string& robot, const std::vector<do
 }  // namespace
 
 int main(int argc, char** argv) {
+  spdlog::set_level(spdlog::level::warn);  // stdout is the answer
   const std::string what = argc > 1 ? argv[1] : "";
   if (what == "write" && argc == 5) return Write(argv[2], argv[3], std::stoi(argv[4]));
   if (what == "fk" && argc >= 4) {

@@ -36,7 +36,7 @@ v1::RobotProgram TwoRobotProgram() {
 
 // Frames at 5 samples a tick; the right robot holds sample 30 (a sync wait)
 // for ticks 6..9, then goes on 4 ticks behind; the run stops at tick 15.
-SampleTicks Run() {
+SampleTicks TwoRobotRun() {
   SampleTicks ticks;
   for (int tick = 0; tick <= 15; ++tick) {
     v1::Frame f;
@@ -53,7 +53,7 @@ SampleTicks Run() {
 }
 
 TEST(RobotTimeline, SegmentsAtTheTicksTheirSamplesRan) {
-  const auto j = ProgramTimeline(TwoRobotProgram(), Run());
+  const auto j = ProgramTimeline(TwoRobotProgram(), TwoRobotRun());
   EXPECT_EQ(j["control_cycle_s"].get<double>(), 0.004);
   ASSERT_EQ(j["robots"].size(), 2u);
   const auto& left = j["robots"][0]["segments"];
@@ -76,7 +76,7 @@ TEST(RobotTimeline, SegmentsAtTheTicksTheirSamplesRan) {
 }
 
 TEST(RobotTimeline, AWaitSpansTheTicksHeldAndUnreachedSegmentsHaveNoTicks) {
-  const auto j = ProgramTimeline(TwoRobotProgram(), Run());
+  const auto j = ProgramTimeline(TwoRobotProgram(), TwoRobotRun());
   const auto& right = j["robots"][1]["segments"];
   EXPECT_EQ(right[1]["kind"], "wait");
   EXPECT_EQ(right[1]["first_tick"], 6);
@@ -86,10 +86,10 @@ TEST(RobotTimeline, AWaitSpansTheTicksHeldAndUnreachedSegmentsHaveNoTicks) {
   // Sample 60 is reached at tick 15, 99 never: the fine segment starts, ends open.
   EXPECT_EQ(right[3]["first_tick"], 15);
   EXPECT_EQ(right[3]["last_tick"], 15);
-  const auto none = Run().TicksOf("right", 200, 300);
+  const auto none = TwoRobotRun().TicksOf("right", 200, 300);
   EXPECT_EQ(none.first, -1);
   EXPECT_EQ(none.second, -1);
-  EXPECT_EQ(Run().TicksOf("nobody", 0, 99).first, -1);
+  EXPECT_EQ(TwoRobotRun().TicksOf("nobody", 0, 99).first, -1);
 }
 
 }  // namespace

@@ -46,14 +46,15 @@ class RobotView {
     this.root.name = `robot:${info.name}`;
     setPose(this.root, info.base_pose);
     this.links = [];
-    let parent = this.root;
+    let parent = this.root, moving = false;
     (info.links || []).forEach((l, i) => {
+      moving ||= l.position_index >= 0;
       const node = i === 0 ? this.root : new THREE.Group();
       node.name = `link:${l.name}`;
       if (i > 0) parent.add(node);
       const verts = l.vertices_m || [];
       if (verts.length) {
-        const mat = new THREE.MeshLambertMaterial({ color: i === 0 ? BASE_COLOR : LINK_COLOR });
+        const mat = new THREE.MeshLambertMaterial({ color: moving ? LINK_COLOR : BASE_COLOR });
         node.add(new THREE.Mesh(meshGeometry(verts, l.indices || []), mat));
       }
       this.links.push({
