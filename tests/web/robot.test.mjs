@@ -87,6 +87,12 @@ test('replay: at two scrubbed ticks the links in the scene graph are FK of the s
     return s.r && s.r.loaded && s.w === 'kr5-cell' && s.n === 1;
   }, 30000);
   assert.deepEqual(await viewer(() => democapViewer.errors()), []);
+  // The table: kr5-cell's half extents 0.4 x 0.02 x 0.3 m, top at y = 0 of
+  // the fixture (the world here: fixture_pose is the identity).
+  const { table, obstacles } = await viewer(() => democapViewer.workcellObjects());
+  const near = (a, b) => a.every((v, i) => Math.abs(v - b[i]) < 1e-6);  // float32 geometry
+  assert.ok(near(table.size, [0.8, 0.04, 0.6]) && near(table.center, [0, -0.02, 0]), `table ${JSON.stringify(table)}`);
+  assert.deepEqual(obstacles, []);
   const shownAt = {};
   for (const n of [60, 170]) {
     await page.$eval('#scrub', (el, v) => { el.value = String(v); el.dispatchEvent(new Event('input', { bubbles: true })); }, n);

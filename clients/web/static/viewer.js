@@ -318,6 +318,7 @@ window.democapViewer = {
   bodies: () => (view.bodiesSnapshot ? view.bodiesSnapshot() : []),
   robots: () => view.robotsSnapshot(),
   workcell: () => (robots.workcell ? robots.workcell.name : null),
+  workcellObjects: () => (view.workcell ? view.workcell.objects() : null),
   program: () => robots.program,
   segments: () => (robots.shown || []).slice(),
   segmentAt: (robot, sample) => robots.segmentAt(robot, sample),

@@ -187,6 +187,24 @@ export class WorkcellView {
     return [...this.robots.values()].map((r) => r.tcp.getWorldPosition(new THREE.Vector3()));
   }
 
+  // For tests: the table and the obstacles as drawn, boxes in the world
+  // (centre, size), or drawn: false.
+  objects() {
+    this.group.updateMatrixWorld(true);
+    const box = (m) => {
+      const b = new THREE.Box3().setFromObject(m);
+      return { center: b.getCenter(new THREE.Vector3()).toArray(), size: b.getSize(new THREE.Vector3()).toArray() };
+    };
+    const table = this.group.getObjectByName('table');
+    return {
+      table: table ? box(table) : null,
+      obstacles: (this.obstacles || []).map((o) => {
+        const m = o.drawn && this.cell.getObjectByName(`obstacle:${o.name}`);
+        return m ? { name: o.name, drawn: true, ...box(m) } : { name: o.name, drawn: false };
+      }),
+    };
+  }
+
   // For tests: per robot its joint values and each link's T_cell_link as 16
   // numbers, row-major, composed along the chain in doubles.
   snapshot() {
