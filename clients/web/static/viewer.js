@@ -109,6 +109,10 @@ function setUrl(p) {
   history.replaceState(null, '', `${location.pathname}?${q}`);
 }
 
+function runLabel(s) {
+  return s && s.robot_run_of ? ` · robot run of session ${s.robot_run_of} in ${s.workcell}` : '';
+}
+
 // A session's workcell into the view (none: cleared), its program's
 // segments onto the timeline once compiled.
 async function showRobots(session, lastTick) {
@@ -146,7 +150,8 @@ function liveStatus() {
     setBanner('info', `Session ${id} is not live (${String(live.sessionInfo.status).replace('SESSION_STATUS_', '').toLowerCase()}); its record is in Replay.`);
   else setBanner('ok', '');
   if (live.sessionInfo)
-    $('session-label').textContent = `session ${live.sessionInfo.id} · ${live.sessionInfo.assembly || 'hands-only'}`;
+    $('session-label').textContent = `session ${live.sessionInfo.id} · ${live.sessionInfo.assembly || 'hands-only'}` +
+      runLabel(live.sessionInfo);
 }
 
 function startLive(session) {
@@ -195,7 +200,8 @@ async function startReplay(id, tick) {
   try {
     await r.load(tick);
     $('scrub').max = r.lastTick;
-    $('session-label').textContent = `session ${id} · ${r.session.assembly || 'hands-only'} · ${r.session.status.replace('SESSION_STATUS_', '').toLowerCase()}`;
+    $('session-label').textContent = `session ${id} · ${r.session.assembly || 'hands-only'} · ${r.session.status.replace('SESSION_STATUS_', '').toLowerCase()}` +
+      runLabel(r.session);
     drawMarkers(r.events, r);
   } catch (e) {
     showError(`session ${id}: ${e.message}`);
