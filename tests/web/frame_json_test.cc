@@ -96,6 +96,23 @@ TEST(FrameJson, TutorialOnlyWhenSet) {
   EXPECT_EQ(j["tutorial"]["media"], "tutorials/airplane_bu_bl.mp4");
 }
 
+TEST(FrameJson, RobotJointsExactAndOnlyInRobotRuns) {
+  auto f = SampleFrame();
+  EXPECT_FALSE(FrameToJson(f).contains("robots"));
+  auto* r = f.add_robots();
+  r->set_robot("kr5");
+  for (double q : {1.5708, -0.2, 0.1 + 0.2, 0.0, 1.0 / 3.0, -3.0}) r->add_position(q);
+  r->set_program_sample(1250);
+  r->set_gripper_width_m(0.042);
+  const auto j = nlohmann::json::parse(FrameToJson(f).dump());
+  ASSERT_EQ(j["robots"].size(), 1u);
+  EXPECT_EQ(j["robots"][0]["robot"], "kr5");
+  ASSERT_EQ(j["robots"][0]["q"].size(), 6u);
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(j["robots"][0]["q"][i].get<double>(), r->position(i));
+  EXPECT_EQ(j["robots"][0]["sample"], 1250);
+  EXPECT_EQ(j["robots"][0]["gripper_m"].get<double>(), 0.042);
+}
+
 TEST(FrameJson, UpdateCarriesDropCountsAndStatus) {
   democap::v1::SceneUpdate u;
   *u.mutable_frame() = SampleFrame();
