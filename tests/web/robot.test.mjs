@@ -129,3 +129,18 @@ test('replay: at two scrubbed ticks the links in the scene graph are FK of the s
   assert.ok(moved > 0.01, `the flange moved ${moved} m`);
   await page.screenshot({ path: path.join(imgDir, 'web-robot.png') });
 });
+
+test('live: joint values between two states are interpolated linearly, a robot missing from the later state is held', async () => {
+  const got = await viewer(async () => {
+    const { interpolate } = await import('./live.js');
+    const frame = (q, robots) => ({ tick: 0, parts: [], hands: [], robots: robots || [{ robot: 'kr5', q, sample: 5, gripper_m: 0.04 }] });
+    const a = frame([0, 1, -1, 0.5, 2, -2]), b = frame([1, 1, 1, 0.5, -2, -1]);
+    return {
+      mid: interpolate(a, b, 0.25).robots[0],
+      held: interpolate(a, frame(null, []), 0.5).robots[0],
+    };
+  });
+  assert.deepEqual(got.mid.q, [0.25, 1, -0.5, 0.5, 1, -1.75]);
+  assert.equal(got.mid.sample, 5, 'the earlier state\'s sample');
+  assert.deepEqual(got.held.q, [0, 1, -1, 0.5, 2, -2]);
+});
