@@ -42,10 +42,11 @@ const char* Sql(Query query) {
   switch (query) {
     case kGetSession:
       return "SELECT id, assembly, name, operator, status, created_us, ended_us, frame_count, "
-             "last_tick, settings, stats, resimulated_from FROM sessions WHERE id = ?1";
+             "last_tick, settings, stats, resimulated_from, robot_run_of, workcell FROM sessions "
+             "WHERE id = ?1";
     case kListSessions:
       return "SELECT id, assembly, name, operator, status, created_us, ended_us, frame_count, "
-             "last_tick, settings, stats, resimulated_from FROM sessions "
+             "last_tick, settings, stats, resimulated_from, robot_run_of, workcell FROM sessions "
              "WHERE id < ?1 AND (?2 IS NULL OR status = ?2) AND (?3 = '' OR assembly = ?3) "
              "AND (?4 = '' OR operator = ?4) AND (?5 = 0 OR created_us > ?5) "
              "AND (?6 = 0 OR created_us < ?6) ORDER BY id DESC LIMIT ?7";
@@ -85,6 +86,8 @@ bool ReadSessionRow(sqlite3_stmt* stmt, SessionRecord* s) {
   ColumnBytes(stmt, 9, &s->settings);
   ColumnBytes(stmt, 10, &s->stats);
   ColumnBytes(stmt, 11, &s->resimulated_from);
+  ColumnBytes(stmt, 12, &s->robot_run_of);
+  ColumnBytes(stmt, 13, &s->workcell);
   return status && ParseStatusText(status, &s->status);
 }
 

@@ -42,6 +42,8 @@ struct NewSession {
   int64_t created_us = 0;  // Unix time
   std::string settings{};  // opaque blob, e.g. the serialized CreateSessionRequest
   std::string resimulated_from{};
+  std::string robot_run_of{};  // a robot run: the captured session
+  std::string workcell{};      // a robot run: its workcell
 };
 
 struct SessionRecord {
@@ -57,6 +59,8 @@ struct SessionRecord {
   std::string settings{};
   std::string stats{};  // opaque blob stored by FinishSession
   std::string resimulated_from{};
+  std::string robot_run_of{};  // a robot run: the captured session
+  std::string workcell{};      // a robot run: its workcell
 };
 
 // Conditions are ANDed; empty strings and zero bounds match everything.

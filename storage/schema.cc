@@ -66,7 +66,14 @@ CREATE INDEX events_session_tick ON events (session, tick);
 CREATE INDEX events_kind ON events (kind);
 )sql";
 
-constexpr std::array<std::string_view, 1> kMigrations = {kV1};
+// A robot run (issue 13): the captured session whose program it executes
+// and the workcell it ran in; '' for other sessions.
+constexpr std::string_view kV2 = R"sql(
+ALTER TABLE sessions ADD COLUMN robot_run_of TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN workcell TEXT NOT NULL DEFAULT '';
+)sql";
+
+constexpr std::array<std::string_view, 2> kMigrations = {kV1, kV2};
 
 // The first column of the first row; 0 without a row.
 Result<int> QueryInt(sqlite3* db, const char* sql) {

@@ -32,7 +32,7 @@ constexpr const char* kUpdateCounts =
     "WHERE id = ?1";
 constexpr const char* kCreateSession =
     "INSERT INTO sessions (assembly, name, operator, status, created_us, settings, "
-    "resimulated_from) VALUES (?1, ?2, ?3, 'live', ?4, ?5, ?6)";
+    "resimulated_from, robot_run_of, workcell) VALUES (?1, ?2, ?3, 'live', ?4, ?5, ?6, ?7, ?8)";
 constexpr const char* kFinishSession =
     "UPDATE sessions SET status = ?2, ended_us = ?3, stats = ?4 WHERE id = ?1";
 constexpr const char* kUpsertAssembly =
@@ -338,14 +338,14 @@ Result<int64_t> Writer::CreateSession(const NewSession& session) {
   int64_t id = 0;
   Status status = Call([&] {
     sqlite3_stmt* stmt = create_session_.get();
-    if (Status bound =
-            BindOrReset(stmt,
-                        Binds({BindText(stmt, 1, session.assembly), BindText(stmt, 2, session.name),
-                               BindText(stmt, 3, session.operator_name),
-                               sqlite3_bind_int64(stmt, 4, session.created_us),
-                               BindBlob(stmt, 5, session.settings),
-                               BindText(stmt, 6, session.resimulated_from)}),
-                        "create session");
+    if (Status bound = BindOrReset(
+            stmt,
+            Binds({BindText(stmt, 1, session.assembly), BindText(stmt, 2, session.name),
+                   BindText(stmt, 3, session.operator_name),
+                   sqlite3_bind_int64(stmt, 4, session.created_us),
+                   BindBlob(stmt, 5, session.settings), BindText(stmt, 6, session.resimulated_from),
+                   BindText(stmt, 7, session.robot_run_of), BindText(stmt, 8, session.workcell)}),
+            "create session");
         !bound.ok())
       return SyncError(std::move(bound));
     Status inserted = Step(stmt, "create session");

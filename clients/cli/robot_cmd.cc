@@ -1,6 +1,7 @@
-// democap workcell list|show NAME and democap robot compile ID --workcell NAME
-// -o DIR [--format json|csv|krl|urscript]: the server's workcells and robot
-// programs compiled for them (docs/robot-program.md).
+// democap workcell list|show NAME, democap robot compile ID --workcell NAME
+// -o DIR [--format json|csv|krl|urscript] and democap robot run ID
+// --workcell NAME: the server's workcells, robot programs compiled for them
+// (docs/robot-program.md) and run in the physics scene (docs/robot-run.md).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -121,14 +122,74 @@ int RunWorkcell(int argc, char** argv) {
   return Show(w);
 }
 
+// democap robot run ID --workcell NAME [--realtime] [--json] (docs/robot-run.md).
+int RunProgram(int argc, char** argv) {
+  const std::string cmd = "robot run";
+  Flags f("democap robot run ID --workcell NAME [--realtime] [--json]",
+          "Compiles the stored session's plan for the workcell and executes the program\n"
+          "in a new stored session of the server's physics scene: robot links driven at\n"
+          "the control cycle, the gripper holding parts by the grasp rules, mates and\n"
+          "screws decided as for the demonstration. Prints per step ASSEMBLED or why\n"
+          "not, and every link-part or link-table contact. Exit 0 when every step is\n"
+          "ASSEMBLED with no contact, 1 otherwise.");
+  AddServerFlag(&f);
+  f.Add("workcell", "NAME", "", "the workcell to run in (democap workcell list)");
+  f.Add("realtime", "", "", "pace the run at 50 Hz so live viewers can watch it");
+  f.Add("mate-radius", "M", "0", "mate radius of the run in metres (0: 2 mm)");
+  if (int rc = ParseOrExit(cmd, &f, argc, argv, 3); rc >= 0) return rc;
+  if (f.positionals().size() != 1)
+    return Fail(cmd, "expects one session ID (see --help)"), kExitUsage;
+  if (f.Get("workcell").empty())
+    return Fail(cmd, "--workcell NAME: required (democap workcell list)"), kExitUsage;
+  auto radius = f.GetDouble("mate-radius");
+  if (!radius.ok()) return Fail(cmd, radius.status().message()), kExitUsage;
+  v1::RunRobotProgramRequest req;
+  req.set_session_id(f.positionals()[0]);
+  req.set_workcell(f.Get("workcell"));
+  req.set_realtime(f.GetBool("realtime"));
+  req.set_mate_radius_m(*radius);
+  v1::RobotRunReport report;
+  grpc::ClientContext ctx;
+  auto st = v1::WorkcellService::NewStub(Connect(f))->RunRobotProgram(&ctx, req, &report);
+  if (!st.ok()) return FailRpc(cmd, st, f);
+  if (f.GetBool("json")) {
+    std::printf("%s\n", ToJson(report, true).c_str());
+  } else {
+    std::printf(
+        "robot run %s of session %s in %s: %lld ticks, %lld samples; compile %.2f s, "
+        "run %.2f s, tick p99 %.2f ms\n",
+        report.session_id().c_str(), report.robot_run_of().c_str(), report.workcell().c_str(),
+        static_cast<long long>(report.ticks()), static_cast<long long>(report.program_samples()),
+        report.compile_wall_s(), report.run_wall_s(), report.tick_p99_ms());
+    for (const auto& s : report.steps())
+      std::printf(
+          "  step %d %-8s %-12s %-12s %s\n", s.step(), s.mate().c_str(), s.part().c_str(),
+          v1::RunStepOutcome_Name(s.outcome()).substr(sizeof("RUN_STEP_OUTCOME_") - 1).c_str(),
+          s.detail().c_str());
+    for (const auto& c : report.collisions())
+      std::printf("  collision at tick %lld: %s link %s with %s, %.2f mm deep (step %d)\n",
+                  static_cast<long long>(c.tick()), c.robot().c_str(), c.link().c_str(),
+                  c.part().empty() ? "the table" : c.part().c_str(), c.depth_m() * 1000, c.step());
+  }
+  if (report.all_assembled()) return kExitOk;
+  int assembled = 0;
+  for (const auto& s : report.steps()) assembled += s.outcome() == v1::RUN_STEP_OUTCOME_ASSEMBLED;
+  return Fail(cmd, std::to_string(assembled) + " of " + std::to_string(report.steps_size()) +
+                       " steps assembled, " + std::to_string(report.collisions_size()) +
+                       " collision(s)");
+}
+
 int RunRobot(int argc, char** argv) {
   const std::string sub = argc > 2 ? argv[2] : "";
+  if (sub == "run") return RunProgram(argc, argv);
   if (sub != "compile") {
     if (sub == "--help" || sub == "-h") {
-      std::puts("usage: democap robot compile ID --workcell NAME -o DIR [--format F]  (--help)");
+      std::puts(
+          "usage: democap robot compile ID --workcell NAME -o DIR [--format F]\n"
+          "       democap robot run ID --workcell NAME [--realtime] [--json]  (each --help)");
       return kExitOk;
     }
-    std::fprintf(stderr, "democap robot: expected compile, got '%s'\n", sub.c_str());
+    std::fprintf(stderr, "democap robot: expected compile or run, got '%s'\n", sub.c_str());
     return kExitUsage;
   }
   const std::string cmd = "robot compile";

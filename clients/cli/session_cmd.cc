@@ -40,6 +40,9 @@ void PrintSession(const democap::v1::Session& s) {
         static_cast<long long>(t.rebased()), t.lateness_mean_ms(), t.lateness_p99_ms(),
         t.lateness_max_ms(), t.tick_duration_p99_ms());
   }
+  if (!s.robot_run_of().empty())
+    std::printf("robot run:  of session %s in workcell %s\n", s.robot_run_of().c_str(),
+                s.workcell().c_str());
   if (s.status() == democap::v1::SESSION_STATUS_LIVE)
     std::printf("connected:  %d tracker(s), %d viewer(s)\n", s.trackers(), s.viewers());
 }
@@ -140,10 +143,14 @@ int List(int argc, char** argv) {
   std::printf("%-6s %-12s %-14s %-20s %-16s %8s  %s\n", "ID", "STATUS", "ASSEMBLY", "CREATED",
               "OPERATOR", "FRAMES", "NAME");
   for (const auto& s : resp.sessions())
-    std::printf("%-6s %-12s %-14s %-20s %-16s %8lld  %s\n", s.id().c_str(),
-                StatusName(s.status()).c_str(), s.assembly().c_str(),
-                FormatTime(ToUs(s.created())).c_str(), s.operator_().c_str(),
-                static_cast<long long>(s.frame_count()), s.name().c_str());
+    std::printf(
+        "%-6s %-12s %-14s %-20s %-16s %8lld  %s\n", s.id().c_str(), StatusName(s.status()).c_str(),
+        s.assembly().c_str(), FormatTime(ToUs(s.created())).c_str(), s.operator_().c_str(),
+        static_cast<long long>(s.frame_count()),
+        (s.name() + (s.robot_run_of().empty()
+                         ? ""
+                         : " [robot run of " + s.robot_run_of() + " in " + s.workcell() + "]"))
+            .c_str());
   return kExitOk;
 }
 

@@ -309,6 +309,8 @@ democap::v1::Session Session::Describe() const {
   s.mutable_created()->set_nanos(static_cast<int32_t>(info_.created_us % 1'000'000) * 1000);
   *s.mutable_tracker_to_world() = info_.tracker_to_world;
   s.set_resimulated_from(info_.resimulated_from);
+  s.set_robot_run_of(info_.robot_run_of);
+  s.set_workcell(info_.workcell);
   std::lock_guard lock(mu_);
   *s.mutable_tick_stats() = stats_.ToProto();
   s.set_frame_count(stats_.ToProto().ticks());

@@ -42,6 +42,8 @@ struct SessionInfo {
   int64_t created_us = 0;  // Unix time
   democap::v1::Pose tracker_to_world;
   std::string resimulated_from;
+  std::string robot_run_of;  // a robot run: the captured session and the workcell
+  std::string workcell;
 };
 
 class Session {

@@ -43,8 +43,24 @@ Result<int64_t> SessionManager::ParseId(const std::string& id, const char* field
 Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSessionRequest& req) {
   auto model = catalog_->Find(req.assembly());
   if (!model.ok()) return model.status();
+  return Start(req, *model, "", "");
+}
+
+Result<democap::v1::Session> SessionManager::CreateRun(const democap::v1::CreateSessionRequest& req,
+                                                       std::shared_ptr<const AssemblyModel> model,
+                                                       const std::string& robot_run_of,
+                                                       const std::string& workcell) {
+  return Start(req, std::move(model), robot_run_of, workcell);
+}
+
+Result<democap::v1::Session> SessionManager::Start(const democap::v1::CreateSessionRequest& req,
+                                                   std::shared_ptr<const AssemblyModel> model,
+                                                   const std::string& robot_run_of,
+                                                   const std::string& workcell) {
   SessionInfo info;
-  info.assembly = (*model)->name;
+  info.assembly = model->name;
+  info.robot_run_of = robot_run_of;
+  info.workcell = workcell;
   info.name = req.name();
   info.operator_name = req.operator_();
   info.created_us = clock_->WallUs();
@@ -74,10 +90,12 @@ Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSes
   settings.set_assembly(info.assembly);
   *settings.mutable_tracker_to_world() = info.tracker_to_world;
   ns.settings = settings.SerializeAsString();
+  ns.robot_run_of = robot_run_of;
+  ns.workcell = workcell;
   auto id = db_->CreateSession(ns);
   if (!id.ok()) return id.status();
   info.id = *id;
-  auto session = std::make_shared<Session>(info, *model, db_, options_, clock_);
+  auto session = std::make_shared<Session>(info, std::move(model), db_, options_, clock_);
   {
     std::lock_guard lock(mu_);
     if (stopping_) {
@@ -229,6 +247,8 @@ democap::v1::Session SessionManager::ToProto(const storage::SessionRecord& r) {
   if (r.ended_us) *s.mutable_ended() = ToTimestamp(r.ended_us);
   s.set_frame_count(r.frame_count);
   s.set_resimulated_from(r.resimulated_from);
+  s.set_robot_run_of(r.robot_run_of);
+  s.set_workcell(r.workcell);
   democap::v1::CreateSessionRequest settings;
   if (settings.ParseFromString(r.settings))
     *s.mutable_tracker_to_world() = settings.tracker_to_world();

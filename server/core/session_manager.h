@@ -27,6 +27,12 @@ class SessionManager {
   // NOT_FOUND for an unknown assembly; INVALID_ARGUMENT for a bad tracker pose;
   // UNAVAILABLE once Shutdown() has begun.
   Result<democap::v1::Session> Create(const democap::v1::CreateSessionRequest& request);
+  // A live robot run (server/rpc/robot_run.h): as Create, with `model`'s
+  // scene instead of the catalog's, stored with robot_run_of and workcell.
+  Result<democap::v1::Session> CreateRun(const democap::v1::CreateSessionRequest& request,
+                                         std::shared_ptr<const AssemblyModel> model,
+                                         const std::string& robot_run_of,
+                                         const std::string& workcell);
   // A live session, or NOT_FOUND (unknown) / FAILED_PRECONDITION (no longer live).
   Result<std::shared_ptr<Session>> FindLive(const std::string& id);
   // Live or stored. NOT_FOUND / INVALID_ARGUMENT for a malformed id.
@@ -45,6 +51,9 @@ class SessionManager {
   static Result<int64_t> ParseId(const std::string& id, const char* field = "session_id");
 
  private:
+  Result<democap::v1::Session> Start(const democap::v1::CreateSessionRequest& request,
+                                     std::shared_ptr<const AssemblyModel> model,
+                                     const std::string& robot_run_of, const std::string& workcell);
   Result<democap::v1::Session> Finish(const std::shared_ptr<Session>& session,
                                       storage::SessionStatus status);
   static democap::v1::Session ToProto(const storage::SessionRecord& r);

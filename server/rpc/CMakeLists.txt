@@ -1,6 +1,6 @@
 democap_library(democap_rpc
   SOURCES capture_server.cc session_service.cc tracker_service.cc viewer_service.cc archive_service.cc
-    stored_plan.cc workcell_service.cc
+    stored_plan.cc workcell_service.cc robot_run.cc robot_run_scene.cc
   DEPS democap_core democap_workcells democap_scene democap_analysis democap_proto gRPC::grpc++ gRPC::grpc++_reflection)
 
 add_executable(democap-server server_main.cc)

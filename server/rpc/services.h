@@ -87,6 +87,10 @@ class WorkcellServiceImpl final : public democap::v1::WorkcellService::Service {
   grpc::Status CompileRobotProgram(grpc::ServerContext*,
                                    const democap::v1::CompileRobotProgramRequest*,
                                    democap::v1::RobotProgram*) override;
+  // CompileRobotProgram's errors, INVALID_ARGUMENT for bad run settings;
+  // the run's report (robot_run.h).
+  grpc::Status RunRobotProgram(grpc::ServerContext*, const democap::v1::RunRobotProgramRequest*,
+                               democap::v1::RobotRunReport*) override;
 
  private:
   core::SessionManager* m_;

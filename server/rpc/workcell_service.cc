@@ -6,6 +6,7 @@
 #include "server/robot/compile.h"
 #include "server/robot/workcell_loader.h"
 #include "server/rpc/capture_server.h"
+#include "server/rpc/robot_run.h"
 #include "server/rpc/services.h"
 #include "server/rpc/stored_plan.h"
 
@@ -67,8 +68,10 @@ Result<analysis::PlanOptions> PlanOptionsOf(const v1::PlanSettings& p) {
   return o;
 }
 
-Result<v1::RobotProgram> Compile(core::SessionManager* m, const robot::WorkcellCatalog& cells,
-                                 const v1::CompileRobotProgramRequest& req) {
+}  // namespace
+
+Result<CompiledProgram> CompileStored(core::SessionManager* m, const robot::WorkcellCatalog& cells,
+                                      const v1::CompileRobotProgramRequest& req) {
   if (req.session_id().empty()) return InvalidArgument("session_id: missing");
   if (req.workcell().empty())
     return InvalidArgument("workcell: missing (workcells: " + cells.Names() + ")");
@@ -86,10 +89,8 @@ Result<v1::RobotProgram> Compile(core::SessionManager* m, const robot::WorkcellC
   program->set_session_id(stored->session.id());
   program->set_assembly(stored->session.assembly());
   program->set_workcell((*cell)->spec.name());
-  return program;
+  return CompiledProgram{*cell, std::move(stored->plan), std::move(program).value()};
 }
-
-}  // namespace
 
 grpc::Status WorkcellServiceImpl::ListWorkcells(grpc::ServerContext*,
                                                 const v1::ListWorkcellsRequest*,
@@ -114,9 +115,18 @@ grpc::Status WorkcellServiceImpl::GetWorkcell(grpc::ServerContext*,
 grpc::Status WorkcellServiceImpl::CompileRobotProgram(grpc::ServerContext*,
                                                       const v1::CompileRobotProgramRequest* req,
                                                       v1::RobotProgram* out) {
-  auto program = Compile(m_, *cells_, *req);
-  if (!program.ok()) return ToGrpc(program.status());
-  *out = std::move(program).value();
+  auto compiled = CompileStored(m_, *cells_, *req);
+  if (!compiled.ok()) return ToGrpc(compiled.status());
+  *out = std::move(compiled->program);
+  return grpc::Status::OK;
+}
+
+grpc::Status WorkcellServiceImpl::RunRobotProgram(grpc::ServerContext*,
+                                                  const v1::RunRobotProgramRequest* req,
+                                                  v1::RobotRunReport* out) {
+  auto report = RunStoredProgram(m_, *cells_, *req);
+  if (!report.ok()) return ToGrpc(report.status());
+  *out = std::move(report).value();
   return grpc::Status::OK;
 }
 

@@ -7,6 +7,7 @@
 #include "server/scene/scene_guidance.h"
 #include "server/scene/scene_hands.h"
 #include "server/scene/scene_mates.h"
+#include "server/scene/scene_robots.h"
 #include "server/scene/scene_screws.h"
 
 namespace democap::scene {
@@ -59,13 +60,37 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, SceneState state,
       << model_.instances.size() << " instances";
 }
 
+namespace {
+
+SceneState WithRobots(const PhysicsAssemblyModel& model, const RobotSceneModel& robots) {
+  SceneState s = InitialState(model);
+  s.robots = InitialRobotStates(robots);
+  return s;
+}
+
+}  // namespace
+
+PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, const RobotSceneModel& robots,
+                           PhysicsOptions options)
+    : PhysicsScene(model, WithRobots(model, robots), options) {
+  DEMOCAP_CHECK(options_.substeps == robots.cycles_per_tick)
+      << "a robot run steps once per control cycle: substeps " << options_.substeps << ", "
+      << robots.cycles_per_tick << " cycles per tick";
+  robots_ = std::make_unique<SceneRobots>(model_, robots, &world_, &state_);
+}
+
+PhysicsScene::~PhysicsScene() = default;
+
 void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame) {
   PoseHands(model_.environment.hand, hands, &state_);
+  if (robots_) robots_->BeginTick(&state_);
   AdvanceGraspTargets(&state_);
   for (int k = 0; k < options_.substeps; ++k) {
+    if (robots_) robots_->PoseLinks(k);
     ServoGrasped(static_cast<double>(k + 1) / options_.substeps, options_.substeps, &state_,
                  &world_);
     world_.Step(kTickS / options_.substeps, &state_);
+    if (robots_) robots_->CollectContacts(state_);
   }
   const PartContacts contacts = QueryContacts(model_, options_, state_);
   UpdateGrasps(contacts, model_, &state_, &world_, frame);
@@ -73,6 +98,7 @@ void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame)
   CheckMates(model_, options_, &state_, &world_, frame);
   Guidance(model_, &state_, frame);
   WriteFrame(model_, state_, contacts, frame);
+  if (robots_) robots_->WriteFrame(state_, frame);
   frame->set_state_hash(state_.Hash());
 }
 

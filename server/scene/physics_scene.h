@@ -11,10 +11,13 @@
 //   scene_screws    inserted bolts turned and advanced
 //   scene_mates     mate conditions, snapping and merging, bolt insertion
 //   scene_guidance  guidance arrows and tutorial cues
+//   scene_robots    a robot run's robots: controller, fingers, links
+//                   (before the substeps, at each, and into the frame)
 //
 // See docs/physics.md.
 #pragma once
 
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -28,6 +31,9 @@
 
 namespace democap::scene {
 
+struct RobotSceneModel;
+class SceneRobots;
+
 class PhysicsScene final : public core::SceneSimulator {
  public:
   // A scene at the model's initial state. `model` must outlive the scene
@@ -36,6 +42,12 @@ class PhysicsScene final : public core::SceneSimulator {
   // A scene that continues from `state`, taken from a scene of the same
   // model (scene_state.h says what a rebuilt world does not carry over).
   PhysicsScene(const PhysicsAssemblyModel& model, SceneState state, PhysicsOptions options = {});
+  // A robot run's scene (scene_robots.h): the model's initial state with
+  // the robots at their programs' first samples. `robots` must outlive the
+  // scene; options.substeps must be robots.cycles_per_tick (checked).
+  PhysicsScene(const PhysicsAssemblyModel& model, const RobotSceneModel& robots,
+               PhysicsOptions options);
+  ~PhysicsScene() override;
   PhysicsScene(const PhysicsScene&) = delete;
   PhysicsScene& operator=(const PhysicsScene&) = delete;
 
@@ -56,12 +68,15 @@ class PhysicsScene final : public core::SceneSimulator {
   std::optional<double> ScrewAdvance(const std::string& mate) const;
   // The bare Bullet step of this world (what Step() spends in Bullet).
   void StepWorldOnly();
+  // The robot stage of a robot run's scene; null otherwise.
+  const SceneRobots* robots() const { return robots_.get(); }
 
  private:
   const PhysicsAssemblyModel& model_;
   const PhysicsOptions options_;
   SceneState state_;
   SceneWorld world_;
+  std::unique_ptr<SceneRobots> robots_;  // after world_: its bodies leave the world first
 };
 
 }  // namespace democap::scene

@@ -7,6 +7,7 @@
 #include "server/core/transforms.h"
 #include "server/scene/scene_events.h"
 #include "server/scene/scene_mates.h"
+#include "server/scene/scene_robots.h"
 
 namespace democap::scene {
 namespace {
@@ -34,8 +35,12 @@ std::optional<Eigen::Quaterniond> Driver(const PhysicsAssemblyModel& model,
     }
   }
   const BodyState& bolt_body = state.bodies[state.parts[m.part_b].body];
-  if (bolt_body.driver >= 0 && state.hands[bolt_body.driver])
-    return Eigen::Quaterniond(state.hands[bolt_body.driver]->T_world_palm.rotation());
+  if (bolt_body.driver >= 0 && state.hands[bolt_body.driver]) {
+    const Eigen::Quaterniond palm(state.hands[bolt_body.driver]->T_world_palm.rotation());
+    // A robot run's gripper: its spindle's turning adds to its palm's.
+    if (auto spindle = SpindleTurn(state, bolt_body.driver, -axis)) return *spindle * palm;
+    return palm;
+  }
   return std::nullopt;
 }
 

@@ -114,6 +114,23 @@ std::string SceneState::Encode() const {
     e.Bool(s.join_refused);
   }
   e.String(last_tutorial);
+  if (!robots.empty()) {
+    e.Int(static_cast<int64_t>(robots.size()));
+    for (const RobotState& r : robots) {
+      e.Int(r.side);
+      e.Int(r.sample);
+      e.Int(r.next_instruction);
+      e.Int(static_cast<int64_t>(r.q.size()));
+      for (double q : r.q) e.Double(q);
+      e.Double(r.commanded_width_m);
+      for (double p : r.pad_m) e.Double(p);
+      e.Double(r.pad_target_m);
+      e.Bool(r.waiting);
+      e.Int(r.settle_ticks);
+      e.Double(r.spindle_deg);
+      e.Double(r.spindle_left_deg);
+    }
+  }
   return e.Take();
 }
 

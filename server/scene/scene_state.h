@@ -95,6 +95,22 @@ struct ScrewState {
   bool join_refused = false;  // home, but the order refused the join (ERROR raised once)
 };
 
+// One robot of a robot run (scene_robots.h): where its controller is in the
+// program, its joints, gripper and spindle.
+struct RobotState {
+  int side = 1;                  // the hand side its gripper takes (0 left, 1 right)
+  int64_t sample = 0;            // the track sample the arm is at
+  int next_instruction = 0;      // the track's first instruction not yet issued
+  std::vector<double> q;         // joints at `sample` (the track's)
+  double commanded_width_m = 0;  // the last gripper instruction's width (stroke at the start)
+  std::array<double, 2> pad_m{};  // thumb (TCP −y), finger (+y): each pad's inner face from the TCP
+  double pad_target_m = 0;        // where each pad is going
+  bool waiting = false;           // the arm held on a gripper instruction
+  int settle_ticks = -1;          // ticks still waited once the fingers stopped; -1 while they move
+  double spindle_deg = 0;         // turned since the run began, signed
+  double spindle_left_deg = 0;    // still to turn, signed
+};
+
 struct SceneState {
   std::vector<PartState> parts;  // per model instance
   std::vector<BodyState> bodies;
@@ -103,13 +119,15 @@ struct SceneState {
   std::vector<bool> mate_was_satisfied;  // per model mate: for REFUSED once per approach
   std::vector<ScrewState> screws;
   std::string last_tutorial;
+  std::vector<RobotState> robots;  // a robot run's; empty otherwise
 
   // The canonical byte encoding of every field above, in declaration order:
   // integers as 8-byte little-endian, doubles and floats by their IEEE bits
   // (so -0 differs from 0 and NaNs by payload), bools as one byte, strings
   // and containers length-prefixed, optionals by a presence byte, Eigen
   // values by their coefficients (an isometry as its 4x4 matrix's top three
-  // rows, column-major). OrderState's sets are ordered, so the encoding
+  // rows, column-major); robots only when there are any (so a capture's
+  // encoding is what it was before robot runs). OrderState's sets are ordered, so the encoding
   // never depends on pointer values or hash-table order.
   std::string Encode() const;
   // FNV-1a (64-bit) of Encode(): stable across runs, builds and machines

@@ -17,8 +17,8 @@ namespace {
 // Collision filter groups: parts meet the table and each other. Hands are
 // not Bullet objects: finger contacts come from scene_contacts, a query of
 // our own on the point colliders' sphere centres.
-enum Group : int { kTableGroup = 1, kPartGroup = 2 };
-constexpr int kPartMask = kTableGroup | kPartGroup;
+enum Group : int { kTableGroup = 1, kPartGroup = kPartCollisionGroup };
+constexpr int kPartMask = kTableGroup | kPartGroup | kRobotLinkCollisionGroup;
 constexpr int kTableMask = kPartGroup;
 
 // Speculative contact margin of the table. Bullet's compound algorithms give
@@ -314,6 +314,12 @@ void SceneWorld::SetKinematic(int body, bool kinematic, SceneState* state) {
   world_->addRigidBody(&rb, kPartGroup, kPartMask);
   if (kinematic || b.driver >= 0) rb.setGravity(btVector3(0, 0, 0));
   Read(body, state);
+}
+
+int SceneWorld::BodyIndexOf(const btCollisionObject* object) const {
+  for (size_t i = 0; i < bodies_.size(); ++i)
+    if (bodies_[i] && bodies_[i]->rb.get() == object) return static_cast<int>(i);
+  return -1;
 }
 
 void SceneWorld::NearCallback(btBroadphasePair& pair, btCollisionDispatcher& dispatcher,

@@ -21,6 +21,7 @@
 #include "server/scene/scene_state.h"
 
 class btBroadphaseInterface;
+class btCollisionObject;
 struct btBroadphasePair;
 class btCollisionDispatcher;
 class btCollisionShape;
@@ -31,6 +32,11 @@ class btSequentialImpulseConstraintSolver;
 struct btDispatcherInfo;
 
 namespace democap::scene {
+
+// Collision filter groups: parts meet the table, each other and robot
+// links; a robot run's links (scene_robots) meet only parts.
+inline constexpr int kPartCollisionGroup = 2;
+inline constexpr int kRobotLinkCollisionGroup = 4;
 
 class SceneWorld {
  public:
@@ -63,6 +69,11 @@ class SceneWorld {
   // Kinematic with zero mass, or dynamic again with the state's mass and
   // inertia; the body leaves and re-enters the world (as SetFixed did).
   void SetKinematic(int body, bool kinematic, SceneState* state);
+
+  // For the robot stage (scene_robots): the engine its kinematic link bodies
+  // live in, and the state body an engine object is (-1: none of them).
+  btDiscreteDynamicsWorld* engine() const { return world_.get(); }
+  int BodyIndexOf(const btCollisionObject* object) const;
 
  private:
   struct Tag;

@@ -11,3 +11,7 @@ democap_test(robot_program_e2e_test SOURCES robot/robot_program_e2e_test.cc
     SQLite::SQLite3
   LABELS robot e2e TIMEOUT 600 SERIAL)
 add_dependencies(robot_program_e2e_test democap)
+democap_test(robot_run_e2e_test SOURCES robot/robot_run_e2e_test.cc
+  DEPS democap_rpc democap_leap democap_synthetic democap_workcell_spec SQLite::SQLite3
+  LABELS robot e2e TIMEOUT 900 SERIAL)
+add_dependencies(robot_run_e2e_test democap)

@@ -1,0 +1,257 @@
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "server/assembly/mate_condition.h"
+#include "server/core/transforms.h"
+#include "server/rpc/robot_run_internal.h"
+#include "server/scene/scene_events.h"
+
+namespace democap::rpc {
+namespace {
+
+namespace v1 = democap::v1;
+
+std::string Mm(double m) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f mm", m * 1000);
+  return buf;
+}
+
+std::string Deg(double d) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f deg", d);
+  return buf;
+}
+
+}  // namespace
+
+Result<std::unique_ptr<RunModel>> MakeRunModel(const scene::PhysicsAssemblyModel& source,
+                                               const robot::WorkcellModel& cell,
+                                               const v1::RobotProgram& program,
+                                               scene::PhysicsOptions options) {
+  auto run = std::make_unique<RunModel>(RunModel{source, nullptr, options});
+  TableGeometry& table = run->assembly.environment.table;
+  const auto& half = cell.spec.table_half_extents_m();
+  if (half.x() > 0 && half.y() > 0 && half.z() > 0) {
+    table.width_m = 2 * half.x();
+    table.thickness_m = 2 * half.y();
+    table.depth_m = 2 * half.z();
+  }
+  const Eigen::AlignedBox3d box(
+      Eigen::Vector3d(-table.width_m / 2, -table.thickness_m, -table.depth_m / 2),
+      Eigen::Vector3d(table.width_m / 2, 0, table.depth_m / 2));
+  auto robots = scene::MakeRobotSceneModel(cell, program, box);
+  if (!robots.ok()) return robots.status();
+  run->robots = std::move(robots).value();
+  run->options.substeps = run->robots->cycles_per_tick;
+  return run;
+}
+
+RunObserver::RunObserver(const RunModel& run, const v1::AssemblyPlan& plan)
+    : run_(run), plan_(plan) {
+  const auto& robots = run_.robots->robots;
+  segment_steps_.resize(robots.size());
+  for (size_t r = 0; r < robots.size(); ++r)
+    for (const auto& s : robots[r].track->segments())
+      if (s.kind() != v1::SEGMENT_KIND_WAIT)
+        segment_steps_[r].emplace_back(s.first_sample(), s.step());
+      else
+        segment_steps_[r].emplace_back(s.first_sample(), -1);
+  for (const auto& step : plan_.steps()) {
+    StepWatch w;
+    for (size_t mi = 0; mi < run_.assembly.mates.size(); ++mi)
+      if (run_.assembly.mates[mi].spec.name() == step.mate()) w.mate = static_cast<int>(mi);
+    for (size_t r = 0; r < robots.size() && w.robot < 0; ++r)
+      for (const auto& s : robots[r].track->segments())
+        if (s.step() == step.index() && s.kind() != v1::SEGMENT_KIND_WAIT) {
+          w.robot = static_cast<int>(r);
+          break;
+        }
+    steps_.push_back(w);
+  }
+}
+
+int RunObserver::StepOf(int robot, int64_t sample) const {
+  const auto& v = segment_steps_[static_cast<size_t>(robot)];
+  auto it = std::upper_bound(v.begin(), v.end(), std::pair<int64_t, int>(sample, INT32_MAX));
+  return it == v.begin() ? -1 : std::prev(it)->second;
+}
+
+void RunObserver::Observe(const v1::Frame& frame, const scene::PhysicsScene& scene,
+                          double compute_ms) {
+  compute_ms_.push_back(compute_ms);
+  const scene::SceneState& state = scene.state();
+  const scene::SceneRobots& robots = *scene.robots();
+  if (done_at_ < 0 && robots.done(state)) done_at_ = frame.tick();
+  const auto& model = run_.assembly;
+  std::vector<int> active(run_.robots->robots.size());
+  for (size_t r = 0; r < active.size(); ++r)
+    active[r] = StepOf(static_cast<int>(r), state.robots[r].sample);
+
+  // Collisions: one per episode of a (robot, link, part) contact.
+  std::map<std::tuple<int, int, int>, int> now;
+  for (const scene::LinkContact& c : robots.contacts()) {
+    const auto key = std::make_tuple(c.robot, c.link, c.part);
+    auto it = touching_.find(key);
+    int index;
+    if (it == touching_.end()) {
+      v1::RunCollision col;
+      col.set_tick(frame.tick());
+      const auto& rm = run_.robots->robots[static_cast<size_t>(c.robot)];
+      col.set_robot(rm.name);
+      col.set_link(rm.kinematics->link_names()[static_cast<size_t>(c.link)]);
+      if (c.part >= 0) col.set_part(model.instances[static_cast<size_t>(c.part)].name);
+      col.set_step(active[static_cast<size_t>(c.robot)]);
+      index = static_cast<int>(collisions_.size());
+      collisions_.push_back(col);
+    } else {
+      index = it->second;
+    }
+    auto& col = collisions_[static_cast<size_t>(index)];
+    col.set_depth_m(std::max(col.depth_m(), c.depth_m));
+    now[key] = index;
+  }
+  touching_ = std::move(now);
+  ++ticks_;
+
+  for (size_t i = 0; i < steps_.size(); ++i) {
+    StepWatch& w = steps_[i];
+    const v1::PlanStepRecord& step = plan_.steps(static_cast<int>(i));
+    if (w.robot < 0) continue;
+    const bool is_active = active[static_cast<size_t>(w.robot)] == step.index();
+    const int side = state.robots[static_cast<size_t>(w.robot)].side;
+    for (const v1::Event& e : frame.events()) {
+      if (e.mate() == step.mate()) {
+        if (e.kind() == v1::EVENT_KIND_ASSEMBLED && w.assembled < 0) w.assembled = e.tick();
+        if (e.kind() == v1::EVENT_KIND_REFUSED && w.refused < 0) w.refused = e.tick();
+        if (e.kind() == v1::EVENT_KIND_SCREW_PROGRESS && w.inserted < 0) w.inserted = e.tick();
+      }
+      if (!is_active || e.hand() != scene::ProtoSide(side)) continue;
+      if (e.kind() == v1::EVENT_KIND_GRASP) w.grasped = true;
+      if (e.kind() == v1::EVENT_KIND_RELEASE && w.slipped < 0 && w.assembled < 0) {
+        // Released while the gripper's last order was to close: it slipped.
+        const auto& rs = state.robots[static_cast<size_t>(w.robot)];
+        const auto& ins = run_.robots->robots[static_cast<size_t>(w.robot)].track->instructions();
+        for (int k = rs.next_instruction - 1; k >= 0; --k) {
+          const auto kind = ins[k].kind();
+          if (kind == v1::INSTRUCTION_KIND_GRIPPER_OPEN) break;
+          if (kind == v1::INSTRUCTION_KIND_GRIPPER_CLOSE) {
+            w.slipped = e.tick();
+            break;
+          }
+        }
+      }
+    }
+    if (!is_active || w.mate < 0 || w.assembled >= 0) continue;
+    if (w.first_collision < 0)
+      for (const auto& [key, index] : touching_)
+        if (std::get<0>(key) == w.robot && std::get<2>(key) >= 0) w.first_collision = index;
+    const scene::MateModel& m = model.mates[static_cast<size_t>(w.mate)];
+    Eigen::Isometry3d desired = m.T_a_b;
+    if (m.threaded && w.inserted < 0)
+      desired = desired * Eigen::Translation3d(0, m.thread_length_m, 0);
+    const assembly::MateCheck c = assembly::CheckMate(
+        scene::PartPose(state, m.part_a), scene::PartPose(state, m.part_b), desired, m.thresholds);
+    if (c.distance_m < w.best_distance_m) {
+      w.best_distance_m = c.distance_m;
+      w.best_beta_deg = c.beta_deg;
+      w.best_gamma_deg = c.gamma_deg;
+      w.best_tick = frame.tick();
+    }
+  }
+}
+
+v1::RobotRunReport RunObserver::Report() const {
+  v1::RobotRunReport out;
+  bool all = collisions_.empty();
+  for (size_t i = 0; i < steps_.size(); ++i) {
+    const StepWatch& w = steps_[i];
+    const v1::PlanStepRecord& step = plan_.steps(static_cast<int>(i));
+    v1::RunStepReport* s = out.add_steps();
+    s->set_step(step.index());
+    s->set_mate(step.mate());
+    s->set_part(step.moving_part());
+    if (w.robot >= 0) s->set_robot(run_.robots->robots[static_cast<size_t>(w.robot)].name);
+    s->set_tick(-1);
+    if (w.best_tick >= 0) {
+      s->set_miss_distance_m(w.best_distance_m);
+      s->set_miss_beta_deg(w.best_beta_deg);
+      s->set_miss_gamma_deg(w.best_gamma_deg);
+    }
+    const std::string missed = "missed " + step.mate() + " by " + Mm(w.best_distance_m) + " / " +
+                               Deg(w.best_beta_deg) + " (y), " + Deg(w.best_gamma_deg) +
+                               " (z) at tick " + std::to_string(w.best_tick);
+    if (w.assembled >= 0) {
+      s->set_outcome(v1::RUN_STEP_OUTCOME_ASSEMBLED);
+      s->set_tick(w.assembled);
+      s->set_detail("ASSEMBLED at tick " + std::to_string(w.assembled));
+      continue;
+    }
+    all = false;
+    if (w.robot < 0) {
+      s->set_outcome(v1::RUN_STEP_OUTCOME_MISSED);
+      s->set_detail("no robot executes step " + std::to_string(step.index()));
+    } else if (w.refused >= 0) {
+      s->set_outcome(v1::RUN_STEP_OUTCOME_REFUSED);
+      s->set_tick(w.refused);
+      s->set_detail("refused by the assembly order at tick " + std::to_string(w.refused));
+    } else if (w.slipped >= 0) {
+      s->set_outcome(v1::RUN_STEP_OUTCOME_SLIPPED);
+      s->set_tick(w.slipped);
+      s->set_detail(step.moving_part() + " slipped from the gripper at tick " +
+                    std::to_string(w.slipped) + "; " + missed);
+    } else if (!w.grasped) {
+      s->set_outcome(v1::RUN_STEP_OUTCOME_NOT_GRASPED);
+      s->set_detail("the gripper closed without grasping " + step.moving_part() + "; " + missed);
+    } else if (w.first_collision >= 0) {
+      const auto& c = collisions_[static_cast<size_t>(w.first_collision)];
+      s->set_outcome(v1::RUN_STEP_OUTCOME_COLLIDED);
+      s->set_tick(c.tick());
+      s->set_detail("link " + c.link() + " hit part " + c.part() + " at tick " +
+                    std::to_string(c.tick()) + "; " + missed);
+    } else {
+      s->set_outcome(v1::RUN_STEP_OUTCOME_MISSED);
+      s->set_tick(w.best_tick);
+      s->set_detail(missed);
+    }
+  }
+  for (const auto& c : collisions_) *out.add_collisions() = c;
+  out.set_all_assembled(all && !steps_.empty());
+  out.set_ticks(ticks_);
+  std::vector<double> sorted = compute_ms_;
+  std::sort(sorted.begin(), sorted.end());
+  if (!sorted.empty()) {
+    out.set_tick_p99_ms(sorted[std::min(sorted.size() - 1, sorted.size() * 99 / 100)]);
+    out.set_tick_max_ms(sorted.back());
+  }
+  return out;
+}
+
+RunAssemblyModel::RunAssemblyModel(const core::AssemblyModel& source, std::unique_ptr<RunModel> run,
+                                   v1::AssemblyPlan plan)
+    : run_(std::move(run)), plan_(std::move(plan)) {
+  name = source.name;
+  description = source.description;
+  proto = source.proto;
+  observer_ = std::make_unique<RunObserver>(*run_, plan_);
+}
+
+std::unique_ptr<core::SceneSimulator> RunAssemblyModel::NewScene(
+    const core::SceneOverrides&) const {
+  return std::make_unique<RunScene>(*run_, observer_.get());
+}
+
+RunScene::RunScene(const RunModel& run, RunObserver* observer)
+    : scene_(run.assembly, *run.robots, run.options), observer_(observer) {}
+
+void RunScene::Step(const core::TickHands& hands, v1::Frame* frame) {
+  const auto t0 = std::chrono::steady_clock::now();
+  scene_.Step(hands, frame);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  observer_->Observe(*frame, scene_, ms);
+}
+
+}  // namespace democap::rpc

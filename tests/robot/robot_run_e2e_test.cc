@@ -1,0 +1,230 @@
+// Proof by execution through a real server on loopback (issue 13 item 4,
+// docs/robot-run.md): a synthetic capture's program for kr5-cell run in the
+// physics scene assembles every step with no link touching a part or the
+// table; the run's stored frames carry each robot's joints equal to the
+// program's samples; the run's session names its source and workcell; the
+// test hook that moves one step's fine segment by 5 mm makes that step
+// MISSED by about 5 mm; `democap robot run` prints the report.
+#include <google/protobuf/text_format.h>
+#include <gtest/gtest.h>
+
+#include <array>
+#include <fstream>
+
+#include "clients/synthetic/demonstrator.h"
+#include "democap/v1/robot_program.grpc.pb.h"
+#include "server/robot/workcell_spec.h"
+#include "tests/e2e/e2e_util.h"
+
+namespace democap::e2e {
+namespace {
+
+namespace fs = std::filesystem;
+namespace v1 = democap::v1;
+
+class RobotRunE2e : public ServerFixture {
+ protected:
+  // kr5-cell with absolute paths, as robot_program_e2e_test does.
+  void ConfigHook(rpc::ServerConfig* c) override {
+    c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
+    const fs::path src = fs::path(DEMOCAP_SOURCE_DIR) / "server/workcells/kr5-cell";
+    auto spec = robot::ReadWorkcellSpec(src.string());
+    ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+    for (auto& r : *spec->mutable_robots())
+      r.set_urdf(fs::absolute(src / r.urdf()).lexically_normal().string());
+    for (auto& o : *spec->mutable_obstacles())
+      if (o.has_mesh()) o.set_mesh(fs::absolute(src / o.mesh()).lexically_normal().string());
+    std::string text;
+    ASSERT_TRUE(google::protobuf::TextFormat::PrintToString(*spec, &text));
+    fs::create_directories(dir_ / "workcells" / "kr5-cell");
+    std::ofstream(dir_ / "workcells" / "kr5-cell" / robot::kWorkcellFile) << text;
+    c->workcells_dir = (dir_ / "workcells").string();
+  }
+
+  void SetUp() override {
+    ServerFixture::SetUp();
+    grpc::ChannelArguments args;
+    args.SetMaxReceiveMessageSize(256 << 20);
+    big_ = grpc::CreateCustomChannel(server_->address(), grpc::InsecureChannelCredentials(), args);
+    workcells_ = v1::WorkcellService::NewStub(big_);
+  }
+
+  // A capture of `assembly` by the synthetic demonstrator, ended.
+  std::string Capture(const std::string& assembly, const std::vector<std::string>& skip = {}) {
+    v1::Session s;
+    v1::CreateSessionRequest req;
+    req.set_assembly(assembly);
+    grpc::ClientContext ctx;
+    EXPECT_TRUE(sessions_->CreateSession(&ctx, req, &s).ok());
+    synthetic::DemoOptions o;
+    o.session_id = s.id();
+    o.speed = 2;
+    o.tremor_m = 0.0005;
+    o.seed = 7;
+    o.step_timeout_s = 10;
+    o.skip = skip;
+    auto run = synthetic::RunDemonstration(channel_, o);
+    EXPECT_TRUE(run.ok()) << run.status().ToString();
+    EndSession(s.id());
+    return s.id();
+  }
+
+  grpc::Status Run(const std::string& session, v1::RobotRunReport* out,
+                   const v1::FineSegmentOffset* offset = nullptr) {
+    v1::RunRobotProgramRequest req;
+    req.set_session_id(session);
+    req.set_workcell("kr5-cell");
+    if (offset) *req.mutable_test_offset() = *offset;
+    grpc::ClientContext ctx;
+    return workcells_->RunRobotProgram(&ctx, req, out);
+  }
+
+  static std::string Describe(const v1::RobotRunReport& r) {
+    std::string s;
+    for (const auto& st : r.steps())
+      s += "step " + std::to_string(st.step()) + " " + st.mate() + ": " + st.detail() + "\n";
+    for (const auto& c : r.collisions())
+      s += "collision tick " + std::to_string(c.tick()) + " link " + c.link() + " part '" +
+           c.part() + "' step " + std::to_string(c.step()) + " depth " +
+           std::to_string(c.depth_m() * 1000) + " mm\n";
+    return s;
+  }
+
+  static void ExpectEveryStepAssembled(const v1::RobotRunReport& r, size_t steps) {
+    ASSERT_EQ(static_cast<size_t>(r.steps_size()), steps) << Describe(r);
+    for (const auto& s : r.steps()) {
+      EXPECT_EQ(s.outcome(), v1::RUN_STEP_OUTCOME_ASSEMBLED) << Describe(r);
+      EXPECT_GE(s.tick(), 0);
+    }
+    EXPECT_EQ(r.collisions_size(), 0) << Describe(r);
+    EXPECT_TRUE(r.all_assembled()) << Describe(r);
+  }
+
+  std::shared_ptr<grpc::Channel> big_;
+  std::unique_ptr<v1::WorkcellService::Stub> workcells_;
+};
+
+TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
+  const std::string session = Capture("airplane");
+  v1::RobotRunReport report;
+  {
+    auto st = Run(session, &report);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  }
+  ExpectEveryStepAssembled(report, 4);
+  EXPECT_EQ(report.robot_run_of(), session);
+  EXPECT_EQ(report.workcell(), "kr5-cell");
+  EXPECT_GT(report.ticks(), report.program_samples() / 5);
+  std::printf("airplane: compile %.3f s, run %.3f s, %lld ticks, tick p99 %.3f ms max %.3f ms\n",
+              report.compile_wall_s(), report.run_wall_s(), static_cast<long long>(report.ticks()),
+              report.tick_p99_ms(), report.tick_max_ms());
+
+  // The run's session: stored, ended, naming its source and workcell.
+  {
+    v1::GetSessionRequest req;
+    req.set_id(report.session_id());
+    v1::Session s;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(sessions_->GetSession(&ctx, req, &s).ok());
+    EXPECT_EQ(s.status(), v1::SESSION_STATUS_ENDED);
+    EXPECT_EQ(s.robot_run_of(), session);
+    EXPECT_EQ(s.workcell(), "kr5-cell");
+    EXPECT_EQ(s.frame_count(), report.ticks());
+  }
+  // Its frames: every robot's joints are its program's sample, the samples
+  // never go back and the last frame is at the track's end.
+  v1::RobotProgram program;
+  {
+    v1::CompileRobotProgramRequest req;
+    req.set_session_id(session);
+    req.set_workcell("kr5-cell");
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(workcells_->CompileRobotProgram(&ctx, req, &program).ok());
+  }
+  const auto frames = Frames(report.session_id());
+  ASSERT_EQ(static_cast<int64_t>(frames.size()), report.ticks());
+  int64_t previous = 0;
+  for (const auto& f : frames) {
+    ASSERT_EQ(f.robots_size(), program.robots_size()) << "tick " << f.tick();
+    const auto& j = f.robots(0);
+    const auto& track = program.robots(0);
+    ASSERT_EQ(j.robot(), track.robot());
+    ASSERT_GE(j.program_sample(), previous) << "tick " << f.tick();
+    ASSERT_LT(j.program_sample(), track.samples_size());
+    previous = j.program_sample();
+    const auto& sample = track.samples(static_cast<int>(j.program_sample()));
+    ASSERT_EQ(j.position_size(), sample.position_size());
+    for (int k = 0; k < j.position_size(); ++k)
+      ASSERT_EQ(j.position(k), sample.position(k)) << "tick " << f.tick() << " joint " << k;
+  }
+  EXPECT_EQ(previous, program.robots(0).samples_size() - 1);
+
+  // The test hook: the last step's fine segment 5 mm along x misses it by
+  // about 5 mm; the steps before it still assemble.
+  v1::FineSegmentOffset offset;
+  offset.set_step(report.steps(3).step());
+  offset.mutable_offset_m()->set_x(0.005);
+  v1::RobotRunReport missed;
+  {
+    auto st = Run(session, &missed, &offset);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  }
+  ASSERT_EQ(missed.steps_size(), 4) << Describe(missed);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_EQ(missed.steps(i).outcome(), v1::RUN_STEP_OUTCOME_ASSEMBLED) << Describe(missed);
+  const auto& last = missed.steps(3);
+  EXPECT_EQ(last.outcome(), v1::RUN_STEP_OUTCOME_MISSED) << Describe(missed);
+  EXPECT_NEAR(last.miss_distance_m(), 0.005, 0.0015) << Describe(missed);
+  EXPECT_NE(last.detail().find("missed " + last.mate() + " by"), std::string::npos)
+      << last.detail();
+  EXPECT_FALSE(missed.all_assembled());
+}
+
+TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
+  const std::string session = Capture("cassette");
+  v1::AssemblyPlan plan;
+  {
+    v1::ExtractPlanRequest req;
+    req.set_session_id(session);
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(archive_->ExtractPlan(&ctx, req, &plan).ok());
+  }
+  v1::RobotRunReport report;
+  auto st = Run(session, &report);
+  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  ExpectEveryStepAssembled(report, static_cast<size_t>(plan.steps_size()));
+  std::printf("cassette: %d steps, compile %.3f s, run %.3f s, tick p99 %.3f ms\n",
+              report.steps_size(), report.compile_wall_s(), report.run_wall_s(),
+              report.tick_p99_ms());
+}
+
+TEST_F(RobotRunE2e, BadRequestsAndTheCli) {
+  v1::RobotRunReport report;
+  v1::RunRobotProgramRequest req;
+  req.set_session_id("1");
+  req.set_workcell("kr5-cell");
+  req.set_mate_radius_m(-1);
+  grpc::ClientContext ctx;
+  auto st = workcells_->RunRobotProgram(&ctx, req, &report);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("mate_radius_m"), std::string::npos) << st.error_message();
+  st = Run("987654", &report);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message();
+
+  const std::string session = Capture("airplane", {"bolt"});
+  const std::string cmd = std::string(DEMOCAP_BINARY_DIR) + "/clients/cli/democap robot run " +
+                          session + " --workcell kr5-cell --server " + server_->address() + " 2>&1";
+  std::string out;
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::array<char, 512> buf;
+  while (fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int status = pclose(p);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << out;
+  EXPECT_NE(out.find("of session " + session + " in kr5-cell"), std::string::npos) << out;
+  EXPECT_NE(out.find("ASSEMBLED"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace democap::e2e
