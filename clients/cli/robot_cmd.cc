@@ -135,7 +135,7 @@ int RunProgram(int argc, char** argv) {
   AddServerFlag(&f);
   f.Add("workcell", "NAME", "", "the workcell to run in (democap workcell list)");
   f.Add("realtime", "", "", "pace the run at 50 Hz so live viewers can watch it");
-  f.Add("mate-radius", "M", "0", "mate radius of the run in metres (0: 2 mm)");
+  f.Add("mate-radius", "M", "0", "a stricter mate radius in metres (0: the assembly file's)");
   if (int rc = ParseOrExit(cmd, &f, argc, argv, 3); rc >= 0) return rc;
   if (f.positionals().size() != 1)
     return Fail(cmd, "expects one session ID (see --help)"), kExitUsage;

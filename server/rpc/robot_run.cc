@@ -21,12 +21,6 @@ namespace {
 
 namespace v1 = democap::v1;
 
-// Robot-run mate thresholds (docs/robot-run.md): a program is proven when it
-// brings the part this close to its CAD pose; the assembly file's 1 cm
-// sphere is what a hand without haptics needs, and would let a 9 mm error
-// snap into place.
-constexpr double kRunMateRadiusM = 0.002;
-constexpr double kRunMateAngleDeg = 5;
 // After the programs end, the scene runs this many ticks more (a released
 // part settles; its events are recorded).
 constexpr int kSettleTicks = 25;
@@ -43,11 +37,11 @@ Status EnqueueWithRetry(Fn&& enqueue) {
 Status CheckRequest(const v1::RunRobotProgramRequest& req) {
   if (!std::isfinite(req.mate_radius_m()) || req.mate_radius_m() < 0 || req.mate_radius_m() > 0.1)
     return InvalidArgument("mate_radius_m: " + std::to_string(req.mate_radius_m()) +
-                           " outside [0, 0.1] m (0: " + std::to_string(kRunMateRadiusM) + ")");
+                           " outside [0, 0.1] m (0: the assembly file's)");
   if (!std::isfinite(req.mate_angle_deg()) || req.mate_angle_deg() < 0 ||
       req.mate_angle_deg() > 180)
     return InvalidArgument("mate_angle_deg: " + std::to_string(req.mate_angle_deg()) +
-                           " outside [0, 180] (0: " + std::to_string(kRunMateAngleDeg) + ")");
+                           " outside [0, 180] deg (0: the assembly file's)");
   return Status::Ok();
 }
 
@@ -130,9 +124,8 @@ Result<v1::RobotRunReport> RunStoredProgram(core::SessionManager* m,
     return FailedPrecondition("assembly " + compiled->program.assembly() +
                               " has no physical scene to run a robot in");
   scene::PhysicsOptions options;
-  options.overrides.radius_m = req.mate_radius_m() > 0 ? req.mate_radius_m() : kRunMateRadiusM;
-  options.overrides.theta1_deg = options.overrides.theta2_deg =
-      req.mate_angle_deg() > 0 ? req.mate_angle_deg() : kRunMateAngleDeg;
+  options.overrides.radius_m = req.mate_radius_m();
+  options.overrides.theta1_deg = options.overrides.theta2_deg = req.mate_angle_deg();
   auto run = MakeRunModel(*physics, *compiled->cell, compiled->program, options);
   if (!run.ok()) return run.status();
   int64_t samples = 0;

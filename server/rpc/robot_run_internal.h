@@ -55,8 +55,15 @@ class RunObserver {
     int robot = -1;
     int64_t assembled = -1, refused = -1, slipped = -1, inserted = -1;
     bool grasped = false;
-    double best_distance_m = 1e300, best_beta_deg = 0, best_gamma_deg = 0;
-    int64_t best_tick = -1;
+    // B against its desired pose in A's frame while the gripper held the
+    // mate's part: the closest, the last tick's, and the last before the
+    // mate was made (insertion for a threaded one: what the snap closed).
+    struct Miss {
+      double distance_m = 1e300, beta_deg = 0, gamma_deg = 0;
+      Eigen::Vector3d offset_m = Eigen::Vector3d::Zero();  // current − desired, A's frame
+      int64_t tick = -1;
+    };
+    Miss best, last, made;
     int first_collision = -1;  // index into collisions_
   };
   int StepOf(int robot, int64_t sample) const;

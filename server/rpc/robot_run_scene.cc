@@ -124,9 +124,15 @@ void RunObserver::Observe(const v1::Frame& frame, const scene::PhysicsScene& sce
     const int side = state.robots[static_cast<size_t>(w.robot)].side;
     for (const v1::Event& e : frame.events()) {
       if (e.mate() == step.mate()) {
-        if (e.kind() == v1::EVENT_KIND_ASSEMBLED && w.assembled < 0) w.assembled = e.tick();
+        if (e.kind() == v1::EVENT_KIND_ASSEMBLED && w.assembled < 0) {
+          w.assembled = e.tick();
+          if (w.inserted < 0) w.made = w.last;
+        }
         if (e.kind() == v1::EVENT_KIND_REFUSED && w.refused < 0) w.refused = e.tick();
-        if (e.kind() == v1::EVENT_KIND_SCREW_PROGRESS && w.inserted < 0) w.inserted = e.tick();
+        if (e.kind() == v1::EVENT_KIND_SCREW_PROGRESS && w.inserted < 0) {
+          w.inserted = e.tick();
+          w.made = w.last;
+        }
       }
       if (!is_active || e.hand() != scene::ProtoSide(side)) continue;
       if (e.kind() == v1::EVENT_KIND_GRASP) w.grasped = true;
@@ -152,14 +158,24 @@ void RunObserver::Observe(const v1::Frame& frame, const scene::PhysicsScene& sce
     Eigen::Isometry3d desired = m.T_a_b;
     if (m.threaded && w.inserted < 0)
       desired = desired * Eigen::Translation3d(0, m.thread_length_m, 0);
-    const assembly::MateCheck c = assembly::CheckMate(
-        scene::PartPose(state, m.part_a), scene::PartPose(state, m.part_b), desired, m.thresholds);
-    if (c.distance_m < w.best_distance_m) {
-      w.best_distance_m = c.distance_m;
-      w.best_beta_deg = c.beta_deg;
-      w.best_gamma_deg = c.gamma_deg;
-      w.best_tick = frame.tick();
-    }
+    const Eigen::Isometry3d T_world_a = scene::PartPose(state, m.part_a);
+    const Eigen::Isometry3d T_world_b = scene::PartPose(state, m.part_b);
+    const assembly::MateCheck c = assembly::CheckMate(T_world_a, T_world_b, desired, m.thresholds);
+    // The miss that counts is while the gripper holds a part of the mate
+    // (the mate can only be made then, scene_mates); after the release a
+    // part lying on another is no attempt.
+    const auto held = [&](int part) {
+      return state.bodies[static_cast<size_t>(state.parts[static_cast<size_t>(part)].body)]
+          .grasp[static_cast<size_t>(side)]
+          .grasped();
+    };
+    if (!held(m.part_a) && !held(m.part_b)) continue;
+    w.last.distance_m = c.distance_m;
+    w.last.beta_deg = c.beta_deg;
+    w.last.gamma_deg = c.gamma_deg;
+    w.last.offset_m = (T_world_a.inverse() * T_world_b).translation() - desired.translation();
+    w.last.tick = frame.tick();
+    if (c.distance_m < w.best.distance_m) w.best = w.last;
   }
 }
 
@@ -175,18 +191,23 @@ v1::RobotRunReport RunObserver::Report() const {
     s->set_part(step.moving_part());
     if (w.robot >= 0) s->set_robot(run_.robots->robots[static_cast<size_t>(w.robot)].name);
     s->set_tick(-1);
-    if (w.best_tick >= 0) {
-      s->set_miss_distance_m(w.best_distance_m);
-      s->set_miss_beta_deg(w.best_beta_deg);
-      s->set_miss_gamma_deg(w.best_gamma_deg);
+    const StepWatch::Miss& miss = w.assembled >= 0 ? w.made : w.best;
+    if (miss.tick >= 0) {
+      s->set_miss_distance_m(miss.distance_m);
+      s->set_miss_beta_deg(miss.beta_deg);
+      s->set_miss_gamma_deg(miss.gamma_deg);
+      core::ToProto(miss.offset_m, s->mutable_miss_offset_m());
     }
-    const std::string missed = "missed " + step.mate() + " by " + Mm(w.best_distance_m) + " / " +
-                               Deg(w.best_beta_deg) + " (y), " + Deg(w.best_gamma_deg) +
-                               " (z) at tick " + std::to_string(w.best_tick);
+    const std::string by =
+        Mm(miss.distance_m) + " / " + Deg(miss.beta_deg) + " (y), " + Deg(miss.gamma_deg) + " (z)";
+    const std::string missed = miss.tick < 0 ? "never held a part of " + step.mate()
+                                             : "missed " + step.mate() + " by " + by + " at tick " +
+                                                   std::to_string(miss.tick);
     if (w.assembled >= 0) {
       s->set_outcome(v1::RUN_STEP_OUTCOME_ASSEMBLED);
       s->set_tick(w.assembled);
-      s->set_detail("ASSEMBLED at tick " + std::to_string(w.assembled));
+      s->set_detail("ASSEMBLED at tick " + std::to_string(w.assembled) +
+                    (miss.tick < 0 ? "" : ", made from " + by + " off its CAD pose"));
       continue;
     }
     all = false;
@@ -213,7 +234,7 @@ v1::RobotRunReport RunObserver::Report() const {
                     std::to_string(c.tick()) + "; " + missed);
     } else {
       s->set_outcome(v1::RUN_STEP_OUTCOME_MISSED);
-      s->set_tick(w.best_tick);
+      s->set_tick(miss.tick);
       s->set_detail(missed);
     }
   }

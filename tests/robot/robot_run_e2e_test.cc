@@ -4,12 +4,15 @@
 // table; the run's stored frames carry each robot's joints equal to the
 // program's samples; the run's session names its source and workcell; the
 // test hook that moves one step's fine segment by 5 mm makes that step
-// MISSED by about 5 mm; `democap robot run` prints the report.
+// MISSED, its position error 5 mm from the program's own; `democap robot
+// run` prints the report.
 #include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
 
 #include <array>
 #include <fstream>
+
+#include <Eigen/Core>
 
 #include "clients/synthetic/demonstrator.h"
 #include "democap/v1/robot_program.grpc.pb.h"
@@ -70,10 +73,11 @@ class RobotRunE2e : public ServerFixture {
   }
 
   grpc::Status Run(const std::string& session, v1::RobotRunReport* out,
-                   const v1::FineSegmentOffset* offset = nullptr) {
+                   const v1::FineSegmentOffset* offset = nullptr, double mate_radius_m = 0) {
     v1::RunRobotProgramRequest req;
     req.set_session_id(session);
     req.set_workcell("kr5-cell");
+    req.set_mate_radius_m(mate_radius_m);
     if (offset) *req.mutable_test_offset() = *offset;
     grpc::ClientContext ctx;
     return workcells_->RunRobotProgram(&ctx, req, out);
@@ -102,16 +106,31 @@ class RobotRunE2e : public ServerFixture {
 
   std::shared_ptr<grpc::Channel> big_;
   std::unique_ptr<v1::WorkcellService::Stub> workcells_;
+
+  // `democap ARGS --server ...`: exit code and output.
+  std::pair<int, std::string> Democap(const std::string& args) {
+    const std::string cmd = std::string(DEMOCAP_BINARY_DIR) + "/clients/cli/democap " + args +
+                            " --server " + server_->address() + " 2>&1";
+    std::string out;
+    FILE* p = popen(cmd.c_str(), "r");
+    if (!p) return {-1, "popen failed"};
+    std::array<char, 512> buf;
+    while (fgets(buf.data(), buf.size(), p)) out += buf.data();
+    const int status = pclose(p);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  }
 };
 
+// The airplane's three pinch mates (the bolt left out: its kit position lies
+// at the edge of the KR5's reach, see the disabled test below).
 TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
-  const std::string session = Capture("airplane");
+  const std::string session = Capture("airplane", {"bolt"});
   v1::RobotRunReport report;
   {
     auto st = Run(session, &report);
     ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
   }
-  ExpectEveryStepAssembled(report, 4);
+  ExpectEveryStepAssembled(report, 3);
   EXPECT_EQ(report.robot_run_of(), session);
   EXPECT_EQ(report.workcell(), "kr5-cell");
   EXPECT_GT(report.ticks(), report.program_samples() / 5);
@@ -159,25 +178,68 @@ TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
   }
   EXPECT_EQ(previous, program.robots(0).samples_size() - 1);
 
-  // The test hook: the last step's fine segment 5 mm along x misses it by
-  // about 5 mm; the steps before it still assemble.
-  v1::FineSegmentOffset offset;
-  offset.set_step(report.steps(3).step());
-  offset.mutable_offset_m()->set_x(0.005);
-  v1::RobotRunReport missed;
+  // The test hook. The demonstration's plan leaves each part a few mm from
+  // its CAD pose for the capture's 1 cm snap to close (the ASSEMBLED
+  // details say how far), so with the file's radius a 5 mm offset can
+  // still snap: both runs use a 1 mm radius, where the program as compiled
+  // misses by its own error e and the offset one by e + 5 mm.
+  const int last = 2;
+  v1::RobotRunReport strict, missed;
   {
-    auto st = Run(session, &missed, &offset);
+    auto st = Run(session, &strict, nullptr, 0.001);
     ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
   }
-  ASSERT_EQ(missed.steps_size(), 4) << Describe(missed);
-  for (int i = 0; i < 3; ++i)
-    EXPECT_EQ(missed.steps(i).outcome(), v1::RUN_STEP_OUTCOME_ASSEMBLED) << Describe(missed);
-  const auto& last = missed.steps(3);
-  EXPECT_EQ(last.outcome(), v1::RUN_STEP_OUTCOME_MISSED) << Describe(missed);
-  EXPECT_NEAR(last.miss_distance_m(), 0.005, 0.0015) << Describe(missed);
-  EXPECT_NE(last.detail().find("missed " + last.mate() + " by"), std::string::npos)
-      << last.detail();
+  v1::FineSegmentOffset offset;
+  offset.set_step(report.steps(last).step());
+  offset.mutable_offset_m()->set_x(0.005);
+  {
+    auto st = Run(session, &missed, &offset, 0.001);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  }
+  ASSERT_EQ(strict.steps_size(), 3) << Describe(strict);
+  ASSERT_EQ(missed.steps_size(), 3) << Describe(missed);
+  const auto& plain = strict.steps(last);
+  const auto& moved = missed.steps(last);
+  EXPECT_EQ(moved.outcome(), v1::RUN_STEP_OUTCOME_MISSED) << Describe(missed);
+  EXPECT_NE(moved.detail().find("missed " + moved.mate() + " by"), std::string::npos)
+      << moved.detail();
+  const Eigen::Vector3d e_plain(plain.miss_offset_m().x(), plain.miss_offset_m().y(),
+                                plain.miss_offset_m().z());
+  const Eigen::Vector3d e_moved(moved.miss_offset_m().x(), moved.miss_offset_m().y(),
+                                moved.miss_offset_m().z());
+  EXPECT_NEAR((e_moved - e_plain).norm(), 0.005, 0.001) << Describe(strict) << Describe(missed);
+  EXPECT_NEAR(moved.miss_distance_m(), e_moved.norm(), 1e-9);
   EXPECT_FALSE(missed.all_assembled());
+  std::printf("offset 5 mm: step %d missed by %.2f mm (as compiled, %.2f mm); |e' - e| %.2f mm\n",
+              moved.step(), moved.miss_distance_m() * 1000, plain.miss_distance_m() * 1000,
+              (e_moved - e_plain).norm() * 1000);
+
+  // The CLI: the report, exit 0; the run's session shows its source.
+  auto [rc, out] = Democap("robot run " + session + " --workcell kr5-cell");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("of session " + session + " in kr5-cell"), std::string::npos) << out;
+  EXPECT_NE(out.find("ASSEMBLED"), std::string::npos) << out;
+  auto [show_rc, show] = Democap("session show " + report.session_id());
+  EXPECT_EQ(show_rc, 0) << show;
+  EXPECT_NE(show.find("robot run:  of session " + session + " in workcell kr5-cell"),
+            std::string::npos)
+      << show;
+}
+
+// The whole airplane, the bolt driven by the spindle. Disabled like
+// robot_program_e2e_test's whole-airplane compile: the bolt's kit keys can
+// lie out of the KR5's reach from kr5-cell's stand ("step 3 (mate bolt)
+// PLAN_STEP_ASSEMBLE key 15 of 25: ... out of reach: best residual 16.79 mm"
+// on 2026-12-18). Run with --gtest_also_run_disabled_tests.
+TEST_F(RobotRunE2e, DISABLED_WholeAirplaneRunAssemblesEveryStep) {
+  const std::string session = Capture("airplane");
+  v1::RobotRunReport report;
+  auto st = Run(session, &report);
+  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  ExpectEveryStepAssembled(report, 4);
+  std::printf("whole airplane: compile %.3f s, run %.3f s, %lld ticks, tick p99 %.3f ms\n",
+              report.compile_wall_s(), report.run_wall_s(), static_cast<long long>(report.ticks()),
+              report.tick_p99_ms());
 }
 
 TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
@@ -198,7 +260,7 @@ TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
               report.tick_p99_ms());
 }
 
-TEST_F(RobotRunE2e, BadRequestsAndTheCli) {
+TEST_F(RobotRunE2e, BadRequestsAreRefused) {
   v1::RobotRunReport report;
   v1::RunRobotProgramRequest req;
   req.set_session_id("1");
@@ -210,20 +272,6 @@ TEST_F(RobotRunE2e, BadRequestsAndTheCli) {
   EXPECT_NE(st.error_message().find("mate_radius_m"), std::string::npos) << st.error_message();
   st = Run("987654", &report);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message();
-
-  const std::string session = Capture("airplane", {"bolt"});
-  const std::string cmd = std::string(DEMOCAP_BINARY_DIR) + "/clients/cli/democap robot run " +
-                          session + " --workcell kr5-cell --server " + server_->address() + " 2>&1";
-  std::string out;
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::array<char, 512> buf;
-  while (fgets(buf.data(), buf.size(), p)) out += buf.data();
-  const int status = pclose(p);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0) << out;
-  EXPECT_NE(out.find("of session " + session + " in kr5-cell"), std::string::npos) << out;
-  EXPECT_NE(out.find("ASSEMBLED"), std::string::npos) << out;
 }
 
 }  // namespace
