@@ -66,6 +66,8 @@ class RunObserver {
     Miss best, last, made;
     int first_collision = -1;  // index into collisions_
   };
+  // The segment robot `robot` executes at `sample` (null before the first).
+  const democap::v1::ProgramSegment* SegmentAt(int robot, int64_t sample) const;
   int StepOf(int robot, int64_t sample) const;
 
   const RunModel& run_;

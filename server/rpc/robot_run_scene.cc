@@ -54,11 +54,8 @@ RunObserver::RunObserver(const RunModel& run, const v1::AssemblyPlan& plan)
   const auto& robots = run_.robots->robots;
   segment_steps_.resize(robots.size());
   for (size_t r = 0; r < robots.size(); ++r)
-    for (const auto& s : robots[r].track->segments())
-      if (s.kind() != v1::SEGMENT_KIND_WAIT)
-        segment_steps_[r].emplace_back(s.first_sample(), s.step());
-      else
-        segment_steps_[r].emplace_back(s.first_sample(), -1);
+    for (int k = 0; k < robots[r].track->segments_size(); ++k)
+      segment_steps_[r].emplace_back(robots[r].track->segments(k).first_sample(), k);
   for (const auto& step : plan_.steps()) {
     StepWatch w;
     for (size_t mi = 0; mi < run_.assembly.mates.size(); ++mi)
@@ -73,10 +70,16 @@ RunObserver::RunObserver(const RunModel& run, const v1::AssemblyPlan& plan)
   }
 }
 
-int RunObserver::StepOf(int robot, int64_t sample) const {
+const v1::ProgramSegment* RunObserver::SegmentAt(int robot, int64_t sample) const {
   const auto& v = segment_steps_[static_cast<size_t>(robot)];
   auto it = std::upper_bound(v.begin(), v.end(), std::pair<int64_t, int>(sample, INT32_MAX));
-  return it == v.begin() ? -1 : std::prev(it)->second;
+  if (it == v.begin()) return nullptr;
+  return &run_.robots->robots[static_cast<size_t>(robot)].track->segments(std::prev(it)->second);
+}
+
+int RunObserver::StepOf(int robot, int64_t sample) const {
+  const v1::ProgramSegment* s = SegmentAt(robot, sample);
+  return !s || s->kind() == v1::SEGMENT_KIND_WAIT ? -1 : s->step();
 }
 
 void RunObserver::Observe(const v1::Frame& frame, const scene::PhysicsScene& scene,
@@ -104,6 +107,11 @@ void RunObserver::Observe(const v1::Frame& frame, const scene::PhysicsScene& sce
       col.set_link(rm.kinematics->link_names()[static_cast<size_t>(c.link)]);
       if (c.part >= 0) col.set_part(model.instances[static_cast<size_t>(c.part)].name);
       col.set_step(active[static_cast<size_t>(c.robot)]);
+      if (const v1::ProgramSegment* seg =
+              SegmentAt(c.robot, state.robots[static_cast<size_t>(c.robot)].sample)) {
+        col.set_segment(seg->kind());
+        col.set_collision_checked(seg->collision_checked());
+      }
       index = static_cast<int>(collisions_.size());
       collisions_.push_back(col);
     } else {
@@ -207,7 +215,7 @@ v1::RobotRunReport RunObserver::Report() const {
       s->set_outcome(v1::RUN_STEP_OUTCOME_ASSEMBLED);
       s->set_tick(w.assembled);
       s->set_detail("ASSEMBLED at tick " + std::to_string(w.assembled) +
-                    (miss.tick < 0 ? "" : ", made from " + by + " off its CAD pose"));
+                    (miss.tick < 0 ? "" : ", " + by + " off its CAD pose the tick before"));
       continue;
     }
     all = false;
