@@ -297,7 +297,9 @@ void SceneRobots::BeginTick(SceneState* state) {
   for (size_t r = 0; r < model_.robots.size(); ++r) {
     RobotState& rs = state->robots[r];
     const auto before = rs.pad_m;
-    MoveFingers(static_cast<int>(r), state);
+    // The fingers move only on an instruction (the controller waits then):
+    // a closed gripper holds its pads where they stopped.
+    if (rs.waiting) MoveFingers(static_cast<int>(r), state);
     if (rs.waiting) {
       const bool stopped =
           std::abs(rs.pad_m[0] - before[0]) < 1e-7 && std::abs(rs.pad_m[1] - before[1]) < 1e-7;
