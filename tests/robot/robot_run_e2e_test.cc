@@ -1,0 +1,298 @@
+// Proof by execution through a real server on loopback (issue 13 item 4,
+// docs/robot-run.md): a synthetic capture's program for kr5-cell run in the
+// physics scene assembles every step with no link touching a part or the
+// table; the run's stored frames carry each robot's joints equal to the
+// program's samples; the run's session names its source and workcell; the
+// test hook that moves one step's fine segment by 5 mm makes that step
+// MISSED, its position error 5 mm from the program's own; `democap robot
+// run` prints the report.
+#include <google/protobuf/text_format.h>
+#include <gtest/gtest.h>
+
+#include <array>
+#include <fstream>
+
+#include <Eigen/Core>
+
+#include "clients/synthetic/demonstrator.h"
+#include "democap/v1/robot_program.grpc.pb.h"
+#include "server/robot/workcell_spec.h"
+#include "tests/e2e/e2e_util.h"
+
+namespace democap::e2e {
+namespace {
+
+namespace fs = std::filesystem;
+namespace v1 = democap::v1;
+
+class RobotRunE2e : public ServerFixture {
+ protected:
+  // kr5-cell with absolute paths, as robot_program_e2e_test does.
+  void ConfigHook(rpc::ServerConfig* c) override {
+    c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
+    const fs::path src = fs::path(DEMOCAP_SOURCE_DIR) / "server/workcells/kr5-cell";
+    auto spec = robot::ReadWorkcellSpec(src.string());
+    ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+    for (auto& r : *spec->mutable_robots())
+      r.set_urdf(fs::absolute(src / r.urdf()).lexically_normal().string());
+    for (auto& o : *spec->mutable_obstacles())
+      if (o.has_mesh()) o.set_mesh(fs::absolute(src / o.mesh()).lexically_normal().string());
+    std::string text;
+    ASSERT_TRUE(google::protobuf::TextFormat::PrintToString(*spec, &text));
+    fs::create_directories(dir_ / "workcells" / "kr5-cell");
+    std::ofstream(dir_ / "workcells" / "kr5-cell" / robot::kWorkcellFile) << text;
+    c->workcells_dir = (dir_ / "workcells").string();
+  }
+
+  void SetUp() override {
+    ServerFixture::SetUp();
+    grpc::ChannelArguments args;
+    args.SetMaxReceiveMessageSize(256 << 20);
+    big_ = grpc::CreateCustomChannel(server_->address(), grpc::InsecureChannelCredentials(), args);
+    workcells_ = v1::WorkcellService::NewStub(big_);
+  }
+
+  // A capture of `assembly` by the synthetic demonstrator, ended.
+  std::string Capture(const std::string& assembly, const std::vector<std::string>& skip = {}) {
+    v1::Session s;
+    v1::CreateSessionRequest req;
+    req.set_assembly(assembly);
+    grpc::ClientContext ctx;
+    EXPECT_TRUE(sessions_->CreateSession(&ctx, req, &s).ok());
+    synthetic::DemoOptions o;
+    o.session_id = s.id();
+    o.speed = 2;
+    o.tremor_m = 0.0005;
+    o.seed = 7;
+    o.step_timeout_s = 10;
+    o.skip = skip;
+    auto run = synthetic::RunDemonstration(channel_, o);
+    EXPECT_TRUE(run.ok()) << run.status().ToString();
+    EndSession(s.id());
+    return s.id();
+  }
+
+  grpc::Status Run(const std::string& session, v1::RobotRunReport* out,
+                   const v1::FineSegmentOffset* offset = nullptr, double mate_radius_m = 0) {
+    v1::RunRobotProgramRequest req;
+    req.set_session_id(session);
+    req.set_workcell("kr5-cell");
+    req.set_mate_radius_m(mate_radius_m);
+    if (offset) *req.mutable_test_offset() = *offset;
+    grpc::ClientContext ctx;
+    return workcells_->RunRobotProgram(&ctx, req, out);
+  }
+
+  static std::string Describe(const v1::RobotRunReport& r) {
+    std::string s;
+    for (const auto& st : r.steps())
+      s += "step " + std::to_string(st.step()) + " " + st.mate() + ": " + st.detail() + "\n";
+    for (const auto& c : r.collisions())
+      s += "collision tick " + std::to_string(c.tick()) + " link " + c.link() + " part '" +
+           c.part() + "' step " + std::to_string(c.step()) + " " +
+           v1::SegmentKind_Name(c.segment()) + " depth " + std::to_string(c.depth_m() * 1000) +
+           " mm\n";
+    return s;
+  }
+
+  static void ExpectEveryStepAssembled(const v1::RobotRunReport& r, size_t steps) {
+    ASSERT_EQ(static_cast<size_t>(r.steps_size()), steps) << Describe(r);
+    for (const auto& s : r.steps()) {
+      EXPECT_EQ(s.outcome(), v1::RUN_STEP_OUTCOME_ASSEMBLED) << Describe(r);
+      EXPECT_GE(s.tick(), 0);
+    }
+    // No collision at all, except (reported, printed) in gross segments the
+    // compile has not collision-checked yet: once the C-space planner's
+    // checked segments land, none is allowed anywhere.
+    int unchecked = 0;
+    for (const auto& c : r.collisions()) {
+      if (c.segment() == v1::SEGMENT_KIND_GROSS && !c.collision_checked()) {
+        ++unchecked;
+        std::printf(
+            "collision in an unchecked gross segment: tick %lld link %s with '%s' "
+            "(step %d), %.2f mm\n",
+            static_cast<long long>(c.tick()), c.link().c_str(), c.part().c_str(), c.step(),
+            c.depth_m() * 1000);
+        continue;
+      }
+      ADD_FAILURE() << "collision outside an unchecked gross segment\n" << Describe(r);
+    }
+    EXPECT_EQ(r.all_assembled(), unchecked == 0) << Describe(r);
+  }
+
+  std::shared_ptr<grpc::Channel> big_;
+  std::unique_ptr<v1::WorkcellService::Stub> workcells_;
+
+  // `democap ARGS --server ...`: exit code and output.
+  std::pair<int, std::string> Democap(const std::string& args) {
+    const std::string cmd = std::string(DEMOCAP_BINARY_DIR) + "/clients/cli/democap " + args +
+                            " --server " + server_->address() + " 2>&1";
+    std::string out;
+    FILE* p = popen(cmd.c_str(), "r");
+    if (!p) return {-1, "popen failed"};
+    std::array<char, 512> buf;
+    while (fgets(buf.data(), buf.size(), p)) out += buf.data();
+    const int status = pclose(p);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  }
+};
+
+// The airplane's three pinch mates (the bolt left out: its kit position lies
+// at the edge of the KR5's reach, see the disabled test below).
+TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
+  const std::string session = Capture("airplane", {"bolt"});
+  v1::RobotRunReport report;
+  {
+    auto st = Run(session, &report);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  }
+  ExpectEveryStepAssembled(report, 3);
+  EXPECT_EQ(report.robot_run_of(), session);
+  EXPECT_EQ(report.workcell(), "kr5-cell");
+  EXPECT_GT(report.ticks(), report.program_samples() / 5);
+  std::printf("airplane: compile %.3f s, run %.3f s, %lld ticks, tick p99 %.3f ms max %.3f ms\n",
+              report.compile_wall_s(), report.run_wall_s(), static_cast<long long>(report.ticks()),
+              report.tick_p99_ms(), report.tick_max_ms());
+
+  // The run's session: stored, ended, naming its source and workcell.
+  {
+    v1::GetSessionRequest req;
+    req.set_id(report.session_id());
+    v1::Session s;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(sessions_->GetSession(&ctx, req, &s).ok());
+    EXPECT_EQ(s.status(), v1::SESSION_STATUS_ENDED);
+    EXPECT_EQ(s.robot_run_of(), session);
+    EXPECT_EQ(s.workcell(), "kr5-cell");
+    EXPECT_EQ(s.frame_count(), report.ticks());
+  }
+  // Its frames: every robot's joints are its program's sample, the samples
+  // never go back and the last frame is at the track's end.
+  v1::RobotProgram program;
+  {
+    v1::CompileRobotProgramRequest req;
+    req.set_session_id(session);
+    req.set_workcell("kr5-cell");
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(workcells_->CompileRobotProgram(&ctx, req, &program).ok());
+  }
+  const auto frames = Frames(report.session_id());
+  ASSERT_EQ(static_cast<int64_t>(frames.size()), report.ticks());
+  int64_t previous = 0;
+  for (const auto& f : frames) {
+    ASSERT_EQ(f.robots_size(), program.robots_size()) << "tick " << f.tick();
+    const auto& j = f.robots(0);
+    const auto& track = program.robots(0);
+    ASSERT_EQ(j.robot(), track.robot());
+    ASSERT_GE(j.program_sample(), previous) << "tick " << f.tick();
+    ASSERT_LT(j.program_sample(), track.samples_size());
+    previous = j.program_sample();
+    const auto& sample = track.samples(static_cast<int>(j.program_sample()));
+    ASSERT_EQ(j.position_size(), sample.position_size());
+    for (int k = 0; k < j.position_size(); ++k)
+      ASSERT_EQ(j.position(k), sample.position(k)) << "tick " << f.tick() << " joint " << k;
+  }
+  EXPECT_EQ(previous, program.robots(0).samples_size() - 1);
+
+  // The test hook. The demonstration's plan leaves each part a few mm from
+  // its CAD pose for the capture's 1 cm snap to close (the ASSEMBLED
+  // details say how far), so with the file's radius a 5 mm offset can
+  // still snap: both runs use a 1 mm radius, where the program as compiled
+  // misses by its own error e and the offset one by e + 5 mm.
+  const int last = 2;
+  v1::RobotRunReport strict, missed;
+  {
+    auto st = Run(session, &strict, nullptr, 0.001);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  }
+  v1::FineSegmentOffset offset;
+  offset.set_step(report.steps(last).step());
+  offset.mutable_offset_m()->set_x(0.005);
+  {
+    auto st = Run(session, &missed, &offset, 0.001);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  }
+  ASSERT_EQ(strict.steps_size(), 3) << Describe(strict);
+  ASSERT_EQ(missed.steps_size(), 3) << Describe(missed);
+  const auto& plain = strict.steps(last);
+  const auto& moved = missed.steps(last);
+  EXPECT_EQ(moved.outcome(), v1::RUN_STEP_OUTCOME_MISSED) << Describe(missed);
+  EXPECT_NE(moved.detail().find("missed " + moved.mate() + " by"), std::string::npos)
+      << moved.detail();
+  const Eigen::Vector3d e_plain(plain.miss_offset_m().x(), plain.miss_offset_m().y(),
+                                plain.miss_offset_m().z());
+  const Eigen::Vector3d e_moved(moved.miss_offset_m().x(), moved.miss_offset_m().y(),
+                                moved.miss_offset_m().z());
+  EXPECT_NEAR((e_moved - e_plain).norm(), 0.005, 0.001) << Describe(strict) << Describe(missed);
+  EXPECT_NEAR(moved.miss_distance_m(), e_moved.norm(), 1e-9);
+  EXPECT_FALSE(missed.all_assembled());
+  std::printf("offset 5 mm: step %d missed by %.2f mm (as compiled, %.2f mm); |e' - e| %.2f mm\n",
+              moved.step(), moved.miss_distance_m() * 1000, plain.miss_distance_m() * 1000,
+              (e_moved - e_plain).norm() * 1000);
+
+  // The CLI: the report, exit 0; the run's session shows its source.
+  auto [rc, out] = Democap("robot run " + session + " --workcell kr5-cell");
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("of session " + session + " in kr5-cell"), std::string::npos) << out;
+  EXPECT_NE(out.find("ASSEMBLED"), std::string::npos) << out;
+  auto [show_rc, show] = Democap("session show " + report.session_id());
+  EXPECT_EQ(show_rc, 0) << show;
+  EXPECT_NE(show.find("robot run:  of session " + session + " in workcell kr5-cell"),
+            std::string::npos)
+      << show;
+}
+
+// The whole airplane, the bolt driven by the spindle. Disabled like
+// robot_program_e2e_test's whole-airplane compile: the bolt's kit keys can
+// lie out of the KR5's reach from kr5-cell's stand ("step 3 (mate bolt)
+// PLAN_STEP_ASSEMBLE key 15 of 25: ... out of reach: best residual 16.79 mm"
+// on 2026-12-18). Run with --gtest_also_run_disabled_tests.
+TEST_F(RobotRunE2e, DISABLED_WholeAirplaneRunAssemblesEveryStep) {
+  const std::string session = Capture("airplane");
+  v1::RobotRunReport report;
+  auto st = Run(session, &report);
+  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  ExpectEveryStepAssembled(report, 4);
+  std::printf("whole airplane: compile %.3f s, run %.3f s, %lld ticks, tick p99 %.3f ms\n",
+              report.compile_wall_s(), report.run_wall_s(), static_cast<long long>(report.ticks()),
+              report.tick_p99_ms());
+}
+
+// The cassette's locks, release and top shell. Its screws are left out:
+// compiled for kr5-cell, screw_1's approach lies beyond the KR5's reach
+// ("step 4 (mate screw_1) PLAN_STEP_ASSEMBLE approach point: ... out of
+// reach: best residual 31.34 mm" on 2026-12-18), a workcell matter.
+TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
+  const std::string session = Capture("cassette", {"screw_1", "screw_2", "screw_3"});
+  v1::AssemblyPlan plan;
+  {
+    v1::ExtractPlanRequest req;
+    req.set_session_id(session);
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(archive_->ExtractPlan(&ctx, req, &plan).ok());
+  }
+  v1::RobotRunReport report;
+  auto st = Run(session, &report);
+  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  ExpectEveryStepAssembled(report, static_cast<size_t>(plan.steps_size()));
+  std::printf("cassette: %d steps, compile %.3f s, run %.3f s, tick p99 %.3f ms\n",
+              report.steps_size(), report.compile_wall_s(), report.run_wall_s(),
+              report.tick_p99_ms());
+}
+
+TEST_F(RobotRunE2e, BadRequestsAreRefused) {
+  v1::RobotRunReport report;
+  v1::RunRobotProgramRequest req;
+  req.set_session_id("1");
+  req.set_workcell("kr5-cell");
+  req.set_mate_radius_m(-1);
+  grpc::ClientContext ctx;
+  auto st = workcells_->RunRobotProgram(&ctx, req, &report);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("mate_radius_m"), std::string::npos) << st.error_message();
+  st = Run("987654", &report);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::NOT_FOUND) << st.error_message();
+}
+
+}  // namespace
+}  // namespace democap::e2e
