@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <fcl/fcl.h>
 
@@ -33,11 +34,25 @@ std::shared_ptr<fcl::CollisionGeometryd> MakeBoxGeom(const Eigen::Vector3d& half
 
 }  // namespace
 
+std::optional<std::pair<Eigen::Vector3d, Eigen::Isometry3d>> GripperBox(
+    const RobotKinematics& r, const democap::v1::GripperSpec& g) {
+  const double reach = r.T_flange_tcp().translation().norm();
+  const double depth = reach - g.finger_length_m();
+  if (depth <= 1e-3) return std::nullopt;
+  const Eigen::Vector3d half(std::max(g.finger_width_m(), 0.01),
+                             0.5 * g.stroke_m() + g.finger_width_m(), 0.5 * depth);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = r.T_flange_tcp().linear();
+  T.translate(Eigen::Vector3d(0, 0, 0.5 * depth));
+  return std::pair{half, T};
+}
+
 // A named FCL object; its user data points back here for reports.
 struct Named {
   std::string name;
   std::unique_ptr<fcl::CollisionObjectd> obj;
   bool part = false;
+  bool robot = false;  // another robot's link (AddRobot)
 };
 
 // A moving object of the robot: a link's merged meshes, the gripper body or
@@ -73,10 +88,11 @@ struct CollisionWorld::Impl {
   int flange_object = -1;
 
   void AddStatic(std::string name, std::shared_ptr<fcl::CollisionGeometryd> g,
-                 const Eigen::Isometry3d& T, bool part) {
+                 const Eigen::Isometry3d& T, bool part, bool robot = false) {
     auto n = std::make_unique<Named>();
     n->name = std::move(name);
     n->part = part;
+    n->robot = robot;
     n->obj = std::make_unique<fcl::CollisionObjectd>(g, T.linear(), T.translation());
     n->obj->computeAABB();
     n->obj->setUserData(n.get());
@@ -196,23 +212,14 @@ Result<std::unique_ptr<CollisionWorld>> CollisionWorld::Build(const WorkcellMode
     if (i == im.flange_index) im.flange_object = static_cast<int>(im.links.size());
     im.links.push_back(std::move(m));
   }
-  // The gripper body (the URDF has none): a box from the flange along the
-  // TCP's approach axis up to where the fingers start, across the open
-  // stroke plus both fingers. The fingers themselves are not modelled.
-  const auto& g = cell.spec.robots(robot_index).gripper();
-  const double reach = r.T_flange_tcp().translation().norm();
-  const double depth = reach - g.finger_length_m();
-  if (depth > 1e-3) {
+  // The gripper body (GripperBox).
+  if (const auto box = GripperBox(r, cell.spec.robots(robot_index).gripper())) {
     Moving m;
     m.named.name = "gripper";
-    const Eigen::Vector3d half(std::max(g.finger_width_m(), 0.01),
-                               0.5 * g.stroke_m() + g.finger_width_m(), 0.5 * depth);
-    m.named.obj = std::make_unique<fcl::CollisionObjectd>(MakeBoxGeom(half));
-    m.bound = std::make_unique<fcl::CollisionObjectd>(MakeBoxGeom(half));
+    m.named.obj = std::make_unique<fcl::CollisionObjectd>(MakeBoxGeom(box->first));
+    m.bound = std::make_unique<fcl::CollisionObjectd>(MakeBoxGeom(box->first));
     m.pose_index = im.flange_index;
-    m.T_link_obj = Eigen::Isometry3d::Identity();
-    m.T_link_obj.linear() = r.T_flange_tcp().linear();
-    m.T_link_obj.translate(Eigen::Vector3d(0, 0, 0.5 * depth));
+    m.T_link_obj = box->second;
     im.links.push_back(std::move(m));
   }
   for (Moving& m : im.links) m.named.obj->setUserData(&m.named);
@@ -276,15 +283,22 @@ void CollisionWorld::AddBox(const std::string& name, const Eigen::Vector3d& half
   impl_->AddStatic("obstacle \"" + name + "\"", MakeBoxGeom(half_extents_m), T_cell_box, false);
 }
 
-void CollisionWorld::AddRobot(const RobotKinematics& other, const Eigen::VectorXd& q) {
+void CollisionWorld::AddRobot(const RobotKinematics& other, const Eigen::VectorXd& q,
+                              const democap::v1::GripperSpec* gripper) {
   ++generation_;
   const auto poses = other.LinkPoses(q);
+  if (gripper) {
+    if (const auto box = GripperBox(other, *gripper)) {
+      impl_->AddStatic("gripper \"" + other.name() + "\"", MakeBoxGeom(box->first),
+                       poses.back() * box->second, false, true);
+    }
+  }
   const auto& names = other.link_names();
   for (int i = 0; i < static_cast<int>(names.size()); ++i) {
     for (const LinkMesh& lm : other.link_meshes()) {
       if (lm.link != names[i]) continue;
       impl_->AddStatic("link \"" + other.name() + "/" + names[i] + "\"", MakeBvh(lm.mesh), poses[i],
-                       false);
+                       false, true);
     }
   }
 }
@@ -293,6 +307,13 @@ void CollisionWorld::ClearParts() {
   ++generation_;
   auto& s = impl_->statics;
   s.erase(std::remove_if(s.begin(), s.end(), [](const auto& n) { return n->part; }), s.end());
+  impl_->dirty = true;
+}
+
+void CollisionWorld::ClearRobots() {
+  ++generation_;
+  auto& s = impl_->statics;
+  s.erase(std::remove_if(s.begin(), s.end(), [](const auto& n) { return n->robot; }), s.end());
   impl_->dirty = true;
 }
 

@@ -29,6 +29,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -58,6 +59,13 @@ struct CollisionReport {
   std::string Describe() const;
 };
 
+// The gripper body (the URDF has none): a box from the flange along the
+// TCP's approach axis up to where the fingers start, across the open stroke
+// plus both fingers; half extents and T_flange_box. None when the fingers
+// reach back to the flange. The fingers themselves are not modelled.
+std::optional<std::pair<Eigen::Vector3d, Eigen::Isometry3d>> GripperBox(
+    const RobotKinematics& robot, const democap::v1::GripperSpec& gripper);
+
 class CollisionWorld {
  public:
   // The robot spec.robots[robot_index] of `cell` (kept by reference: it must
@@ -76,11 +84,15 @@ class CollisionWorld {
                const Eigen::Isometry3d& T_cell_part);
   void AddBox(const std::string& name, const Eigen::Vector3d& half_extents_m,
               const Eigen::Isometry3d& T_cell_box);
-  // Another robot's links at configuration q (a static obstacle for this plan).
-  void AddRobot(const RobotKinematics& other, const Eigen::VectorXd& q);
+  // Another robot's links at configuration q (a static obstacle for this
+  // plan), with its gripper body when `gripper` is given.
+  void AddRobot(const RobotKinematics& other, const Eigen::VectorXd& q,
+                const democap::v1::GripperSpec* gripper = nullptr);
   // Removes every part added by AddPart (obstacles, table and robots stay):
   // for the next moment of the program, when parts have moved.
   void ClearParts();
+  // Removes every robot added by AddRobot (for the other robot's next pose).
+  void ClearRobots();
   // A part held by the gripper: it moves with the TCP (T_tcp_part fixed).
   void SetCarriedPart(const std::string& name, const geometry::TriangleMesh& mesh,
                       const Eigen::Isometry3d& T_tcp_part);

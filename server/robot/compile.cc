@@ -9,6 +9,7 @@
 #include "server/robot/fine_motion.h"
 #include "server/robot/gripper.h"
 #include "server/robot/gross_motion.h"
+#include "server/robot/gross_scene.h"
 #include "server/robot/screwing.h"
 
 namespace democap::robot {
@@ -26,18 +27,24 @@ struct Target {
   std::string what;
 };
 
-int RobotFor(const WorkcellModel& cell, v1::HandSide hand) {
+// The robots that may do a step of `hand`: the one standing for that hand,
+// else those allowed either hand, else all.
+std::vector<int> RobotsFor(const WorkcellModel& cell, v1::HandSide hand) {
   const v1::HandRole want = hand == v1::HAND_SIDE_LEFT    ? v1::HAND_ROLE_LEFT
                             : hand == v1::HAND_SIDE_RIGHT ? v1::HAND_ROLE_RIGHT
                                                           : v1::HAND_ROLE_UNSPECIFIED;
+  std::vector<int> out;
   for (int i = 0; i < cell.spec.robots_size(); ++i) {
-    if (want != v1::HAND_ROLE_UNSPECIFIED && cell.spec.robots(i).hand() == want) return i;
+    if (want != v1::HAND_ROLE_UNSPECIFIED && cell.spec.robots(i).hand() == want) return {i};
   }
   for (int i = 0; i < cell.spec.robots_size(); ++i) {
     const v1::HandRole r = cell.spec.robots(i).hand();
-    if (r == v1::HAND_ROLE_EITHER || r == v1::HAND_ROLE_UNSPECIFIED) return i;
+    if (r == v1::HAND_ROLE_EITHER || r == v1::HAND_ROLE_UNSPECIFIED) out.push_back(i);
   }
-  return 0;
+  if (out.empty()) {
+    for (int i = 0; i < cell.spec.robots_size(); ++i) out.push_back(i);
+  }
+  return out;
 }
 
 // T without its twist about the line through c along the unit axis a: the
@@ -57,8 +64,9 @@ Eigen::Isometry3d RemoveTwist(const Eigen::Isometry3d& T, const Eigen::Matrix3d&
 class ProgramBuilder {
  public:
   ProgramBuilder(const WorkcellModel& cell, const PartPoseAt& part_pose,
-                 const v1::CompileOptions& options, v1::RobotProgram* program)
-      : cell_(cell), part_pose_(part_pose), program_(program) {
+                 const v1::CompileOptions& options, GrossPlanner* planner,
+                 v1::RobotProgram* program)
+      : cell_(cell), part_pose_(part_pose), program_(program), planner_(planner) {
     const auto pick = [](double o, double c, double d) { return o > 0 ? o : c > 0 ? c : d; };
     fine_.cycle_s = pick(options.control_cycle_s(), cell.spec.control_cycle_s(), 0.004);
     cell_speed_ = pick(options.max_tool_speed_m_s(), cell.spec.max_tool_speed_m_s(), 0.25);
@@ -71,13 +79,16 @@ class ProgramBuilder {
       t->set_robot(r.name());
       for (const std::string& j : r.joint_names()) t->add_joint_names(j);
       q_.push_back({r.home()});
+      held_.emplace_back();
     }
   }
 
   double cycle() const { return fine_.cycle_s; }
 
   Status Step(const v1::PlanStepRecord& step) {
-    r_ = RobotFor(cell_, step.hand());
+    r_ = Choose(step);
+    if (active_ >= 0 && active_ != r_) DEMOCAP_RETURN_IF_ERROR(Handover(step));
+    active_ = r_;
     const v1::RobotSpec& spec = cell_.spec.robots(r_);
     fine_.max_tool_speed_m_s =
         !override_speed_ && spec.max_tool_speed_m_s() > 0 ? spec.max_tool_speed_m_s() : cell_speed_;
@@ -98,6 +109,7 @@ class ProgramBuilder {
     // Grasp A: approach point through the keys to the grasp; close.
     DEMOCAP_RETURN_IF_ERROR(Fine(step, 0, &step.approach_a(), nullptr, v1::SEGMENT_KIND_APPROACH));
     Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_CLOSE, step.moving_part(), g->width_m);
+    DEMOCAP_RETURN_IF_ERROR(Hold(step));
     DEMOCAP_RETURN_IF_ERROR(Fine(step, 1, nullptr, &step.depart_a(), v1::SEGMENT_KIND_DEPART));
     // Assemble: up to the screwing, the screwing, the rest; open.
     const v1::ScrewOperation* screw = step.screws_size() > 0 ? &step.screws(0) : nullptr;
@@ -114,8 +126,10 @@ class ProgramBuilder {
     }
     Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_OPEN, step.moving_part(),
              spec.gripper().stroke_m());
+    held_[r_].clear();
     DEMOCAP_RETURN_IF_ERROR(
         Fine(step, 3, nullptr, &step.depart_assembly(), v1::SEGMENT_KIND_DEPART));
+    last_tick_ = std::max(last_tick_, step.depart_assembly().tick());
     return Status::Ok();
   }
 
@@ -123,7 +137,9 @@ class ProgramBuilder {
   Status Finish() {
     for (size_t r = 0; r < cell_.robots.size(); ++r) {
       r_ = static_cast<int>(r);
-      DEMOCAP_RETURN_IF_ERROR(Gross(cell_.robots[r].home(), -1, v1::PLAN_STEP_UNSPECIFIED));
+      where_ = "return home of robot " + robot().name();
+      DEMOCAP_RETURN_IF_ERROR(
+          Gross(cell_.robots[r].home(), -1, v1::PLAN_STEP_UNSPECIFIED, last_tick_));
     }
     for (size_t r = 0; r < cell_.robots.size(); ++r) {
       v1::RobotTrack* t = program_->mutable_robots(r);
@@ -221,15 +237,109 @@ class ProgramBuilder {
     in->set_width_m(width);
   }
 
-  Status Gross(const Eigen::VectorXd& goal, int step, v1::PlanStep plan_step) {
+  // Of the robots that may do the step, the first whose IK reaches its
+  // approach and departure points (the first when none does: its error).
+  int Choose(const v1::PlanStepRecord& step) {
+    const std::vector<int> c = RobotsFor(cell_, step.hand());
+    if (c.size() == 1) return c[0];
+    for (int r : c) {
+      auto g = GraspToGripper(step.grasp(), cell_.spec.robots(r).gripper(), step.index());
+      if (!g.ok()) continue;
+      bool all = true;
+      for (const v1::ViaPoint* v :
+           {&step.approach_a(), &step.depart_a(), &step.approach_b(), &step.depart_assembly()}) {
+        Result<Eigen::Isometry3d> T = part_pose_(v->reference_part(), v->reference_tick());
+        IkOptions io;
+        io.time_budget_s = 0.02;
+        all =
+            all && T.ok() &&
+            cell_.robots[r]
+                .Ik(cell_.T_cell_fixture * *T * FromTransform4x4(v->t_part_palm()) * g->T_palm_tcp,
+                    q_[r].back(), io)
+                .ok();
+      }
+      if (all) return r;
+    }
+    return c[0];
+  }
+
+  // Two robots take turns (a wait point): the one that worked goes home,
+  // collision-free with the next one as an obstacle, then both tracks
+  // carry a SYNC of the same id at the same sample; the next one starts
+  // after it while the other holds at home (an obstacle to its planning,
+  // and its fine motions are checked against it).
+  Status Handover(const v1::PlanStepRecord& step) {
+    const int next = r_;
+    r_ = active_;
+    where_ = "step " + std::to_string(step.index()) + " (mate " + step.mate() + "): robot " +
+             robot().name() + " clearing for robot " + cell_.robots[next].name();
+    DEMOCAP_RETURN_IF_ERROR(
+        Gross(robot().home(), step.index(), v1::PLAN_STEP_UNSPECIFIED, last_tick_));
+    ++sync_id_;
+    for (size_t o = 0; o < cell_.robots.size(); ++o) {
+      v1::Instruction* in = program_->mutable_robots(o)->add_instructions();
+      in->set_kind(v1::INSTRUCTION_KIND_SYNC);
+      in->set_sample(last_sample());
+      in->set_t_s(last_sample() * cycle());
+      in->set_step(step.index());
+      in->set_sync_id(sync_id_);
+    }
+    r_ = next;
+    return Status::Ok();
+  }
+
+  // Fine motion and screwing while the other robots hold still: none of
+  // robot r_'s samples may touch them.
+  Status ClearOfOthers(const std::vector<Eigen::VectorXd>& samples, const std::string& name) {
+    if (cell_.robots.size() < 2) return Status::Ok();
+    GrossMoment now;
+    for (const auto& q : q_) now.q.push_back(q.back());
+    now.held = held_;
+    std::string what;
+    const int64_t k = planner_->FirstRobotContact(r_, samples, now, &what);
+    if (k < 0) return Status::Ok();
+    return FailedPrecondition(name + ": robot " + robot().name() + " at sample " +
+                              std::to_string(last_sample() + k) + ": " + what +
+                              " (the other robot holds still meanwhile)");
+  }
+
+  // The gripper closed on the step's moving part: it and its sub-assembly
+  // move with the TCP (as stored at the grasp tick) until the open.
+  Status Hold(const v1::PlanStepRecord& step) {
+    std::vector<std::string> parts(step.moving_parts().begin(), step.moving_parts().end());
+    if (parts.empty()) parts.push_back(step.moving_part());
+    const Eigen::Isometry3d T_tcp_cell = robot().Fk(current()).inverse();
+    held_[r_].clear();
+    for (const std::string& p : parts) {
+      Result<Eigen::Isometry3d> T = World(p, step.grasp().tick(), "grasp");
+      if (!T.ok()) return T.status();
+      held_[r_].push_back({p, T_tcp_cell * *T});
+    }
+    return Status::Ok();
+  }
+
+  // A collision-free move of robot r_ onto `goal` (gross_scene.h), parts as
+  // stored at `tick`, the other robots holding where they are.
+  Status Gross(const Eigen::VectorXd& goal, int step, v1::PlanStep plan_step, int64_t tick) {
     GrossMotionSettings gs;
     gs.cycle_s = cycle();
     gs.max_tool_speed_m_s = fine_.max_tool_speed_m_s > 0 ? fine_.max_tool_speed_m_s : cell_speed_;
     gs.max_tool_accel_m_s2 =
         fine_.max_tool_accel_m_s2 > 0 ? fine_.max_tool_accel_m_s2 : cell_accel_;
-    Result<std::vector<Eigen::VectorXd>> m = JointSpaceMove(robot(), current(), goal, gs);
-    if (!m.ok()) return Status(m.status().code(), where_ + ": " + m.status().message());
-    Append(*m, v1::SEGMENT_KIND_GROSS, step, plan_step, "gross, not collision-checked");
+    GrossMoment now;
+    now.tick = tick;
+    for (const auto& q : q_) now.q.push_back(q.back());
+    now.held = held_;
+    std::string note;
+    Result<std::vector<Eigen::VectorXd>> m = planner_->Move(r_, current(), goal, gs, now, &note);
+    if (!m.ok()) {
+      return Status(m.status().code(), where_ +
+                                           (plan_step == v1::PLAN_STEP_UNSPECIFIED
+                                                ? std::string()
+                                                : " " + v1::PlanStep_Name(plan_step)) +
+                                           ": " + m.status().message());
+    }
+    Append(*m, v1::SEGMENT_KIND_GROSS, step, plan_step, note)->set_collision_checked(true);
     return Status::Ok();
   }
 
@@ -246,6 +356,7 @@ class ProgramBuilder {
       Result<Target> t = Via(*before, "approach point");
       if (!t.ok()) return t.status();
       targets.push_back(*t);
+      if (fi == 2 && step.screws_size() > 0) DEMOCAP_RETURN_IF_ERROR(BackOut(step, &targets));
     }
     for (int k = 0; k < fm.keys_size(); ++k) {
       const v1::KeyLocation& key = fm.keys(k);
@@ -284,14 +395,15 @@ class ProgramBuilder {
     if (targets.empty()) return Status::Ok();
     const double gap = PoseError(robot().Fk(current()), targets[0].T_cell_tcp).head<3>().norm();
     if (before && gap > 1e-6) {
-      DEMOCAP_RETURN_IF_ERROR(
-          Gross(first_q, step.index(),
-                fi == 0 ? v1::PLAN_STEP_APPROACH_A : v1::PLAN_STEP_APPROACH_A_TO_B));
+      DEMOCAP_RETURN_IF_ERROR(Gross(
+          first_q, step.index(), fi == 0 ? v1::PLAN_STEP_APPROACH_A : v1::PLAN_STEP_APPROACH_A_TO_B,
+          before->tick()));
     }
     std::vector<Eigen::Isometry3d> way;
     for (const Target& t : targets) way.push_back(t.T_cell_tcp);
     Result<JointTrajectory> tr = TrackToolPath(robot(), current(), way, fine_, name);
     if (!tr.ok()) return tr.status();
+    DEMOCAP_RETURN_IF_ERROR(ClearOfOthers(tr->q, name));
     Accumulate(*tr);
     v1::ProgramSegment* s = Append(tr->q, kind, step.index(), fm.step(), "");
     s->set_fine_motion(fi);
@@ -301,6 +413,27 @@ class ProgramBuilder {
       if (targets[i].key >= 0) key_sample[targets[i].key] = base + tr->waypoint_sample[i];
     }
     for (int64_t k : key_sample) s->add_key_samples(k);
+    return Status::Ok();
+  }
+
+  // A threaded mate's approach point can lie with the part already in its
+  // hole (the plan's approach point comes after the turning when the hand
+  // turned it close to the mate). The gross move then ends short of it, on
+  // the screw axis backed out by the screw's advance + 2 cm, and the fine
+  // motion goes in along the axis (not collision-checked, as fine motion).
+  Status BackOut(const v1::PlanStepRecord& step, std::vector<Target>* targets) {
+    const v1::ScrewOperation& screw = step.screws(0);
+    Result<Eigen::Isometry3d> T_a = World(step.part_a(), screw.start_tick(), "screw axis");
+    if (!T_a.ok()) return T_a.status();
+    const Eigen::Vector3d axis =
+        (T_a->linear() * Eigen::Vector3d(screw.axis_x(), screw.axis_y(), screw.axis_z()))
+            .normalized();
+    Target pre = targets->front();
+    const double d = std::abs(screw.advance_m()) + 0.02;
+    pre.T_cell_tcp.translation() -= d * axis;
+    pre.what = "approach point backed out " + std::to_string(std::lround(d * 1e3)) +
+               " mm along the screw axis";
+    targets->insert(targets->begin(), pre);
     return Status::Ok();
   }
 
@@ -328,6 +461,7 @@ class ProgramBuilder {
     Result<JointTrajectory> tr =
         TrackToolPath(robot(), current(), sm->waypoints, fs, where_ + " screw");
     if (!tr.ok()) return tr.status();
+    DEMOCAP_RETURN_IF_ERROR(ClearOfOthers(tr->q, where_ + " screw"));
     Accumulate(*tr);
     v1::ProgramSegment* s =
         Append(tr->q, v1::SEGMENT_KIND_SCREW, step.index(), v1::PLAN_STEP_ASSEMBLE, sm->reason);
@@ -358,6 +492,11 @@ class ProgramBuilder {
   const WorkcellModel& cell_;
   const PartPoseAt& part_pose_;
   v1::RobotProgram* program_;
+  GrossPlanner* planner_;
+  std::vector<std::vector<HeldPart>> held_;  // per robot, between close and open
+  int64_t last_tick_ = 0;                    // the last step's departure
+  int active_ = -1;                          // the robot of the last step
+  int32_t sync_id_ = 0;
   FineMotionSettings fine_;
   double cell_speed_ = 0, cell_accel_ = 0;
   bool override_speed_ = false, override_accel_ = false;
@@ -376,7 +515,9 @@ class ProgramBuilder {
 
 Result<v1::RobotProgram> CompileRobotProgram(const v1::AssemblyPlan& plan,
                                              const WorkcellModel& cell, const PartPoseAt& part_pose,
-                                             const v1::CompileOptions& options) {
+                                             const PartMeshes& part_meshes,
+                                             const v1::CompileOptions& options,
+                                             const GrossCompileOptions& gross) {
   if (cell.robots.empty() || cell.robots.size() != static_cast<size_t>(cell.spec.robots_size())) {
     return InvalidArgument("workcell " + cell.spec.name() +
                            ": robots: one model per robot spec needed");
@@ -391,7 +532,22 @@ Result<v1::RobotProgram> CompileRobotProgram(const v1::AssemblyPlan& plan,
   program.set_session_id(plan.session_id());
   program.set_assembly(plan.assembly());
   program.set_workcell(cell.spec.name());
-  ProgramBuilder b(cell, part_pose, options, &program);
+  // Gross motion must see every part: each the plan names needs its mesh.
+  for (const v1::PlanStepRecord& step : plan.steps()) {
+    std::vector<std::string> names{step.part_a(), step.part_b(), step.moving_part(),
+                                   step.mating_part()};
+    names.insert(names.end(), step.moving_parts().begin(), step.moving_parts().end());
+    names.insert(names.end(), step.fixed_parts().begin(), step.fixed_parts().end());
+    for (const std::string& n : names) {
+      if (!n.empty() && !part_meshes.count(n)) {
+        return InvalidArgument("part_meshes: no mesh for part " + n + " (step " +
+                               std::to_string(step.index()) + ")");
+      }
+    }
+  }
+  auto planner = GrossPlanner::Create(cell, part_meshes, part_pose, gross);
+  if (!planner.ok()) return planner.status();
+  ProgramBuilder b(cell, part_pose, options, planner->get(), &program);
   for (const v1::PlanStepRecord& step : plan.steps()) DEMOCAP_RETURN_IF_ERROR(b.Step(step));
   DEMOCAP_RETURN_IF_ERROR(b.Finish());
   return program;

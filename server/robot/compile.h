@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -15,6 +16,7 @@
 #include "democap/v1/plan.pb.h"
 #include "democap/v1/robot_program.pb.h"
 #include "server/common/status.h"
+#include "server/geometry/mesh.h"
 #include "server/robot/workcell_model.h"
 
 namespace democap::robot {
@@ -25,20 +27,42 @@ namespace democap::robot {
 // T_world_palm = T_world_part(reference_tick) · T_part_palm.
 using PartPoseAt = std::function<Result<Eigen::Isometry3d>(const std::string& part, int64_t tick)>;
 
+// Instance name -> its class's mesh in the part frame: what the robot can
+// hit of each part during gross motion (every part of the assembly).
+using PartMeshes = std::map<std::string, geometry::TriangleMesh>;
+
+// Gross motion (server/robot/gross_scene.h, cspace_planner.h).
+struct GrossCompileOptions {
+  double time_budget_s = 1.0;  // per gross move (wall): roadmap query, then RRTConnect
+  double edge_resolution_rad = 0.02;
+  int roadmap_milestones = 300;  // per robot, built once per compile; 0: RRTConnect only
+  int roadmap_neighbours = 10;
+  uint32_t seed = 2026;
+};
+
 // Success: the program with one RobotTrack per robot of `cell` (steps go to
 // the robot whose HandRole matches the step's hand, else the first), samples
 // every control cycle, instructions and segments in time order, and the
-// TrackingReport of the fine motions. Failure:
+// TrackingReport of the fine motions. Every gross segment (between steps,
+// from and to home) is planned in C-space against the workcell's obstacles,
+// the table, every part at its stored pose of that moment (the held ones
+// attached to the gripper), the other robots and the robot's own links
+// (collision_checked, its note says what was checked). Failure:
 // - FAILED_PRECONDITION for an unreachable key location (names the step, the
 //   key's index, its pose and how far it lies outside the reachable set), a
 //   joint limit hit (names the joint), a grasp wider than the stroke (names
-//   the step and both widths), tracking error above tolerance (names where);
+//   the step and both widths), tracking error above tolerance (names where),
+//   a gross move's start or goal in collision (names the step, the plan
+//   step and which link touches what) or no collision-free path within
+//   the budget (names the step and the budget);
 // - INVALID_ARGUMENT for a malformed plan or bad options (names the field);
 // - whatever `part_pose` returns for a part or tick it cannot serve.
 // Pure function of its arguments; any thread; `cell` is only read.
 Result<democap::v1::RobotProgram> CompileRobotProgram(const democap::v1::AssemblyPlan& plan,
                                                       const WorkcellModel& cell,
                                                       const PartPoseAt& part_pose,
-                                                      const democap::v1::CompileOptions& options);
+                                                      const PartMeshes& part_meshes,
+                                                      const democap::v1::CompileOptions& options,
+                                                      const GrossCompileOptions& gross = {});
 
 }  // namespace democap::robot

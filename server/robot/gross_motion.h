@@ -1,9 +1,9 @@
-// Between steps (issue 12 item 7; workcell paper §5.2 leaves the path to a
-// planner): a straight line in joint space from one configuration to the
-// next, rest to rest, timed by a trapezoid on the path parameter within
-// each joint's velocity (a fraction of the URDF's) and acceleration, and
-// slowed until the TCP keeps the tool's speed limit too. Not collision-
-// checked: the program marks it "gross, not collision-checked".
+// The timing of one straight joint-space piece of a gross move (issue 12
+// item 7): rest to rest, a trapezoid on the path parameter within each
+// joint's velocity (a fraction of the URDF's) and acceleration, slowed
+// until the TCP keeps the tool's speed limit too. Not a path planner: the
+// compile's gross moves are planned in C-space (cspace_planner.h, which
+// times each piece of its collision-free path with this).
 #pragma once
 
 #include <vector>

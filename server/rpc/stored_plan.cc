@@ -42,6 +42,13 @@ Result<StoredPlan> BuildStoredPlan(core::SessionManager* m, const std::string& s
         analysis::PartMesh& mesh = plan_model.part_meshes[inst.name()];
         for (const auto& v : cls.vertices_m()) mesh.vertices_m.emplace_back(v.x(), v.y(), v.z());
         mesh.indices.assign(cls.indices().begin(), cls.indices().end());
+        geometry::TriangleMesh& tm = out.part_meshes[inst.name()];
+        tm.vertices_m = mesh.vertices_m;
+        for (size_t i = 0; i + 2 < mesh.indices.size(); i += 3) {
+          tm.triangles.emplace_back(static_cast<int>(mesh.indices[i]),
+                                    static_cast<int>(mesh.indices[i + 1]),
+                                    static_cast<int>(mesh.indices[i + 2]));
+        }
       }
     }
   }

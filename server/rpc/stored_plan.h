@@ -12,6 +12,7 @@
 #include "democap/v1/scene.pb.h"
 #include "server/analysis/assembly_plan.h"
 #include "server/core/session_manager.h"
+#include "server/geometry/mesh.h"
 
 namespace democap::rpc {
 
@@ -19,6 +20,9 @@ struct StoredPlan {
   democap::v1::Session session;
   std::vector<democap::v1::Frame> frames;  // every stored frame, increasing ticks
   democap::v1::AssemblyPlan plan;
+  // Instance -> its class's mesh from the catalog (what a robot's gross
+  // motion must not hit); empty when the catalog lacks the assembly.
+  std::map<std::string, geometry::TriangleMesh> part_meshes;
 };
 
 // NOT_FOUND (unknown session), FAILED_PRECONDITION (a live session; `what`

@@ -81,7 +81,8 @@ Result<v1::RobotProgram> Compile(core::SessionManager* m, const robot::WorkcellC
   const StoredPartPoses poses(stored->frames);
   auto program = robot::CompileRobotProgram(
       stored->plan, **cell,
-      [&poses](const std::string& part, int64_t tick) { return poses(part, tick); }, req.options());
+      [&poses](const std::string& part, int64_t tick) { return poses(part, tick); },
+      stored->part_meshes, req.options());
   if (!program.ok()) return program.status();
   program->set_session_id(stored->session.id());
   program->set_assembly(stored->session.assembly());

@@ -72,7 +72,7 @@ void BM_CompileAirplane(benchmark::State& state) {
   const auto poses = capture.PartPoses();
   democap::v1::RobotProgram last;
   for (auto _ : state) {
-    auto p = CompileRobotProgram(capture.plan, Cell(), poses, {});
+    auto p = CompileRobotProgram(capture.plan, Cell(), poses, capture.meshes, {});
     if (!p.ok()) {
       state.SkipWithError(p.status().message().c_str());
       return;

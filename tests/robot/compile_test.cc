@@ -26,7 +26,7 @@ class CompileAirplane : public ::testing::Test {
   static void SetUpTestSuite() {
     capture_ = new testing::ScriptedCapture(
         testing::Capture("airplane", {"bu_bl", "wt_bu", "c_wt", "bolt"}));
-    auto cell = testing::Kr5Cell();
+    auto cell = testing::Kr5CellForGross();
     ASSERT_TRUE(cell.ok()) << cell.status().ToString();
     cell_ = new WorkcellModel(std::move(*cell));
   }
@@ -53,7 +53,7 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
   const v1::AssemblyPlan& plan = capture_->plan;
   ASSERT_EQ(plan.steps_size(), 4);
   const auto poses = capture_->PartPoses();
-  auto program = CompileRobotProgram(plan, *cell_, poses, {});
+  auto program = CompileRobotProgram(plan, *cell_, poses, capture_->meshes, {});
   ASSERT_TRUE(program.ok()) << program.status().ToString();
   ASSERT_EQ(program->robots_size(), 1);
   const v1::RobotTrack& track = program->robots(0);
@@ -106,8 +106,9 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
   int twist_step = -1;
   for (const auto& seg : track.segments()) {
     if (seg.kind() == v1::SEGMENT_KIND_GROSS) {
-      EXPECT_FALSE(seg.collision_checked());
-      EXPECT_EQ(seg.note(), "gross, not collision-checked");
+      EXPECT_TRUE(seg.collision_checked());
+      EXPECT_EQ(seg.note().rfind("gross, collision-checked (C-space, FCL)", 0), 0u) << seg.note();
+      EXPECT_NE(seg.note().find("edges every 0.020 rad"), std::string::npos) << seg.note();
     }
     if (seg.kind() == v1::SEGMENT_KIND_SCREW && seg.screw_joint().empty()) {
       const auto& step = plan.steps(seg.step());
@@ -228,7 +229,7 @@ TEST_F(CompileAirplane, KeyOutOfReachNamesTheStepAndKey) {
   auto* m = fm->mutable_keys(3)->mutable_t_ref_palm();
   m->set_m(11, m->m(11) + 0.5);  // 0.5 m along z, away from the robot's base
   m->set_m(7, m->m(7) + 0.5);    // and up
-  auto program = CompileRobotProgram(plan, *cell_, capture_->PartPoses(), {});
+  auto program = CompileRobotProgram(plan, *cell_, capture_->PartPoses(), capture_->meshes, {});
   ASSERT_FALSE(program.ok());
   EXPECT_EQ(program.status().code(), Code::kFailedPrecondition);
   const std::string& msg = program.status().message();
@@ -242,7 +243,8 @@ TEST_F(CompileAirplane, KeyOutOfReachNamesTheStepAndKey) {
 TEST_F(CompileAirplane, GraspWiderThanTheStrokeNamesBothWidths) {
   WorkcellModel narrow = *cell_;
   narrow.spec.mutable_robots(0)->mutable_gripper()->set_stroke_m(0.001);
-  auto program = CompileRobotProgram(capture_->plan, narrow, capture_->PartPoses(), {});
+  auto program =
+      CompileRobotProgram(capture_->plan, narrow, capture_->PartPoses(), capture_->meshes, {});
   ASSERT_FALSE(program.ok());
   EXPECT_EQ(program.status().code(), Code::kFailedPrecondition);
   EXPECT_NE(program.status().message().find("step 0"), std::string::npos)
@@ -263,9 +265,9 @@ namespace {
 TEST(CompileCassette, LocksReleaseAndTopCompile) {
   const auto capture = testing::Capture("cassette", {"lock_l", "lock_r", "release", "top_bottom"});
   ASSERT_EQ(capture.plan.steps_size(), 4);
-  auto cell = testing::Kr5Cell();
+  auto cell = testing::Kr5CellForGross();
   ASSERT_TRUE(cell.ok()) << cell.status().ToString();
-  auto program = CompileRobotProgram(capture.plan, *cell, capture.PartPoses(), {});
+  auto program = CompileRobotProgram(capture.plan, *cell, capture.PartPoses(), capture.meshes, {});
   ASSERT_TRUE(program.ok()) << program.status().ToString();
   int closes = 0, opens = 0;
   for (const auto& in : program->robots(0).instructions()) {

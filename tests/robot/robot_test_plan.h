@@ -18,6 +18,7 @@ struct ScriptedCapture {
   std::vector<democap::v1::Frame> frames;
   democap::v1::AssemblyPlan plan;
   std::map<int64_t, size_t> at;  // tick -> index into frames
+  PartMeshes meshes;             // instance -> its class's mesh
 
   PartPoseAt PartPoses() const {
     return [this](const std::string& part, int64_t tick) -> Result<Eigen::Isometry3d> {
@@ -58,6 +59,7 @@ inline ScriptedCapture Capture(const std::string& name, const std::vector<std::s
   analysis::PlanModel pm;
   for (const auto& inst : (*model)->instances) {
     const auto& mesh = (*model)->classes[inst.part_class].mesh;
+    c.meshes[inst.name] = mesh;
     analysis::PartMesh& m = pm.part_meshes[inst.name];
     m.vertices_m = mesh.vertices_m;
     for (const auto& t : mesh.triangles) {
