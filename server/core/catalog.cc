@@ -1,5 +1,7 @@
 #include "server/core/catalog.h"
 
+#include "server/common/input_text.h"
+
 namespace democap::core {
 
 Catalog::Catalog() {
@@ -23,7 +25,7 @@ Result<std::shared_ptr<const AssemblyModel>> Catalog::Find(const std::string& na
   if (it != models_.end()) return it->second;
   std::string known;
   for (const auto& [n, m] : models_) known += (known.empty() ? "" : ", ") + n;
-  return NotFound("assembly '" + name + "' is not in the catalog (known: " + known + ")");
+  return NotFound("assembly " + QuoteInput(name, kMaxNameBytes) + " is not in the catalog (known: " + known + ")");
 }
 
 std::vector<std::shared_ptr<const AssemblyModel>> Catalog::All() const {

@@ -2,10 +2,10 @@
 
 #include <spdlog/spdlog.h>
 
-#include <charconv>
 #include <cmath>
 
 #include "server/common/clock.h"
+#include "server/common/input_text.h"
 #include "server/core/transforms.h"
 
 namespace democap::core {
@@ -16,6 +16,20 @@ google::protobuf::Timestamp ToTimestamp(int64_t us) {
   t.set_seconds(us / 1'000'000);
   t.set_nanos(static_cast<int32_t>(us % 1'000'000) * 1000);
   return t;
+}
+
+// google/protobuf/timestamp.proto's range: 0001-01-01T00:00:00Z to
+// 9999-12-31T23:59:59.999999999Z, nanos in [0, 1e9).
+Status CheckTimestamp(const google::protobuf::Timestamp& t, const char* field) {
+  constexpr int64_t kMinSeconds = -62135596800, kMaxSeconds = 253402300799;
+  if (t.seconds() < kMinSeconds || t.seconds() > kMaxSeconds)
+    return InvalidArgument(std::string(field) + ".seconds: " + std::to_string(t.seconds()) +
+                           " outside [" + std::to_string(kMinSeconds) + ", " +
+                           std::to_string(kMaxSeconds) + "] (years 1 to 9999)");
+  if (t.nanos() < 0 || t.nanos() > 999'999'999)
+    return InvalidArgument(std::string(field) + ".nanos: " + std::to_string(t.nanos()) +
+                           " outside [0, 999999999]");
+  return Status::Ok();
 }
 
 int64_t FromTimestamp(const google::protobuf::Timestamp& t) {
@@ -31,16 +45,15 @@ SessionManager::SessionManager(storage::Database* db, const Catalog* catalog,
 SessionManager::~SessionManager() { Shutdown(); }
 
 Result<int64_t> SessionManager::ParseId(const std::string& id, const char* field) {
-  int64_t v = 0;
-  auto [p, ec] = std::from_chars(id.data(), id.data() + id.size(), v);
-  if (id.empty()) return InvalidArgument(std::string(field) + ": missing session id");
-  if (ec != std::errc() || p != id.data() + id.size() || v <= 0)
-    return InvalidArgument(std::string(field) + ": '" + id +
-                           "' is not a session id (a positive integer)");
-  return v;
+  auto v = ParseSessionId(id, field);
+  if (!v.ok()) return v.status();
+  return static_cast<int64_t>(*v);
 }
 
 Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSessionRequest& req) {
+  DEMOCAP_RETURN_IF_ERROR(CheckText(req.assembly(), "assembly"));
+  DEMOCAP_RETURN_IF_ERROR(CheckText(req.name(), "name"));
+  DEMOCAP_RETURN_IF_ERROR(CheckText(req.operator_(), "operator"));
   auto model = catalog_->Find(req.assembly());
   if (!model.ok()) return model.status();
   SessionInfo info;
@@ -62,9 +75,6 @@ Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSes
     info.tracker_to_world.mutable_orientation()->set_w(1);
     info.tracker_to_world.mutable_position_m();
   }
-  if (req.name().size() > 200 || req.operator_().size() > 200)
-    return InvalidArgument(req.name().size() > 200 ? "name: longer than 200 bytes"
-                                                   : "operator: longer than 200 bytes");
   storage::NewSession ns;
   ns.assembly = info.assembly;
   ns.name = info.name;
@@ -135,10 +145,18 @@ Result<democap::v1::ListSessionsResponse> SessionManager::List(
       return InvalidArgument("status: unknown value " + std::to_string(req.status()));
     f.status = static_cast<storage::SessionStatus>(req.status());
   }
+  DEMOCAP_RETURN_IF_ERROR(CheckText(req.assembly(), "assembly"));
+  DEMOCAP_RETURN_IF_ERROR(CheckText(req.operator_(), "operator"));
   f.assembly = req.assembly();
   f.operator_name = req.operator_();
-  if (req.has_created_after()) f.created_after_us = FromTimestamp(req.created_after());
-  if (req.has_created_before()) f.created_before_us = FromTimestamp(req.created_before());
+  if (req.has_created_after()) {
+    DEMOCAP_RETURN_IF_ERROR(CheckTimestamp(req.created_after(), "created_after"));
+    f.created_after_us = FromTimestamp(req.created_after());
+  }
+  if (req.has_created_before()) {
+    DEMOCAP_RETURN_IF_ERROR(CheckTimestamp(req.created_before(), "created_before"));
+    f.created_before_us = FromTimestamp(req.created_before());
+  }
   if (req.page_size() < 0 || req.page_size() > 1000)
     return InvalidArgument("page_size: " + std::to_string(req.page_size()) + " outside [0, 1000]");
   f.limit = req.page_size() == 0 ? 50 : req.page_size();

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "server/common/input_text.h"
 #include "server/core/transforms.h"
 #include "server/robot/workcell_spec.h"
 
@@ -72,7 +73,7 @@ Status WorkcellCatalog::Add(std::shared_ptr<const WorkcellModel> cell) {
 Result<std::shared_ptr<const WorkcellModel>> WorkcellCatalog::Find(const std::string& name) const {
   auto it = cells_.find(name);
   if (it == cells_.end())
-    return NotFound("workcell '" + name + "' not found (workcells: " + Names() + ")");
+    return NotFound("workcell " + QuoteInput(name, kMaxNameBytes) + " not found (workcells: " + Names() + ")");
   return it->second;
 }
 

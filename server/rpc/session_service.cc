@@ -1,3 +1,4 @@
+#include "server/common/input_text.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
 
@@ -17,6 +18,7 @@ grpc::Status SessionServiceImpl::CreateSession(ServerContext*,
 grpc::Status SessionServiceImpl::GetSession(ServerContext*,
                                             const democap::v1::GetSessionRequest* req,
                                             democap::v1::Session* out) {
+  if (auto id = ParseSessionId(req->id(), "id"); !id.ok()) return ToGrpc(id.status());
   auto r = m_->Get(req->id());
   if (!r.ok()) return ToGrpc(r.status());
   *out = std::move(r).value();
@@ -35,6 +37,7 @@ grpc::Status SessionServiceImpl::ListSessions(ServerContext*,
 grpc::Status SessionServiceImpl::EndSession(ServerContext*,
                                             const democap::v1::EndSessionRequest* req,
                                             democap::v1::Session* out) {
+  if (auto id = ParseSessionId(req->id(), "id"); !id.ok()) return ToGrpc(id.status());
   auto r = m_->End(req->id());
   if (!r.ok()) return ToGrpc(r.status());
   *out = std::move(r).value();
@@ -59,6 +62,7 @@ grpc::Status SessionServiceImpl::GetAssembly(ServerContext*,
                                              const democap::v1::GetAssemblyRequest* req,
                                              democap::v1::Assembly* out) {
   if (req->name().empty()) return ToGrpc(InvalidArgument("name: missing assembly name"));
+  if (Status t = CheckText(req->name(), "name"); !t.ok()) return ToGrpc(t);
   auto model = m_->catalog().Find(req->name());
   if (!model.ok()) return ToGrpc(model.status());
   *out = (*model)->proto;

@@ -1,6 +1,7 @@
 #include <thread>
 
 #include "server/common/clock.h"
+#include "server/common/input_text.h"
 #include "server/core/hand_validation.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
@@ -36,30 +37,55 @@ grpc::Status TrackerServiceImpl::StreamHands(
     }
   });
 
+  // A sample that is invalid by itself, or out of order in this stream, is
+  // RESULT_REJECTED with the reason and the stream goes on (hand.proto);
+  // what concerns the stream as a whole ends it with the status.
   Status end;
+  bool first = true;
+  uint64_t last_sequence = 0;
+  int64_t last_capture_us = 0;
+  const auto reject = [&](uint64_t sequence, const std::string& reason) {
+    democap::v1::HandAck ack;
+    ack.set_sequence(sequence);
+    ack.set_result(democap::v1::HandAck::RESULT_REJECTED);
+    ack.set_reason(reason);
+    acks->Push(std::move(ack));
+  };
   do {
     const int64_t received = (*session)->clock().SteadyUs();
     const uint64_t sequence = msg.sequence();
     const std::string where = " (HandFrame sequence " + std::to_string(msg.sequence()) + ")";
     if (!msg.session_id().empty() && msg.session_id() != session_id) {
-      end = InvalidArgument("session_id: '" + msg.session_id() +
-                            "' differs from the stream's session '" + session_id + "'" + where);
+      end = InvalidArgument("session_id: " + QuoteInput(msg.session_id()) +
+                            " differs from the stream's session '" + session_id + "'" + where);
       break;
     }
     if (Status v = core::ValidateHandFrame(msg); !v.ok()) {
-      end = Status(v.code(), v.message() + where);
-      break;
-    }
-    Status s = (*session)->Submit(*stream_id, std::move(msg), received);
-    if (s.code() == Code::kResourceExhausted) {
-      democap::v1::HandAck ack;
-      ack.set_sequence(sequence);
-      ack.set_result(democap::v1::HandAck::RESULT_REJECTED);
-      ack.set_reason(s.message());
-      acks->Push(std::move(ack));
-    } else if (!s.ok()) {
-      end = s;
-      break;
+      reject(sequence, v.message() + where);
+    } else if (!first && sequence <= last_sequence) {
+      reject(sequence, "sequence: " + std::to_string(sequence) +
+                           " does not increase (the stream's last accepted is " +
+                           std::to_string(last_sequence) + ")");
+    } else if (msg.capture_time_us() < 0 || (!first && msg.capture_time_us() < last_capture_us)) {
+      reject(sequence, "capture_time_us: " + std::to_string(msg.capture_time_us()) +
+                           (msg.capture_time_us() < 0
+                                ? " is negative"
+                                : " goes back (the stream's last accepted is " +
+                                      std::to_string(last_capture_us) + ")") +
+                           where);
+    } else {
+      const int64_t capture_us = msg.capture_time_us();
+      Status s = (*session)->Submit(*stream_id, std::move(msg), received);
+      if (s.code() == Code::kResourceExhausted) {
+        reject(sequence, s.message());
+      } else if (!s.ok()) {
+        end = s;
+        break;
+      } else {
+        first = false;
+        last_sequence = sequence;
+        last_capture_us = capture_us;
+      }
     }
     msg.Clear();
   } while (stream->Read(&msg));

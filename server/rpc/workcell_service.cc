@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "server/common/input_text.h"
 #include "server/robot/compile.h"
 #include "server/robot/workcell_loader.h"
 #include "server/rpc/capture_server.h"
@@ -72,6 +73,7 @@ Result<v1::RobotProgram> Compile(core::SessionManager* m, const robot::WorkcellC
   if (req.session_id().empty()) return InvalidArgument("session_id: missing");
   if (req.workcell().empty())
     return InvalidArgument("workcell: missing (workcells: " + cells.Names() + ")");
+  DEMOCAP_RETURN_IF_ERROR(CheckText(req.workcell(), "workcell"));
   auto cell = cells.Find(req.workcell());
   if (!cell.ok()) return cell.status();
   auto options = PlanOptionsOf(req.options().plan());
@@ -105,6 +107,7 @@ grpc::Status WorkcellServiceImpl::ListWorkcells(grpc::ServerContext*,
 grpc::Status WorkcellServiceImpl::GetWorkcell(grpc::ServerContext*,
                                               const v1::GetWorkcellRequest* req,
                                               v1::WorkcellInfo* out) {
+  if (Status t = CheckText(req->name(), "name"); !t.ok()) return ToGrpc(t);
   auto cell = cells_->Find(req->name());
   if (!cell.ok()) return ToGrpc(cell.status());
   *out = InfoOf(**cell);

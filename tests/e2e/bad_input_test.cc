@@ -15,17 +15,26 @@ class BadInput : public ServerFixture {
     ASSERT_TRUE(rec.ok());
     rec_ = std::move(rec).value();
   }
-  // Sends `frames` on one stream and returns its status.
-  grpc::Status Send(const std::vector<democap::v1::HandFrame>& frames) {
+  // Sends `frames` on one stream and returns its status; its acks in `acks`.
+  grpc::Status Send(const std::vector<democap::v1::HandFrame>& frames,
+                    std::vector<democap::v1::HandAck>* acks = nullptr) {
     grpc::ClientContext ctx;
     auto stream = tracker_->StreamHands(&ctx);
     for (const auto& f : frames)
       if (!stream->Write(f)) break;
     stream->WritesDone();
     democap::v1::HandAck ack;
-    while (stream->Read(&ack)) {
-    }
+    while (stream->Read(&ack))
+      if (acks) acks->push_back(ack);
     return stream->Finish();
+  }
+  // The ack of `sequence` among `acks`, or a default one.
+  static democap::v1::HandAck AckOf(const std::vector<democap::v1::HandAck>& acks,
+                                    uint64_t sequence) {
+    for (const auto& a : acks)
+      if (a.sequence() == sequence) return a;
+    ADD_FAILURE() << "no ack for sequence " << sequence;
+    return {};
   }
   democap::v1::HandFrame Sample(const std::string& session, int i) {
     auto f = rec_.frames[i].frame;
@@ -35,15 +44,19 @@ class BadInput : public ServerFixture {
   leap::LeapRecording rec_;
 };
 
-TEST_F(BadInput, NaNIsInvalidArgumentNamingTheField) {
+// An invalid sample is RESULT_REJECTED with a reason naming the field and
+// its sequence, and the stream goes on (hand.proto's HandAck).
+TEST_F(BadInput, NaNIsRejectedNamingTheFieldAndTheStreamGoesOn) {
   auto s = NewSession();
   auto bad = Sample(s.id(), 1);
   bad.mutable_hands(0)->mutable_palm_position_m()->set_x(std::numeric_limits<double>::quiet_NaN());
-  auto st = Send({Sample(s.id(), 0), bad});
-  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(st.error_message().find("hands[0].palm_position_m.x"), std::string::npos)
-      << st.error_message();
-  EXPECT_NE(st.error_message().find("sequence 1"), std::string::npos) << st.error_message();
+  std::vector<democap::v1::HandAck> acks;
+  auto st = Send({Sample(s.id(), 0), bad}, &acks);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  const auto ack = AckOf(acks, 1);
+  EXPECT_EQ(ack.result(), democap::v1::HandAck::RESULT_REJECTED);
+  EXPECT_NE(ack.reason().find("hands[0].palm_position_m.x"), std::string::npos) << ack.reason();
+  EXPECT_NE(ack.reason().find("sequence 1"), std::string::npos) << ack.reason();
   auto ended = EndSession(s.id());
   // Nothing of the bad sample was applied: every stored hand comes from sample 0.
   for (const auto& f : Frames(s.id()))
@@ -53,15 +66,18 @@ TEST_F(BadInput, NaNIsInvalidArgumentNamingTheField) {
     }
 }
 
-TEST_F(BadInput, NonUnitQuaternionIsInvalidArgumentNamingTheField) {
+TEST_F(BadInput, NonUnitQuaternionIsRejectedNamingTheField) {
   auto s = NewSession();
   auto bad = Sample(s.id(), 0);
   bad.mutable_hands(0)->mutable_digits(1)->mutable_bones(2)->mutable_rotation()->set_w(0.2);
-  auto st = Send({bad});
-  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-  EXPECT_NE(st.error_message().find("hands[0].digits[1].bones[2].rotation"), std::string::npos)
-      << st.error_message();
-  EXPECT_NE(st.error_message().find("unit quaternion"), std::string::npos);
+  std::vector<democap::v1::HandAck> acks;
+  auto st = Send({bad}, &acks);
+  EXPECT_TRUE(st.ok()) << st.error_message();
+  const auto ack = AckOf(acks, 0);
+  EXPECT_EQ(ack.result(), democap::v1::HandAck::RESULT_REJECTED);
+  EXPECT_NE(ack.reason().find("hands[0].digits[1].bones[2].rotation"), std::string::npos)
+      << ack.reason();
+  EXPECT_NE(ack.reason().find("unit quaternion"), std::string::npos);
   EndSession(s.id());
   for (const auto& f : Frames(s.id())) EXPECT_EQ(f.hands_size(), 0);
 }
