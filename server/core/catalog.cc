@@ -25,7 +25,8 @@ Result<std::shared_ptr<const AssemblyModel>> Catalog::Find(const std::string& na
   if (it != models_.end()) return it->second;
   std::string known;
   for (const auto& [n, m] : models_) known += (known.empty() ? "" : ", ") + n;
-  return NotFound("assembly " + QuoteInput(name, kMaxNameBytes) + " is not in the catalog (known: " + known + ")");
+  return NotFound("assembly " + QuoteInput(name, kMaxNameBytes) +
+                  " is not in the catalog (known: " + known + ")");
 }
 
 std::vector<std::shared_ptr<const AssemblyModel>> Catalog::All() const {

@@ -32,6 +32,22 @@ struct SessionOptions {
   // Samples a stream may queue between two ticks (beyond: RESOURCE_EXHAUSTED
   // for that sample). 32 per 20 ms is 1600 Hz, 14x a Leap Motion.
   size_t max_pending_per_stream = 32;
+
+  // Admission (SessionManager::Create refuses a session past these with
+  // RESOURCE_EXHAUSTED naming the limit, so the sessions running keep their
+  // 50 Hz). Live sessions at once; 0: no cap.
+  int max_sessions = 64;
+  // The tick CPU the live sessions may use together: this fraction of
+  // tick_threads × 20 ms per tick. A session costs its measured tick
+  // duration p99 once it has run 50 ticks, before that its assembly's last
+  // measured p99 in this process, or the estimates below.
+  double tick_budget_fraction = 0.8;
+  int tick_threads = 2;  // the scheduler's threads (--tick-threads)
+  // Estimates for an assembly not measured yet: the airplane's live tick p99
+  // was 4.6 ms (issue 17), a hands-only session's 0.50-0.71 ms
+  // (docs/benchmarks.md, democap-loadgen).
+  double physics_cost_ms = 5.0;
+  double hands_only_cost_ms = 0.7;
 };
 
 struct SessionInfo {

@@ -75,6 +75,13 @@ Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSes
     info.tracker_to_world.mutable_orientation()->set_w(1);
     info.tracker_to_world.mutable_position_m();
   }
+  // Admission and insertion under create_mu_: two creations cannot both
+  // pass a limit that only one fits.
+  std::lock_guard create_lock(create_mu_);
+  {
+    std::lock_guard lock(mu_);
+    DEMOCAP_RETURN_IF_ERROR(Admit(**model));
+  }
   storage::NewSession ns;
   ns.assembly = info.assembly;
   ns.name = info.name;
@@ -104,6 +111,45 @@ Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSes
   SPDLOG_INFO("session {} created (assembly {}, operator '{}')", info.id, info.assembly,
               info.operator_name);
   return session->Describe();
+}
+
+double SessionManager::CostMs(const std::string& assembly) const {
+  if (auto it = measured_cost_ms_.find(assembly); it != measured_cost_ms_.end()) return it->second;
+  return assembly == kHandsOnlyAssembly ? options_.hands_only_cost_ms : options_.physics_cost_ms;
+}
+
+Status SessionManager::Admit(const AssemblyModel& model) {
+  constexpr int64_t kMeasuredAfterTicks = 50;
+  int live = 0;
+  double load_ms = 0;
+  for (const auto& [id, s] : live_) {
+    if (s->finished()) continue;
+    ++live;
+    const democap::v1::TickStats st = s->Stats();
+    if (st.ticks() >= kMeasuredAfterTicks) {
+      measured_cost_ms_[s->info().assembly] = st.tick_duration_p99_ms();
+      load_ms += st.tick_duration_p99_ms();
+    } else {
+      load_ms += CostMs(s->info().assembly);
+    }
+  }
+  if (options_.max_sessions > 0 && live >= options_.max_sessions) {
+    return ResourceExhausted("sessions: " + std::to_string(live) +
+                             " live, the server's limit (--max-sessions " +
+                             std::to_string(options_.max_sessions) + ")");
+  }
+  const double budget_ms = options_.tick_budget_fraction * options_.tick_threads * 20.0;
+  const double need_ms = CostMs(model.name);
+  if (load_ms + need_ms > budget_ms) {
+    char m[320];
+    std::snprintf(m, sizeof m,
+                  "tick budget: %d live sessions use %.2f ms of the %.2f ms per 20 ms tick "
+                  "(--tick-threads %d x 20 ms x %.2f); a '%s' session needs ~%.2f ms more",
+                  live, load_ms, budget_ms, options_.tick_threads, options_.tick_budget_fraction,
+                  model.name.c_str(), need_ms);
+    return ResourceExhausted(m);
+  }
+  return Status::Ok();
 }
 
 Result<std::shared_ptr<Session>> SessionManager::FindLive(const std::string& id) {

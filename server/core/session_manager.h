@@ -24,8 +24,9 @@ class SessionManager {
                  SessionOptions options = {}, Clock* clock = Clock::Real());
   ~SessionManager();  // Shutdown()s
 
-  // NOT_FOUND for an unknown assembly; INVALID_ARGUMENT for a bad tracker pose;
-  // UNAVAILABLE once Shutdown() has begun.
+  // NOT_FOUND for an unknown assembly; INVALID_ARGUMENT for a bad tracker pose
+  // or text field; RESOURCE_EXHAUSTED past SessionOptions' max_sessions or
+  // tick budget; UNAVAILABLE once Shutdown() has begun.
   Result<democap::v1::Session> Create(const democap::v1::CreateSessionRequest& request);
   // A live session, or NOT_FOUND (unknown) / FAILED_PRECONDITION (no longer live).
   Result<std::shared_ptr<Session>> FindLive(const std::string& id);
@@ -48,6 +49,9 @@ class SessionManager {
   Result<democap::v1::Session> Finish(const std::shared_ptr<Session>& session,
                                       storage::SessionStatus status);
   static democap::v1::Session ToProto(const storage::SessionRecord& r);
+  // RESOURCE_EXHAUSTED when one more session of `model` would pass a limit.
+  Status Admit(const AssemblyModel& model);          // mu_ held
+  double CostMs(const std::string& assembly) const;  // mu_ held
 
   storage::Database* const db_;
   const Catalog* const catalog_;
@@ -58,6 +62,8 @@ class SessionManager {
   std::mutex mu_;
   std::map<int64_t, std::shared_ptr<Session>> live_;  // guarded by mu_
   bool stopping_ = false;                             // guarded by mu_; set by Shutdown()
+  std::map<std::string, double> measured_cost_ms_;    // guarded by mu_; per assembly
+  std::mutex create_mu_;  // serialises Create()'s admission and insertion
   std::mutex finish_mu_;  // serialises Finish() so a session is stored as finished once
 };
 

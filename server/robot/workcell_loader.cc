@@ -73,7 +73,8 @@ Status WorkcellCatalog::Add(std::shared_ptr<const WorkcellModel> cell) {
 Result<std::shared_ptr<const WorkcellModel>> WorkcellCatalog::Find(const std::string& name) const {
   auto it = cells_.find(name);
   if (it == cells_.end())
-    return NotFound("workcell " + QuoteInput(name, kMaxNameBytes) + " not found (workcells: " + Names() + ")");
+    return NotFound("workcell " + QuoteInput(name, kMaxNameBytes) +
+                    " not found (workcells: " + Names() + ")");
   return it->second;
 }
 

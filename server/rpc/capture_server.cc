@@ -84,8 +84,10 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   if (!workcells.ok()) return workcells.status();
   s->workcells_ = std::move(workcells).value();
   s->scheduler_ = std::make_unique<core::TickScheduler>(config.tick_threads, config.clock);
-  s->manager_ = std::make_unique<core::SessionManager>(
-      s->db_.get(), s->catalog_.get(), s->scheduler_.get(), config.session, config.clock);
+  core::SessionOptions session = config.session;
+  session.tick_threads = config.tick_threads;
+  s->manager_ = std::make_unique<core::SessionManager>(s->db_.get(), s->catalog_.get(),
+                                                       s->scheduler_.get(), session, config.clock);
   s->services_ = std::make_unique<Services>(s->manager_.get(), s->workcells_.get());
 
   grpc::EnableDefaultHealthCheckService(true);

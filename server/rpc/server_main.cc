@@ -27,6 +27,11 @@ int main(int argc, char** argv) {
   flags.Add("log-level", "LEVEL", "info", "trace, debug, info, warn, error or off");
   flags.Add("tick-threads", "N", "2", "threads that run the sessions' ticks");
   flags.Add("hand-timeout-ms", "MS", "250", "a tracker silent this long loses its hands");
+  flags.Add("max-sessions", "N", "64",
+            "live sessions at once (0: no cap); past it RESOURCE_EXHAUSTED");
+  flags.Add("tick-budget", "FRACTION", "0.8",
+            "share of --tick-threads x 20 ms the live sessions' ticks may use; a session that "
+            "would pass it is refused (RESOURCE_EXHAUSTED)");
   flags.Add("insecure-remote", "", "", "allow listening off loopback without TLS or tokens");
   flags.Add("config", "FILE", "", "read options from FILE ('name = value' lines); flags win");
   if (auto s = flags.Parse(argc, argv); !s.ok()) {
@@ -106,6 +111,21 @@ int main(int argc, char** argv) {
   }
   config.tick_threads = static_cast<int>(*threads);
   config.session.hand_timeout_us = *timeout * 1000;
+  auto max_sessions = flags.GetInt("max-sessions");
+  auto budget = flags.GetDouble("tick-budget");
+  if (!max_sessions.ok() || !budget.ok()) {
+    std::fprintf(stderr, "democap-server: %s\n",
+                 (!max_sessions.ok() ? max_sessions.status() : budget.status()).message().c_str());
+    return 2;
+  }
+  if (*max_sessions < 0 || *max_sessions > 100000 || !(*budget > 0 && *budget <= 1)) {
+    std::fprintf(stderr, "democap-server: %s\n",
+                 *max_sessions < 0 || *max_sessions > 100000 ? "--max-sessions: must be 0..100000"
+                                                             : "--tick-budget: must be in (0, 1]");
+    return 2;
+  }
+  config.session.max_sessions = static_cast<int>(*max_sessions);
+  config.session.tick_budget_fraction = *budget;
 
   // Signals go to one thread that shuts the server down cleanly.
   sigset_t set;

@@ -67,12 +67,12 @@ grpc::Status TrackerServiceImpl::StreamHands(
                            " does not increase (the stream's last accepted is " +
                            std::to_string(last_sequence) + ")");
     } else if (msg.capture_time_us() < 0 || (!first && msg.capture_time_us() < last_capture_us)) {
-      reject(sequence, "capture_time_us: " + std::to_string(msg.capture_time_us()) +
-                           (msg.capture_time_us() < 0
-                                ? " is negative"
-                                : " goes back (the stream's last accepted is " +
-                                      std::to_string(last_capture_us) + ")") +
-                           where);
+      reject(sequence,
+             "capture_time_us: " + std::to_string(msg.capture_time_us()) +
+                 (msg.capture_time_us() < 0 ? " is negative"
+                                            : " goes back (the stream's last accepted is " +
+                                                  std::to_string(last_capture_us) + ")") +
+                 where);
     } else {
       const int64_t capture_us = msg.capture_time_us();
       Status s = (*session)->Submit(*stream_id, std::move(msg), received);

@@ -58,15 +58,16 @@ class InputLimits : public ServerFixture {
     return stream->Finish();
   }
   static void ExpectInvalid(const grpc::Status& st, const std::string& field) {
-    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << field << ": "
-                                                                   << st.error_message();
+    EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+        << field << ": " << st.error_message();
     EXPECT_EQ(st.error_message().rfind(field + ":", 0), 0u) << st.error_message();
     EXPECT_LT(st.error_message().size(), 300u);
   }
 };
 
 TEST_F(InputLimits, AMegabyteIdAnswersAtOnceShortlyAndTheConnectionGoesOn) {
-  const std::string huge(1 << 20, '7');
+  // 1 MB (10^6 bytes): under the server's 1 MiB message limit, so it reaches the handler.
+  const std::string huge(1'000'000, '7');
   for (int call = 0; call < 3; ++call) {
     const auto t0 = std::chrono::steady_clock::now();
     grpc::Status st;
@@ -85,11 +86,9 @@ TEST_F(InputLimits, AMegabyteIdAnswersAtOnceShortlyAndTheConnectionGoesOn) {
       std::vector<v1::HandAck> acks;
       st = Send({f}, &acks);
     }
-    const double s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ExpectInvalid(st, call == 2 ? "session_id" : "id");
-    EXPECT_NE(st.error_message().find("(1048576 bytes)"), std::string::npos)
-        << st.error_message();
+    EXPECT_NE(st.error_message().find("(1000000 bytes)"), std::string::npos) << st.error_message();
     EXPECT_LT(s, 5.0) << "call " << call << " took " << s << " s";
     // The same connection's next call works.
     EXPECT_TRUE(List({}).ok());
@@ -172,10 +171,10 @@ TEST_F(InputLimits, TimestampsOutOfRangeAreRefused) {
     int32_t nanos;
     std::string field;
   };
-  for (const Case& c : {Case{-1'000'000'000'000, 0, "created_after.seconds"},
-                        Case{1'000'000'000'000'000, 0, "created_after.seconds"},
-                        Case{0, -1, "created_after.nanos"},
-                        Case{0, 2'000'000'000, "created_after.nanos"}}) {
+  for (const Case& c :
+       {Case{-1'000'000'000'000, 0, "created_after.seconds"},
+        Case{1'000'000'000'000'000, 0, "created_after.seconds"}, Case{0, -1, "created_after.nanos"},
+        Case{0, 2'000'000'000, "created_after.nanos"}}) {
     v1::ListSessionsRequest r;
     r.mutable_created_after()->set_seconds(c.seconds);
     r.mutable_created_after()->set_nanos(c.nanos);
@@ -211,7 +210,7 @@ TEST_F(InputLimits, SequenceAndCaptureTimeMustNotGoBack) {
     return f;
   };
   std::vector<v1::HandAck> acks;
-  auto st = Send({sample(10, 1000), sample(10, 2000),   // sequence repeats
+  auto st = Send({sample(10, 1000), sample(10, 2000),  // sequence repeats
                   sample(9, 3000),                     // goes back
                   sample(11, -1),                      // negative time
                   sample(12, 500),                     // time goes back
