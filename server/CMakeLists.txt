@@ -1,5 +1,5 @@
 add_subdirectory(common)
-foreach(module geometry assembly analysis robot core scene catalog rpc)
+foreach(module geometry assembly analysis robot core scene catalog export rpc)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()

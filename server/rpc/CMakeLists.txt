@@ -1,7 +1,7 @@
 democap_library(democap_rpc
   SOURCES capture_server.cc session_service.cc tracker_service.cc viewer_service.cc archive_service.cc
-    stored_plan.cc workcell_service.cc
-  DEPS democap_core democap_workcells democap_scene democap_analysis democap_proto gRPC::grpc++ gRPC::grpc++_reflection)
+    stored_plan.cc workcell_service.cc archive_hdf5.cc
+  DEPS democap_export democap_core democap_workcells democap_scene democap_analysis democap_proto gRPC::grpc++ gRPC::grpc++_reflection)
 
 add_executable(democap-server server_main.cc)
 target_link_libraries(democap-server PRIVATE democap_rpc)

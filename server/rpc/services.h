@@ -67,6 +67,10 @@ class ArchiveServiceImpl final : public democap::v1::ArchiveService::Service {
                            democap::v1::AssemblyPlan*) override;
   grpc::Status Resimulate(grpc::ServerContext*, const democap::v1::ResimulateRequest*,
                           democap::v1::ResimulateResponse*) override;
+  // archive_hdf5.cc: NOT_FOUND / INVALID_ARGUMENT naming session_ids[i],
+  // FAILED_PRECONDITION for a live session, INTERNAL naming libhdf5's cause.
+  grpc::Status ExportHdf5(grpc::ServerContext*, const democap::v1::ExportHdf5Request*,
+                          grpc::ServerWriter<democap::v1::Hdf5Chunk>*) override;
 
  private:
   core::SessionManager* m_;
