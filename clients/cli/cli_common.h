@@ -40,6 +40,7 @@ int RunSession(int argc, char** argv);
 int RunTrack(int argc, char** argv);
 int RunView(int argc, char** argv);
 int RunExport(int argc, char** argv);
+int RunExportHdf5(int argc, char** argv);  // from RunExport
 int RunResim(int argc, char** argv);
 int RunAssembly(int argc, char** argv);
 int RunRecord(int argc, char** argv);

@@ -1,4 +1,4 @@
-// democap export csv ID -o FILE
+// democap export csv ID -o FILE (export hdf5: export_hdf5_cmd.cc)
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -9,6 +9,7 @@
 namespace democap::cli {
 
 int RunExport(int argc, char** argv) {
+  if (argc > 2 && std::string(argv[2]) == "hdf5") return RunExportHdf5(argc, argv);
   Flags f("democap export csv ID -o FILE",
           "Writes a stored session as the seed's CSV record: one row per frame (time stamp,\n"
           "palm poses, finger poses, finger contacts, object poses, object grasped value)\n"

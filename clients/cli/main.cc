@@ -17,6 +17,7 @@ constexpr char kUsage[] =
     "  record --assembly NAME      create a session, stream a source into it, end it\n"
     "  view                        watch a live session in the terminal\n"
     "  export csv ID -o FILE       write a stored session as the seed's CSV record\n"
+    "  export hdf5 ID... -o FILE   write stored sessions as one robomimic HDF5 dataset\n"
     "  resim ID                    re-simulate a stored session into a new one\n"
     "  assembly list|show|graph    the catalog's assemblies and their And/Or graphs\n"
     "  plan ID -o FILE             the robot-independent assembly plan of a stored session\n"

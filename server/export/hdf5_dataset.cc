@@ -146,12 +146,14 @@ Status Hdf5DatasetWriter::Impl::OpenColumns(int deflate) {
     DEMOCAP_ASSIGN_COLUMN(
         c.contacts, Column<uint8_t>::Create(obs.get(), p + "_contacts", {kContactSlots}, deflate));
   }
-  DEMOCAP_ASSIGN_COLUMN(cols->part_pos,
-                        Column<double>::Create(obs.get(), "part_pos", {P, 3}, deflate));
-  DEMOCAP_ASSIGN_COLUMN(cols->part_quat,
-                        Column<double>::Create(obs.get(), "part_quat", {P, 4}, deflate));
-  DEMOCAP_ASSIGN_COLUMN(cols->grasped_by,
-                        Column<uint8_t>::Create(obs.get(), "grasped_by", {P}, deflate));
+  if (P > 0) {  // a zero-length chunk dimension is invalid: no part datasets
+    DEMOCAP_ASSIGN_COLUMN(cols->part_pos,
+                          Column<double>::Create(obs.get(), "part_pos", {P, 3}, deflate));
+    DEMOCAP_ASSIGN_COLUMN(cols->part_quat,
+                          Column<double>::Create(obs.get(), "part_quat", {P, 4}, deflate));
+    DEMOCAP_ASSIGN_COLUMN(cols->grasped_by,
+                          Column<uint8_t>::Create(obs.get(), "grasped_by", {P}, deflate));
+  }
   DEMOCAP_ASSIGN_COLUMN(cols->time_s, Column<double>::Create(obs.get(), "time_s", {}, deflate));
   DEMOCAP_ASSIGN_COLUMN(cols->tick, Column<int64_t>::Create(obs.get(), "tick", {}, deflate));
   DEMOCAP_ASSIGN_COLUMN(cols->actions,

@@ -91,9 +91,8 @@ Result<exporter::Hdf5Options> CheckOptions(const democap::v1::ExportHdf5Request&
   exporter::Hdf5Options o;
   const double f = req.valid_fraction();
   if (!std::isfinite(f) || f < 0 || f >= 1)
-    return InvalidArgument("valid_fraction: " + std::to_string(f) +
-                           " outside [0, 1) (0: default 0.1)");
-  if (f > 0) o.valid_fraction = f;
+    return InvalidArgument("valid_fraction: " + std::to_string(f) + " outside [0, 1)");
+  o.valid_fraction = f;
   if (req.compression_level() < 0 || req.compression_level() > 9)
     return InvalidArgument("compression_level: " + std::to_string(req.compression_level()) +
                            " outside 1..9 (0: default 4)");
