@@ -1,4 +1,4 @@
-foreach(module common leap synthetic web cli)
+foreach(module common leap synthetic web cli python)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     add_subdirectory(${module})
   endif()
