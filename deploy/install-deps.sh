@@ -13,6 +13,9 @@ for arg in "$@"; do
   esac
 done
 # ccache: the build's compiler launcher when present (top CMakeLists.txt).
+# libhdf5-dev: the HDF5 export (server/export/); python3-*: the Python client
+# (clients/python/, its stubs from protobuf-compiler-grpc's grpc_python_plugin)
+# and its tests (tests/python/: pytest, h5py).
 packages=(
   build-essential cmake ninja-build pkg-config git ccache
   protobuf-compiler protobuf-compiler-grpc libprotobuf-dev libgrpc++-dev
@@ -20,6 +23,8 @@ packages=(
   nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
   liburdfdom-dev liborocos-kdl-dev
   libfcl-dev libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
+  libhdf5-dev
+  python3-grpcio python3-protobuf python3-numpy python3-h5py python3-pytest
 )
 if ((browsers)); then
   packages+=(chromium firefox-esr xvfb libgl1-mesa-dri)
