@@ -2,7 +2,7 @@
 # collision world (FCL) and the planner (OMPL) are part of democap_robot.
 democap_library(democap_robot
   SOURCES kinematics.cc gripper.cc fine_motion.cc gross_motion.cc screwing.cc compile.cc
-    collision_world.cc cspace_planner.cc gross_scene.cc
+    collision_world.cc cspace_planner.cc gross_scene.cc robot_choice.cc
   DEPS democap_proto democap_common democap_geometry democap_analysis Eigen3::Eigen
     urdfdom::urdfdom_model ${orocos_kdl_LIBRARIES} fcl ${OMPL_LIBRARIES})
 target_include_directories(democap_robot SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS}

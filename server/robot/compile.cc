@@ -10,6 +10,7 @@
 #include "server/robot/gripper.h"
 #include "server/robot/gross_motion.h"
 #include "server/robot/gross_scene.h"
+#include "server/robot/robot_choice.h"
 #include "server/robot/screwing.h"
 
 namespace democap::robot {
@@ -26,26 +27,6 @@ struct Target {
   int key = -1;  // index in FineMotion.keys; -1 for a via point
   std::string what;
 };
-
-// The robots that may do a step of `hand`: the one standing for that hand,
-// else those allowed either hand, else all.
-std::vector<int> RobotsFor(const WorkcellModel& cell, v1::HandSide hand) {
-  const v1::HandRole want = hand == v1::HAND_SIDE_LEFT    ? v1::HAND_ROLE_LEFT
-                            : hand == v1::HAND_SIDE_RIGHT ? v1::HAND_ROLE_RIGHT
-                                                          : v1::HAND_ROLE_UNSPECIFIED;
-  std::vector<int> out;
-  for (int i = 0; i < cell.spec.robots_size(); ++i) {
-    if (want != v1::HAND_ROLE_UNSPECIFIED && cell.spec.robots(i).hand() == want) return {i};
-  }
-  for (int i = 0; i < cell.spec.robots_size(); ++i) {
-    const v1::HandRole r = cell.spec.robots(i).hand();
-    if (r == v1::HAND_ROLE_EITHER || r == v1::HAND_ROLE_UNSPECIFIED) out.push_back(i);
-  }
-  if (out.empty()) {
-    for (int i = 0; i < cell.spec.robots_size(); ++i) out.push_back(i);
-  }
-  return out;
-}
 
 // T without its twist about the line through c along the unit axis a: the
 // rotation about a of T's orientation relative to R_ref (swing-twist
