@@ -96,7 +96,7 @@ Result<democap::v1::Session> SessionManager::Start(const democap::v1::CreateSess
   std::lock_guard create_lock(create_mu_);
   {
     std::lock_guard lock(mu_);
-    DEMOCAP_RETURN_IF_ERROR(Admit(**model));
+    DEMOCAP_RETURN_IF_ERROR(Admit(*model));
   }
   storage::NewSession ns;
   ns.assembly = info.assembly;
