@@ -10,7 +10,10 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <chrono>
 #include <fstream>
+#include <set>
+#include <thread>
 
 #include <Eigen/Core>
 
@@ -240,6 +243,53 @@ TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
   EXPECT_NE(show.find("robot run:  of session " + session + " in workcell kr5-cell"),
             std::string::npos)
       << show;
+}
+
+// --realtime: the run is a live session, paced at 50 Hz, that a viewer
+// subscribes to and sees the robot move in; it ends as the offline run does.
+TEST_F(RobotRunE2e, RealtimeRunIsALiveSessionViewersWatch) {
+  const std::string session = Capture("airplane", {"bolt", "wt_bu", "c_wt"});
+  v1::RobotRunReport report;
+  grpc::Status status;
+  std::thread runner([&] {
+    v1::RunRobotProgramRequest req;
+    req.set_session_id(session);
+    req.set_workcell("kr5-cell");
+    req.set_realtime(true);
+    grpc::ClientContext ctx;
+    status = workcells_->RunRobotProgram(&ctx, req, &report);
+  });
+  // The live run's session, found by its source.
+  std::string live;
+  for (int i = 0; i < 500 && live.empty(); ++i) {
+    v1::ListSessionsRequest req;
+    req.set_status(v1::SESSION_STATUS_LIVE);
+    v1::ListSessionsResponse resp;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(sessions_->ListSessions(&ctx, req, &resp).ok());
+    for (const auto& s : resp.sessions())
+      if (s.robot_run_of() == session && s.workcell() == "kr5-cell") live = s.id();
+    if (live.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_FALSE(live.empty()) << "no live run session of " << session;
+  {
+    v1::SubscribeRequest req;
+    req.set_session_id(live);
+    grpc::ClientContext ctx;
+    auto reader = viewer_->Subscribe(&ctx, req);
+    v1::SceneUpdate u;
+    std::set<int64_t> samples;
+    while (samples.size() < 20 && reader->Read(&u))
+      if (u.frame().robots_size() == 1) samples.insert(u.frame().robots(0).program_sample());
+    EXPECT_GE(samples.size(), 20u) << "the viewer saw the robot at too few samples";
+    ctx.TryCancel();
+  }
+  runner.join();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(report.session_id(), live);
+  ExpectEveryStepAssembled(report, 1);
+  // Paced: the run took about its ticks' time.
+  EXPECT_GE(report.run_wall_s(), 0.9 * report.ticks() * 0.02);
 }
 
 // The whole airplane, the bolt driven by the spindle. Disabled like
