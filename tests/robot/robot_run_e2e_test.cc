@@ -297,8 +297,9 @@ TEST_F(RobotRunE2e, RealtimeRunIsALiveSessionViewersWatch) {
 // lie out of the KR5's reach from kr5-cell's stand ("step 3 (mate bolt)
 // PLAN_STEP_ASSEMBLE key 15 of 25: ... out of reach: best residual 16.79 mm"
 // on 2026-12-18). From a capture that compiled, the three pinch mates
-// assembled and the bolt was MISSED by 84 mm / 14° / 19° (docs/robot-run.md,
-// not yet explained). Run with --gtest_also_run_disabled_tests.
+// assembled and the bolt was MISSED by 84 mm / 14° / 19°: the plan's bolt
+// motion follows the hand that held the screwdriver 10 cm above the head
+// (docs/robot-run.md). Run with --gtest_also_run_disabled_tests.
 TEST_F(RobotRunE2e, DISABLED_WholeAirplaneRunAssemblesEveryStep) {
   const std::string session = Capture("airplane");
   v1::RobotRunReport report;
