@@ -10,6 +10,7 @@
 #include <set>
 
 #include "server/export/hdf5_file.h"
+#include "server/export/obs_row.h"
 
 namespace democap::exporter {
 namespace {
@@ -17,9 +18,6 @@ namespace {
 using internal::GrowingDataset;
 using internal::Hid;
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-constexpr int kContactSlots = 6;  // Finger enum: thumb, index, middle, ring, pinky, palm
-constexpr int kDigits = 5, kJointsPerDigit = 5;
 constexpr int kGraspHysteresisFrames = 5;  // capture framework §II-E (scene/grasp_classifier.h)
 
 template <typename T>
@@ -110,7 +108,8 @@ struct Hdf5DatasetWriter::Impl {
   std::unique_lock<std::mutex> lock{internal::Hdf5Mutex()};  // first: released last
   Hdf5Options options;
   democap::v1::Assembly assembly;
-  std::map<std::string, int> part_index;
+  std::unique_ptr<ObsRowMaker> maker;
+  ObsRow row;
   Hid file, data;
   std::vector<std::string> demo_names, session_ids, complete;
   int64_t total = 0;
@@ -182,8 +181,7 @@ Result<std::unique_ptr<Hdf5DatasetWriter>> Hdf5DatasetWriter::Create(
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   impl->assembly = assembly;
-  for (int i = 0; i < assembly.instances_size(); ++i)
-    impl->part_index[assembly.instances(i).name()] = i;
+  impl->maker = std::make_unique<ObsRowMaker>(assembly);
   auto file = internal::CreateFile(path);
   if (!file.ok()) return file.status();
   impl->file = std::move(file).value();
@@ -238,67 +236,28 @@ Status Hdf5DatasetWriter::BeginDemo(const democap::v1::Session& session,
 Status Hdf5DatasetWriter::AddFrame(const democap::v1::Frame& f) {
   Impl& m = *impl_;
   DemoColumns& c = *m.cols;
+  ObsRow& r = m.row;
+  m.maker->Fill(f, &r);
   for (int h = 0; h < 2; ++h) {
-    const auto side = h == 0 ? democap::v1::HAND_SIDE_LEFT : democap::v1::HAND_SIDE_RIGHT;
-    const democap::v1::HandState* hs = nullptr;
-    for (const auto& s : f.hands())
-      if (s.hand().side() == side) hs = &s;
-    double pos[3] = {kNaN, kNaN, kNaN}, quat[4] = {kNaN, kNaN, kNaN, kNaN};
-    double joints[kDigits * kJointsPerDigit * 3];
-    std::fill(std::begin(joints), std::end(joints), kNaN);
-    uint8_t contacts[kContactSlots] = {0, 0, 0, 0, 0, 0};
-    const uint8_t present = hs != nullptr;
-    if (hs != nullptr) {
-      const auto& hand = hs->hand();
-      const auto& p = hand.palm_position_m();
-      const auto& q = hand.palm_orientation();
-      pos[0] = p.x(), pos[1] = p.y(), pos[2] = p.z();
-      quat[0] = q.w(), quat[1] = q.x(), quat[2] = q.y(), quat[3] = q.z();
-      for (int d = 0; d < std::min(kDigits, hand.digits_size()); ++d) {
-        const auto& digit = hand.digits(d);
-        double* out = joints + d * kJointsPerDigit * 3;
-        auto put = [&](int j, const democap::v1::Vec3& v) {
-          out[j * 3] = v.x(), out[j * 3 + 1] = v.y(), out[j * 3 + 2] = v.z();
-        };
-        if (digit.bones_size() > 0) put(0, digit.bones(0).prev_joint_m());
-        for (int b = 0; b < std::min(4, digit.bones_size()); ++b)
-          put(b + 1, digit.bones(b).next_joint_m());
-      }
-      for (const auto& fc : hs->contacts())
-        if (fc.finger() >= 0 && fc.finger() < kContactSlots && fc.parts_size() > 0)
-          contacts[fc.finger()] = 1;
-      std::copy(pos, pos + 3, m.hold[h]);
-      std::copy(quat, quat + 4, m.hold[h] + 3);
+    const ObsRow::Hand& hand = r.hands[h];
+    if (hand.present) {
+      std::copy(hand.palm_pos, hand.palm_pos + 3, m.hold[h]);
+      std::copy(hand.palm_quat, hand.palm_quat + 4, m.hold[h] + 3);
     }
     HandColumns& hc = c.hands[h];
-    DEMOCAP_RETURN_IF_ERROR(hc.present.Row(&present));
-    DEMOCAP_RETURN_IF_ERROR(hc.palm_pos.Row(pos));
-    DEMOCAP_RETURN_IF_ERROR(hc.palm_quat.Row(quat));
-    DEMOCAP_RETURN_IF_ERROR(hc.joint_pos.Row(joints));
-    DEMOCAP_RETURN_IF_ERROR(hc.contacts.Row(contacts));
+    DEMOCAP_RETURN_IF_ERROR(hc.present.Row(&hand.present));
+    DEMOCAP_RETURN_IF_ERROR(hc.palm_pos.Row(hand.palm_pos));
+    DEMOCAP_RETURN_IF_ERROR(hc.palm_quat.Row(hand.palm_quat));
+    DEMOCAP_RETURN_IF_ERROR(hc.joint_pos.Row(hand.joint_pos));
+    DEMOCAP_RETURN_IF_ERROR(hc.contacts.Row(hand.contacts));
   }
-  const size_t P = m.part_index.size();
-  std::vector<double> ppos(P * 3, kNaN), pquat(P * 4, kNaN);
-  std::vector<uint8_t> holder(P, 0);
-  for (const auto& part : f.parts()) {
-    auto it = m.part_index.find(part.instance());
-    if (it == m.part_index.end()) continue;
-    const size_t i = static_cast<size_t>(it->second);
-    const auto& p = part.pose().position_m();
-    const auto& q = part.pose().orientation();
-    ppos[i * 3] = p.x(), ppos[i * 3 + 1] = p.y(), ppos[i * 3 + 2] = p.z();
-    pquat[i * 4] = q.w(), pquat[i * 4 + 1] = q.x(), pquat[i * 4 + 2] = q.y(),
-              pquat[i * 4 + 3] = q.z();
-    holder[i] = static_cast<uint8_t>(part.grasped_by());
+  if (!r.grasped_by.empty()) {
+    DEMOCAP_RETURN_IF_ERROR(c.part_pos.Row(r.part_pos.data()));
+    DEMOCAP_RETURN_IF_ERROR(c.part_quat.Row(r.part_quat.data()));
+    DEMOCAP_RETURN_IF_ERROR(c.grasped_by.Row(r.grasped_by.data()));
   }
-  if (P > 0) {
-    DEMOCAP_RETURN_IF_ERROR(c.part_pos.Row(ppos.data()));
-    DEMOCAP_RETURN_IF_ERROR(c.part_quat.Row(pquat.data()));
-    DEMOCAP_RETURN_IF_ERROR(c.grasped_by.Row(holder.data()));
-  }
-  const double t = static_cast<double>(f.time_us()) / 1e6;
-  const int64_t tick = f.tick();
-  DEMOCAP_RETURN_IF_ERROR(c.time_s.Row(&t));
+  const int64_t tick = r.tick;
+  DEMOCAP_RETURN_IF_ERROR(c.time_s.Row(&r.time_s));
   DEMOCAP_RETURN_IF_ERROR(c.tick.Row(&tick));
   auto at = m.assembled_at.find(tick);
   const double reward = at == m.assembled_at.end() ? 0.0 : at->second;

@@ -71,6 +71,9 @@ class ArchiveServiceImpl final : public democap::v1::ArchiveService::Service {
   // FAILED_PRECONDITION for a live session, INTERNAL naming libhdf5's cause.
   grpc::Status ExportHdf5(grpc::ServerContext*, const democap::v1::ExportHdf5Request*,
                           grpc::ServerWriter<democap::v1::Hdf5Chunk>*) override;
+  // archive_arrays.cc: GetFrames' checks, frames as obs/ columns in 1024-row blocks.
+  grpc::Status GetFrameArrays(grpc::ServerContext*, const democap::v1::GetFrameArraysRequest*,
+                              grpc::ServerWriter<democap::v1::FrameArrays>*) override;
 
  private:
   core::SessionManager* m_;

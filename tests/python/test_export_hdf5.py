@@ -103,13 +103,17 @@ def test_actions_are_next_palm_poses(exported):
 def test_client_frames_equal_hdf5(captures, exported):
     c = captures["client"]
     for i, sid in enumerate(captures["ids"]):
-        arrays = c.frames(sid)
+        arrays = c.frames(sid)  # GetFrameArrays' columns
+        from_messages = c.frames_from_messages(sid)  # Python over GetFrames' Frames
         obs = exported[f"data/demo_{i}/obs"]
-        assert set(arrays) == set(obs.keys())
+        assert set(arrays) == set(obs.keys()) == set(from_messages)
         for k in democap.OBS_KEYS:
             h = obs[k][:]
-            assert h.dtype == arrays[k].dtype and h.shape == arrays[k].shape, k
-            assert np.array_equal(h, arrays[k], equal_nan=True), k
+            for a in (arrays[k], from_messages[k]):
+                assert h.dtype == a.dtype and h.shape == a.shape, k
+                assert np.array_equal(h, a, equal_nan=True), k
+    part = c.frames(captures["ids"][0], from_tick=100, to_tick=1199)
+    assert part["tick"][0] == 100 and part["tick"][-1] == 1199 and len(part["tick"]) == 1100
 
 
 def test_python_export_equals_cli_export(server, captures, exported):
@@ -172,4 +176,8 @@ def test_bad_input(server, captures, tmp_path):
     with pytest.raises(grpc.RpcError) as e:
         c.frames("999999")
     assert e.value.code() == grpc.StatusCode.NOT_FOUND
+    with pytest.raises(grpc.RpcError) as e:
+        c.frames(captures["ids"][0], from_tick=10, to_tick=5)
+    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+    assert "to_tick: before from_tick" in e.value.details()
     run_cli(addr, "session", "end", live)

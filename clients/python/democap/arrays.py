@@ -73,3 +73,29 @@ def frames_to_arrays(frames, part_names):
     out.update(part_pos=part_pos, part_quat=part_quat, grasped_by=grasped_by,
                time_s=time_us / 1e6, tick=tick)
     return out
+
+
+def _layout(parts):
+    """obs key -> (dtype, inner shape), as docs/hdf5.md."""
+    out = {}
+    for side, _ in SIDES:
+        out.update({f"{side}_present": (np.uint8, ()), f"{side}_palm_pos": (np.float64, (3,)),
+                    f"{side}_palm_quat": (np.float64, (4,)),
+                    f"{side}_joint_pos": (np.float64, (5, 5, 3)),
+                    f"{side}_contacts": (np.uint8, (CONTACT_SLOTS,))})
+    out.update(part_pos=(np.float64, (parts, 3)), part_quat=(np.float64, (parts, 4)),
+               grasped_by=(np.uint8, (parts,)), time_s=(np.float64, ()), tick=(np.int64, ()))
+    return out
+
+
+def arrays_from_blocks(blocks, parts):
+    """GetFrameArrays' FrameArrays messages -> dict of arrays keyed by OBS_KEYS
+    (the columns are raw little-endian values, row-major)."""
+    out = {}
+    for key, (dtype, inner) in _layout(parts).items():
+        dt = np.dtype(dtype).newbyteorder("<")
+        pieces = [np.frombuffer(b.columns[key], dt).reshape((b.rows,) + inner)
+                  for b in blocks if key in b.columns]
+        out[key] = (np.concatenate(pieces) if pieces else np.empty((0,) + inner, dt)).astype(
+            dtype, copy=False)
+    return out

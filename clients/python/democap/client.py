@@ -5,7 +5,7 @@ import os
 import grpc
 from google.protobuf.descriptor import FieldDescriptor
 
-from democap.arrays import frames_to_arrays
+from democap.arrays import arrays_from_blocks, frames_to_arrays
 from democap.v1 import (archive_pb2, archive_pb2_grpc, scene_pb2, session_pb2,
                         session_pb2_grpc, viewer_pb2, viewer_pb2_grpc)
 
@@ -102,7 +102,21 @@ class Client:
                                                 to_tick=to_tick))
 
     def frames(self, session_id, from_tick=0, to_tick=0):
-        """The session's frames as NumPy arrays keyed as the HDF5 obs/ datasets."""
+        """The session's frames as NumPy arrays keyed as the HDF5 obs/ datasets,
+        from GetFrameArrays (1024 frames a message, already in columns)."""
+        req = _request(archive_pb2.GetFrameArraysRequest, session_id=session_id,
+                       from_tick=from_tick, to_tick=to_tick)
+        blocks, parts = [], None
+        for b in self._archive.GetFrameArrays(req):
+            blocks.append(b)
+            parts = len(b.part_names)
+        if parts is None:  # no frames: the shapes from the assembly
+            parts = len(self.part_names(self.session(session_id).assembly))
+        return arrays_from_blocks(blocks, parts)
+
+    def frames_from_messages(self, session_id, from_tick=0, to_tick=0):
+        """frames() computed in Python from the Frame messages of GetFrames:
+        the same arrays, slower; a check of GetFrameArrays."""
         names = self.part_names(self.session(session_id).assembly)
         return frames_to_arrays(self.raw_frames(session_id, from_tick, to_tick), names)
 
