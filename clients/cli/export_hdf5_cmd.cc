@@ -48,7 +48,8 @@ int RunExportHdf5(int argc, char** argv) {
   if (!file) return Fail("export", "cannot write '" + tmp + "': " + std::strerror(errno));
   auto fail = [&](const std::string& why) {
     file.close();
-    std::filesystem::remove(tmp);
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
     return Fail("export", why);
   };
 
@@ -72,7 +73,8 @@ int RunExportHdf5(int argc, char** argv) {
   grpc::Status st = reader->Finish();
   if (!st.ok()) {
     file.close();
-    std::filesystem::remove(tmp);
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
     return FailRpc("export", st, f);
   }
   if (received != total)

@@ -33,8 +33,14 @@ constexpr int kMaxSessions = 10000;
 class TempFile {
  public:
   static Result<TempFile> Make() {
-    std::string pattern =
-        (std::filesystem::temp_directory_path() / "democap-export-XXXXXX.h5").string();
+    std::error_code ec;  // the throwing overload would escape the handler
+    const auto dir = std::filesystem::temp_directory_path(ec);
+    if (ec)
+      return IoError(
+          "cannot create a temporary file like 'democap-export-XXXXXX.h5': no "
+          "temporary directory (" +
+          ec.message() + ")");
+    std::string pattern = (dir / "democap-export-XXXXXX.h5").string();
     const int fd = ::mkstemps(pattern.data(), 3);
     if (fd < 0)
       return IoError("cannot create a temporary file like '" + pattern +

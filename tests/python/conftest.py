@@ -24,14 +24,14 @@ def run_cli(addr, *args, check=True):
     return r
 
 
-@pytest.fixture(scope="session")
-def server(tmp_path_factory):
-    d = tmp_path_factory.mktemp("democap")
+def start_server(d, env=None):
+    """A democap-server on a free loopback port with a fresh database in `d`;
+    returns (process, address) once it says it is listening."""
     proc = subprocess.Popen(
         [SERVER, "--listen", "127.0.0.1:0", "--db", str(d / "democap.db"), "--catalog",
          os.path.join(SOURCE, "server/catalog"), "--workcells",
          os.path.join(SOURCE, "server/workcells")],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     addr = None
     for line in proc.stdout:  # waits on the server's own "listening on" line
         m = re.search(r"listening on (127\.0\.0\.1:\d+)", line)
@@ -40,6 +40,13 @@ def server(tmp_path_factory):
             break
     assert addr, "democap-server exited before listening"
     threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
+    return proc, addr
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory):
+    d = tmp_path_factory.mktemp("democap")
+    proc, addr = start_server(d)
     yield {"addr": addr, "dir": d}
     proc.terminate()
     assert proc.wait(timeout=30) == 0

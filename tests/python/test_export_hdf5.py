@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import democap
-from conftest import CLI, run_cli
+from conftest import run_cli, start_server
 from democap.v1 import scene_pb2, session_pb2
 
 
@@ -181,3 +181,21 @@ def test_bad_input(server, captures, tmp_path):
     assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT
     assert "to_tick: before from_tick" in e.value.details()
     run_cli(addr, "session", "end", live)
+
+
+def test_server_side_failure_leaves_no_file(tmp_path):
+    """The server cannot create its temporary file (TMPDIR missing): INTERNAL
+    naming the cause, and nothing at the output path."""
+    env = dict(os.environ, TMPDIR=str(tmp_path / "no-such-dir"))
+    proc, addr = start_server(tmp_path, env)
+    try:
+        sid = run_cli(addr, "session", "new", "--assembly", "airplane").stdout.strip()
+        run_cli(addr, "session", "end", sid)
+        out = tmp_path / "x.hdf5"
+        r = run_cli(addr, "export", "hdf5", sid, "-o", str(out), check=False)
+        assert r.returncode == 1, r.stderr
+        assert "INTERNAL: cannot create a temporary file like" in r.stderr
+        assert not out.exists() and not (tmp_path / "x.hdf5.part").exists()
+    finally:
+        proc.terminate()
+        assert proc.wait(timeout=30) == 0
