@@ -4,6 +4,7 @@ democap_library(democap_cli_lib
 
 add_executable(democap main.cc)
 target_link_libraries(democap PRIVATE democap_cli_lib)
+target_compile_definitions(democap PRIVATE DEMOCAP_VERSION="${PROJECT_VERSION}")
 democap_warnings(democap)
 # `democap view --web` serves build/clients/web/www (democap_web_assets, in
 # the default build): no dependency, so that `--target democap` (deploy/demo.sh)

@@ -1,6 +1,7 @@
 #include "clients/cli/cli_common.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 
 #include "clients/common/grpc_client.h"
@@ -9,7 +10,9 @@
 namespace democap::cli {
 
 void AddServerFlag(Flags* flags) {
-  flags->Add("server", "ADDR", kDefaultServer, "democap-server address (host:port)");
+  const char* env = std::getenv("DEMOCAP_SERVER");
+  flags->Add("server", "ADDR", env != nullptr && *env != '\0' ? env : kDefaultServer,
+             "democap-server address (host:port; default $DEMOCAP_SERVER, else 127.0.0.1:50551)");
   flags->Add("json", "", "", "machine-readable JSON output");
 }
 

@@ -2,8 +2,10 @@
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <vector>
 
 #include "clients/cli/cli_common.h"
+#include "democap/v1/session.pb.h"
 
 namespace {
 
@@ -26,12 +28,60 @@ constexpr char kUsage[] =
     "                              a robot program (json, csv, krl, urscript) from a stored "
     "session\n"
     "\n"
-    "Every command takes --server ADDR (default 127.0.0.1:50551) and --help.\n"
+    "Every command takes --server ADDR (default $DEMOCAP_SERVER, else 127.0.0.1:50551),\n"
+    "--json and --help, before or after the command (as in git or kubectl).\n"
+    "democap --version prints the version and the API's proto package.\n"
     "Exit status: 0 ok, 1 the operation failed (reason on stderr), 2 bad usage.\n";
+
+// Global options before the command (`democap --server ADDR session list`)
+// are moved to the end of argv, where every command's Flags parses them.
+// Returns the new argv, or an empty one after printing a usage error.
+std::vector<char*> HoistGlobalOptions(int argc, char** argv) {
+  std::vector<char*> globals, rest{argv[0]};
+  int i = 1;
+  for (; i < argc && argv[i][0] == '-' && std::strcmp(argv[i], "--help") != 0 &&
+         std::strcmp(argv[i], "-h") != 0 && std::strcmp(argv[i], "--version") != 0;
+       ++i) {
+    const std::string a = argv[i];
+    if (a == "--server") {
+      if (i + 1 >= argc) {
+        std::fputs("democap: --server: missing value (host:port)\n", stderr);
+        return {};
+      }
+      globals.push_back(argv[i]);
+      globals.push_back(argv[++i]);
+    } else if (a.rfind("--server=", 0) == 0 || a == "--json") {
+      globals.push_back(argv[i]);
+    } else {
+      std::fprintf(stderr,
+                   "democap: unknown global option '%s' (--server ADDR, --json, --help, "
+                   "--version)\n",
+                   argv[i]);
+      return {};
+    }
+  }
+  if (i >= argc && !globals.empty()) {
+    std::fputs("democap: a command must follow the global options (see democap --help)\n", stderr);
+    return {};
+  }
+  for (; i < argc; ++i) rest.push_back(argv[i]);
+  rest.insert(rest.end(), globals.begin(), globals.end());
+  rest.push_back(nullptr);
+  return rest;
+}
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::vector<char*> args = HoistGlobalOptions(argc, argv);
+  if (args.empty()) return democap::cli::kExitUsage;
+  argc = static_cast<int>(args.size()) - 1;
+  argv = args.data();
+  if (argc >= 2 && !std::strcmp(argv[1], "--version")) {
+    std::printf("democap %s (proto package %s)\n", DEMOCAP_VERSION,
+                democap::v1::Session::descriptor()->file()->package().c_str());
+    return democap::cli::kExitOk;
+  }
   if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
       !std::strcmp(argv[1], "help")) {
     std::fputs(kUsage, argc < 2 ? stderr : stdout);
