@@ -5,5 +5,6 @@ democap_library(democap_rpc
 
 add_executable(democap-server server_main.cc)
 target_link_libraries(democap-server PRIVATE democap_rpc)
+target_compile_definitions(democap-server PRIVATE DEMOCAP_VERSION="${PROJECT_VERSION}")
 democap_warnings(democap-server)
 install(TARGETS democap-server RUNTIME DESTINATION bin)

@@ -4,13 +4,20 @@
 #include <spdlog/spdlog.h>
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <thread>
 
+#include "democap/v1/session.pb.h"
 #include "server/common/flags.h"
 #include "server/rpc/capture_server.h"
 
 int main(int argc, char** argv) {
+  if (argc == 2 && !std::strcmp(argv[1], "--version")) {
+    std::printf("democap-server %s (proto package %s)\n", DEMOCAP_VERSION,
+                democap::v1::Session::descriptor()->file()->package().c_str());
+    return 0;
+  }
   democap::Flags flags(
       "democap-server [options]",
       "The democap capture server: ticks sessions at 50 Hz, takes hand streams\n"

@@ -2,7 +2,7 @@
 import os
 import subprocess
 
-from conftest import CLI
+from conftest import CLI, SERVER
 
 
 def cli(*args, env=None):
@@ -36,6 +36,8 @@ def test_server_before_or_after_the_command_and_from_the_environment(server):
 def test_version_and_bad_global_options():
     r = cli("--version")
     assert r.returncode == 0 and r.stdout.startswith("democap 0.") and "democap.v1" in r.stdout
+    r = subprocess.run([SERVER, "--version"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0 and r.stdout.startswith("democap-server 0.") and "democap.v1" in r.stdout
     r = cli("--bogus", "session", "list")
     assert r.returncode == 2 and "unknown global option '--bogus'" in r.stderr
     r = cli("--server")
