@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import democap
-from conftest import CLI, run_cli
+from conftest import run_cli, start_server
 from democap.v1 import scene_pb2, session_pb2
 
 
@@ -103,13 +103,17 @@ def test_actions_are_next_palm_poses(exported):
 def test_client_frames_equal_hdf5(captures, exported):
     c = captures["client"]
     for i, sid in enumerate(captures["ids"]):
-        arrays = c.frames(sid)
+        arrays = c.frames(sid)  # GetFrameArrays' columns
+        from_messages = c.frames_from_messages(sid)  # Python over GetFrames' Frames
         obs = exported[f"data/demo_{i}/obs"]
-        assert set(arrays) == set(obs.keys())
+        assert set(arrays) == set(obs.keys()) == set(from_messages)
         for k in democap.OBS_KEYS:
             h = obs[k][:]
-            assert h.dtype == arrays[k].dtype and h.shape == arrays[k].shape, k
-            assert np.array_equal(h, arrays[k], equal_nan=True), k
+            for a in (arrays[k], from_messages[k]):
+                assert h.dtype == a.dtype and h.shape == a.shape, k
+                assert np.array_equal(h, a, equal_nan=True), k
+    part = c.frames(captures["ids"][0], from_tick=100, to_tick=1199)
+    assert part["tick"][0] == 100 and part["tick"][-1] == 1199 and len(part["tick"]) == 1100
 
 
 def test_python_export_equals_cli_export(server, captures, exported):
@@ -172,4 +176,26 @@ def test_bad_input(server, captures, tmp_path):
     with pytest.raises(grpc.RpcError) as e:
         c.frames("999999")
     assert e.value.code() == grpc.StatusCode.NOT_FOUND
+    with pytest.raises(grpc.RpcError) as e:
+        c.frames(captures["ids"][0], from_tick=10, to_tick=5)
+    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+    assert "to_tick: before from_tick" in e.value.details()
     run_cli(addr, "session", "end", live)
+
+
+def test_server_side_failure_leaves_no_file(tmp_path):
+    """The server cannot create its temporary file (TMPDIR missing): INTERNAL
+    naming the cause, and nothing at the output path."""
+    env = dict(os.environ, TMPDIR=str(tmp_path / "no-such-dir"))
+    proc, addr = start_server(tmp_path, env)
+    try:
+        sid = run_cli(addr, "session", "new", "--assembly", "airplane").stdout.strip()
+        run_cli(addr, "session", "end", sid)
+        out = tmp_path / "x.hdf5"
+        r = run_cli(addr, "export", "hdf5", sid, "-o", str(out), check=False)
+        assert r.returncode == 1, r.stderr
+        assert "INTERNAL: cannot create a temporary file like" in r.stderr
+        assert not out.exists() and not (tmp_path / "x.hdf5.part").exists()
+    finally:
+        proc.terminate()
+        assert proc.wait(timeout=30) == 0
