@@ -11,3 +11,10 @@ democap_test(robot_program_e2e_test SOURCES robot/robot_program_e2e_test.cc
     SQLite::SQLite3
   LABELS robot e2e TIMEOUT 600 SERIAL)
 add_dependencies(robot_program_e2e_test democap)
+# Not a test: the reach study that chose kr5-cell's placement (docs/robot.md
+# "kr5-cell"); built on demand (cmake --build build --target robot_reach_study).
+add_executable(robot_reach_study EXCLUDE_FROM_ALL robot/reach_study.cc)
+target_link_libraries(robot_reach_study PRIVATE democap_rpc democap_synthetic democap_workcells
+  democap_workcell_spec democap_robot)
+target_compile_definitions(robot_reach_study PRIVATE DEMOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+democap_warnings(robot_reach_study)
