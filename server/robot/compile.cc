@@ -43,7 +43,11 @@ int RobotFor(const WorkcellModel& cell, v1::HandSide hand) {
 // T without its twist about the line through c along the unit axis a: the
 // rotation about a of T's orientation relative to R_ref (swing-twist
 // split), undone about that line. After a spindle's screwing the
-// demonstration's turning with the bolt is the spindle's, not the arm's.
+// demonstration's turning with the bolt is the spindle's, not the arm's;
+// the callers undo it about each set point's own position (c = T's), so
+// that only the orientation changes: about a line through the screw's
+// start, set points far from it (a screwdriver carried back to its place)
+// swung up to 0.25 m out of the demonstrated path and out of reach.
 Eigen::Isometry3d RemoveTwist(const Eigen::Isometry3d& T, const Eigen::Matrix3d& R_ref,
                               const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
   const Eigen::Quaterniond rel(T.linear() * R_ref.transpose());
@@ -94,6 +98,7 @@ class ProgramBuilder {
     Result<GripperGrasp> g = GraspToGripper(step.grasp(), spec.gripper(), step.index());
     if (!g.ok()) return g.status();
     T_palm_tcp_ = g->T_palm_tcp;
+    twist_axis_.reset();  // a screw's twist removal ends with its step
 
     // Grasp A: approach point through the keys to the grasp; close.
     DEMOCAP_RETURN_IF_ERROR(Fine(step, 0, &step.approach_a(), nullptr, v1::SEGMENT_KIND_APPROACH));
@@ -101,7 +106,6 @@ class ProgramBuilder {
     DEMOCAP_RETURN_IF_ERROR(Fine(step, 1, nullptr, &step.depart_a(), v1::SEGMENT_KIND_DEPART));
     // Assemble: up to the screwing, the screwing, the rest; open.
     const v1::ScrewOperation* screw = step.screws_size() > 0 ? &step.screws(0) : nullptr;
-    twist_axis_.reset();
     if (!screw) {
       DEMOCAP_RETURN_IF_ERROR(Fine(step, 2, &step.approach_b(), nullptr, v1::SEGMENT_KIND_FINE));
     } else {
@@ -255,14 +259,16 @@ class ProgramBuilder {
       Result<Eigen::Isometry3d> T = World(fm.reference_part(), tick, "key " + std::to_string(k));
       if (!T.ok()) return T.status();
       Eigen::Isometry3d tcp = *T * FromTransform4x4(key.t_ref_palm()) * T_palm_tcp_;
-      if (twist_axis_) tcp = RemoveTwist(tcp, twist_R_, twist_c_, *twist_axis_);
+      if (twist_axis_) tcp = RemoveTwist(tcp, twist_R_, tcp.translation(), *twist_axis_);
       targets.push_back(
           {tcp, k, "key " + std::to_string(k) + " of " + std::to_string(fm.keys_size())});
     }
     if (after) {
       Result<Target> t = Via(*after, "departure point");
       if (!t.ok()) return t.status();
-      if (twist_axis_) t->T_cell_tcp = RemoveTwist(t->T_cell_tcp, twist_R_, twist_c_, *twist_axis_);
+      if (twist_axis_)
+        t->T_cell_tcp =
+            RemoveTwist(t->T_cell_tcp, twist_R_, t->T_cell_tcp.translation(), *twist_axis_);
       targets.push_back(*t);
     }
     // Reachability of every target, each seeded from the one before.
@@ -322,7 +328,6 @@ class ProgramBuilder {
       const Eigen::Isometry3d T0 = robot().Fk(current());
       twist_axis_ = axis;
       twist_R_ = T0.linear();
-      twist_c_ = T0.translation();
     }
     const int64_t at = last_sample() + 1;
     Result<JointTrajectory> tr =
@@ -367,7 +372,6 @@ class ProgramBuilder {
   Eigen::Isometry3d T_palm_tcp_ = Eigen::Isometry3d::Identity();
   std::optional<Eigen::Vector3d> twist_axis_;  // after a spindle's screwing: its axis
   Eigen::Matrix3d twist_R_ = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d twist_c_ = Eigen::Vector3d::Zero();
   double max_pos_ = 0, max_rot_ = 0, sum_pos_ = 0, sum_rot_ = 0;
   int64_t n_err_ = 0;
 };

@@ -129,7 +129,7 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
       if (!twist_axis || twist_step != seg.step()) return T;
       const Eigen::Quaterniond rel(T.linear() * T_screw0.linear().transpose());
       const double twist = 2 * std::atan2(rel.vec().dot(*twist_axis), rel.w());
-      const Eigen::Vector3d c = T_screw0.translation();
+      const Eigen::Vector3d c = T.translation();  // about the set point itself
       return Eigen::Isometry3d(Eigen::Translation3d(c) * Eigen::AngleAxisd(-twist, *twist_axis) *
                                Eigen::Translation3d(-c)) *
              T;
