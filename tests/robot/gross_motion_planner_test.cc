@@ -117,7 +117,7 @@ class GrossPlannerTest : public ::testing::Test {
     ASSERT_TRUE(c.ok()) << c.status().message();
     cell_ = std::move(*c);
     // A table ending 0.2 m short of the stand, as these tests were written
-    // for (kr5-cell's reaches within 13 mm of the arm at home).
+    // for (kr5-cell's reaches within 89 mm of the arm at home).
     cell_.spec.mutable_table_half_extents_m()->set_z(0.2);
     AddBoxObstacle(&cell_, "wall", kWallCentre, kWallHalf);
     auto w = CollisionWorld::Build(cell_, 0);
@@ -140,11 +140,12 @@ TEST_F(GrossPlannerTest, SelfPairsExcludeAdjacentAndHomeContacts) {
   }
   // 7 meshed links (base_link .. palm) and the gripper: 7 adjacent pairs.
   EXPECT_EQ(adjacent, 7);
-  // Home touches nothing but the wall (in front of the stand at home).
+  // Home touches nothing, the wall included (the stand holds the arm at
+  // home above it).
   for (const Contact& ct : world_->Check(cell_.robots[0].home()).contacts) {
-    EXPECT_EQ(ct.b, "obstacle \"wall\"") << ct.a;
+    ADD_FAILURE() << ct.a << " touches " << ct.b << " at home";
   }
-  EXPECT_FALSE(world_->IsValid(cell_.robots[0].home()))
+  EXPECT_TRUE(world_->IsValid(cell_.robots[0].home()))
       << world_->Check(cell_.robots[0].home()).Describe();
 }
 
@@ -312,11 +313,13 @@ TEST_F(GrossPlannerTest, WalledOffGoalGivesNoPathWithTheBudget) {
 }
 
 // kr5-cell as shipped: its stand clears the table (ShippedWorkcells.
-// Kr5ClearsTheTableAtHome measures 13.4 mm from the link meshes), and the
-// collision world, from its own BVHs, agrees that home touches nothing. With
-// the table grown by 2 cm towards the stand it does touch it: the check sees
-// the table where it is.
-TEST(Kr5Cell, HomeIsFreeAndATableGrownUnderTheStandIsSeen) {
+// Kr5ClearsTheTableAtHome measures 89 mm from the link meshes, the base's
+// own, which stands beside it), and the collision world, from its own BVHs,
+// agrees that home touches nothing. With the table grown 20 cm towards the
+// stand, under the arm, and raised 10 cm (with the fixture on it) to the
+// shoulder's height, the arm at home is in it: the check sees the table
+// where it is.
+TEST(Kr5Cell, HomeIsFreeAndATableRaisedUnderTheArmIsSeen) {
   auto c = Kr5Cell();
   ASSERT_TRUE(c.ok());
   auto w = CollisionWorld::Build(*c, 0);
@@ -325,14 +328,16 @@ TEST(Kr5Cell, HomeIsFreeAndATableGrownUnderTheStandIsSeen) {
   const CollisionReport rep = (*w)->Check(r.home());
   EXPECT_FALSE(rep.in_collision()) << rep.Describe();
 
-  WorkcellModel grown = *c;
-  auto* half = grown.spec.mutable_table_half_extents_m();
-  half->set_z(half->z() + 0.02);
-  auto wg = CollisionWorld::Build(grown, 0);
-  ASSERT_TRUE(wg.ok());
-  const CollisionReport grown_rep = (*wg)->Check(r.home());
-  EXPECT_TRUE(grown_rep.in_collision());
-  std::cout << "kr5-cell at home with the table 2 cm longer: " << grown_rep.Describe() << "\n";
+  WorkcellModel raised = *c;
+  raised.T_cell_fixture.pretranslate(Eigen::Vector3d(0, 0.10, 0));
+  auto* half = raised.spec.mutable_table_half_extents_m();
+  half->set_z(half->z() + 0.20);
+  auto wr = CollisionWorld::Build(raised, 0);
+  ASSERT_TRUE(wr.ok());
+  const CollisionReport raised_rep = (*wr)->Check(r.home());
+  EXPECT_TRUE(raised_rep.in_collision());
+  std::cout << "kr5-cell at home with the table 20 cm longer and 10 cm higher: "
+            << raised_rep.Describe() << "\n";
 }
 
 TEST(EdgeCheckTravel, Kr5BoundAtTheDefaultResolution) {

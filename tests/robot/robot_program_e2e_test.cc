@@ -9,15 +9,18 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 
 #include "clients/synthetic/demonstrator.h"
 #include "democap/v1/robot_program.grpc.pb.h"
 #include "server/robot/program_emitters.h"
+#include "server/robot/workcell_loader.h"
 #include "server/robot/workcell_spec.h"
 #include "tests/e2e/e2e_util.h"
 #include "tests/robot/program_readers.h"
+#include "tests/robot/reach_margin.h"
 
 namespace democap::e2e {
 namespace {
@@ -259,14 +262,13 @@ TEST_F(RobotProgramE2e, AirplaneWithoutTheBoltCompilesAndTheCliWritesEveryFormat
   EXPECT_FALSE(fs::exists(dir_ / "y"));
 }
 
-// The whole airplane, the bolt's screwing included. Still disabled: with
-// the fine motion's refinement and singular band (4e5a7f2) and the stand at
-// (0, 0.17, 0.48) it passed 7 of 8 runs on 2026-12-18; the eighth ended in
-// "step 3 (mate bolt) PLAN_STEP_ASSEMBLE key 16 of 26: ... out of reach:
-// best residual 14.85 mm": the bolt's pick from the kit (y 0.18, z -0.16)
-// lies at the edge of the KR5's reach from there. Run it with
-// --gtest_also_run_disabled_tests.
-TEST_F(RobotProgramE2e, DISABLED_WholeAirplaneCompilesWithOneClosePerGraspAndTheScrew) {
+// The whole airplane, the bolt's screwing included, with its reach margin:
+// the wrist centre at every key sample lies at least 40 mm inside the arm's
+// reach (tests/robot/reach_margin.h; the reach study measured >= 79.8 mm
+// over 11 captures, docs/robot.md "kr5-cell"). Before the study's
+// placement and compile.cc's twist removal about each set point this
+// failed 1 run in 8 with a key of the screwdriver's carry back out of reach.
+TEST_F(RobotProgramE2e, WholeAirplaneCompilesWithOneClosePerGraspAndTheScrew) {
   const std::string session = Airplane(true);
   const auto plan = Plan(session);
   ASSERT_EQ(plan.steps_size(), 4);
@@ -278,6 +280,25 @@ TEST_F(RobotProgramE2e, DISABLED_WholeAirplaneCompilesWithOneClosePerGraspAndThe
   for (const auto& t : program.robots())
     for (const auto& g : t.segments()) screws += g.kind() == v1::SEGMENT_KIND_SCREW;
   EXPECT_GE(screws, 1);
+
+  auto cell = robot::LoadWorkcellFolder((kWorkcells / "kr5-cell").string());
+  ASSERT_TRUE(cell.ok()) << cell.status().ToString();
+  const robot::RobotKinematics& kr5 = (*cell)->robots[0];
+  const robot::testing::ArmReach arm = robot::testing::ArmReachOf(kr5);
+  const auto& track = program.robots(0);
+  double margin = 1e9;
+  int keys = 0;
+  for (const auto& seg : track.segments())
+    for (int64_t k : seg.key_samples()) {
+      if (k < 0) continue;
+      Eigen::VectorXd q(track.joint_names_size());
+      for (int j = 0; j < q.size(); ++j) q[j] = track.samples(static_cast<int>(k)).position(j);
+      margin = std::min(margin, robot::testing::ReachMargin(arm, kr5.Fk(q)));
+      ++keys;
+    }
+  EXPECT_GT(keys, 40);
+  EXPECT_GE(margin, 0.04);
+  std::printf("whole airplane: %d key samples, reach margin min %.1f mm\n", keys, margin * 1e3);
 }
 
 }  // namespace

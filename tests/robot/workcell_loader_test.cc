@@ -166,11 +166,10 @@ TEST(ShippedWorkcells, LoadAsTheServerLoadsThem) {
   EXPECT_EQ((*kr5)->robots[0].dof(), 6);
 }
 
-// At home every vertex of the KR5's link meshes lies at least 1 cm from the
+// At home every vertex of the KR5's link meshes lies at least 5 cm from the
 // table (the box table_half_extents_m about the fixture frame's origin,
-// shifted down so its top is at y = 0): the stand keeps the arm off it.
-// 1 cm, not 2: placements with 2 cm lost the bolt's keys or its wrist
-// singularity in captures (docs/robot.md "kr5-cell").
+// shifted down so its top is at y = 0): the stand keeps the arm off it
+// (89 mm at the placement the reach study chose, docs/robot.md "kr5-cell").
 TEST(ShippedWorkcells, Kr5ClearsTheTableAtHome) {
   auto cell =
       LoadWorkcellFolder((fs::path(DEMOCAP_SOURCE_DIR) / "server/workcells/kr5-cell").string());
@@ -200,7 +199,7 @@ TEST(ShippedWorkcells, Kr5ClearsTheTableAtHome) {
     }
   }
   ASSERT_GT(vertices, 1000u);
-  EXPECT_GE(clearance, 0.01) << closest;
+  EXPECT_GE(clearance, 0.05) << closest;
   std::printf("kr5-cell at home: %.1f mm from the table, closest %s\n", clearance * 1e3,
               closest.c_str());
 }
