@@ -1,6 +1,8 @@
 // Robot programs through a real server on loopback (issue 12, "Done when"):
-// a synthetic airplane capture compiled for kr5-cell has one GRIPPER_CLOSE
-// per grasp of its plan, in order; an unknown workcell and an unknown
+// a synthetic airplane capture compiled for kr5-cell passes through every
+// key within 0.1 mm and 0.1°, within the joint and tool speed limits, with
+// a reach margin, and has one GRIPPER_CLOSE per grasp of its plan, in
+// order; a cassette capture (its screws left out) compiles too; an unknown workcell and an unknown
 // session are NOT_FOUND (naming the known workcells), a live session is
 // FAILED_PRECONDITION; `democap workcell list|show` and `democap robot
 // compile` write the files of every format, and the KRL and URScript written
@@ -11,13 +13,17 @@
 #include <array>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "clients/synthetic/demonstrator.h"
 #include "democap/v1/robot_program.grpc.pb.h"
+#include "server/analysis/assembly_plan.h"
+#include "server/robot/gripper.h"
 #include "server/robot/program_emitters.h"
 #include "server/robot/workcell_loader.h"
 #include "server/robot/workcell_spec.h"
+#include "server/rpc/stored_plan.h"
 #include "tests/e2e/e2e_util.h"
 #include "tests/robot/program_readers.h"
 #include "tests/robot/reach_margin.h"
@@ -151,6 +157,94 @@ class RobotProgramE2e : public ServerFixture {
     EXPECT_EQ(closed, grasped);
   }
 
+  // The Done-when facts on a capture through the server: FK at every key
+  // sample on its key location (0.1 mm, 0.1°; after a spindle's screwing
+  // with the demonstration's twist about the axis removed, docs/robot.md
+  // "Screwing"), every sample within the URDF's position and velocity
+  // limits, no joint jump beyond velocity × cycle, the TCP within the
+  // cell's 0.25 m/s. Returns the smallest reach margin over the key samples
+  // (tests/robot/reach_margin.h).
+  double ExpectKeysAndLimits(const std::string& session, const v1::AssemblyPlan& plan,
+                             const v1::RobotProgram& program) {
+    auto cell = robot::LoadWorkcellFolder((kWorkcells / "kr5-cell").string());
+    EXPECT_TRUE(cell.ok()) << cell.status().ToString();
+    if (!cell.ok()) return -1;
+    const robot::RobotKinematics& kr5 = (*cell)->robots[0];
+    const robot::testing::ArmReach arm = robot::testing::ArmReachOf(kr5);
+    const std::vector<v1::Frame> frames = Frames(session);
+    const rpc::StoredPartPoses poses(frames);
+    const auto& track = program.robots(0);
+    const double dt = program.control_cycle_s();
+    auto Q = [&](int64_t k) {
+      Eigen::VectorXd q(track.joint_names_size());
+      for (int j = 0; j < q.size(); ++j) q[j] = track.samples(static_cast<int>(k)).position(j);
+      return q;
+    };
+    double max_speed = 0;
+    for (int k = 0; k < track.samples_size(); ++k) {
+      const Eigen::VectorXd q = Q(k);
+      EXPECT_TRUE(kr5.WithinLimits(q)) << "sample " << k;
+      for (int j = 0; j < q.size(); ++j) {
+        EXPECT_LE(std::abs(track.samples(k).velocity(j)), kr5.limits()[j].velocity) << k;
+        if (k > 0) {
+          EXPECT_LE(std::abs(q[j] - Q(k - 1)[j]), kr5.limits()[j].velocity * dt) << k;
+        }
+      }
+      if (k > 0)
+        max_speed = std::max(
+            max_speed, (kr5.Fk(q).translation() - kr5.Fk(Q(k - 1)).translation()).norm() / dt);
+    }
+    EXPECT_LE(max_speed, 0.25 * 1.001);
+    double margin = 1e9;
+    int keys = 0;
+    std::optional<Eigen::Vector3d> axis;
+    Eigen::Matrix3d R0 = Eigen::Matrix3d::Identity();
+    int twist_step = -1;
+    for (const auto& seg : track.segments()) {
+      const auto& step = plan.steps(std::max(seg.step(), 0));
+      if (seg.kind() == v1::SEGMENT_KIND_SCREW && seg.screw_joint().empty()) {
+        const auto& op = step.screws(0);
+        auto Ta = poses(step.part_a(), op.start_tick());
+        EXPECT_TRUE(Ta.ok());
+        if (!Ta.ok()) continue;
+        axis = (Ta->linear() * Eigen::Vector3d(op.axis_x(), op.axis_y(), op.axis_z())).normalized();
+        R0 = kr5.Fk(Q(seg.first_sample() - 1)).linear();
+        twist_step = seg.step();
+      }
+      if (seg.fine_motion() < 0) continue;
+      const auto& fm = step.fine(seg.fine_motion());
+      auto g = robot::GraspToGripper(step.grasp(), (*cell)->spec.robots(0).gripper(), step.index());
+      EXPECT_TRUE(g.ok()) << g.status().ToString();
+      if (!g.ok()) continue;
+      for (int k = 0; k < seg.key_samples_size(); ++k) {
+        if (seg.key_samples(k) < 0) continue;
+        const int64_t tick =
+            fm.reference_fixed() ? fm.reference_tick() : std::llround(fm.keys(k).t_s() / 0.02);
+        auto T_ref = poses(fm.reference_part(), tick);
+        EXPECT_TRUE(T_ref.ok()) << T_ref.status().ToString();
+        if (!T_ref.ok()) continue;
+        Eigen::Isometry3d want = (*cell)->T_cell_fixture * *T_ref *
+                                 analysis::FromTransform4x4(fm.keys(k).t_ref_palm()) *
+                                 g->T_palm_tcp;
+        if (axis && twist_step == seg.step()) {
+          const Eigen::Quaterniond rel(want.linear() * R0.transpose());
+          const double twist = 2 * std::atan2(rel.vec().dot(*axis), rel.w());
+          want.linear() = Eigen::AngleAxisd(-twist, *axis).toRotationMatrix() * want.linear();
+        }
+        const Eigen::Isometry3d got = kr5.Fk(Q(seg.key_samples(k)));
+        EXPECT_LT((got.translation() - want.translation()).norm(), 1e-4)
+            << "step " << seg.step() << " fine " << seg.fine_motion() << " key " << k;
+        EXPECT_LT(Eigen::AngleAxisd(got.linear().transpose() * want.linear()).angle(),
+                  0.1 * M_PI / 180)
+            << "step " << seg.step() << " fine " << seg.fine_motion() << " key " << k;
+        margin = std::min(margin, robot::testing::ReachMargin(arm, got));
+        ++keys;
+      }
+    }
+    EXPECT_GT(keys, 40);
+    return margin;
+  }
+
   std::shared_ptr<grpc::Channel> big_channel_;
   std::unique_ptr<v1::WorkcellService::Stub> workcells_;
 };
@@ -280,25 +374,44 @@ TEST_F(RobotProgramE2e, WholeAirplaneCompilesWithOneClosePerGraspAndTheScrew) {
   for (const auto& t : program.robots())
     for (const auto& g : t.segments()) screws += g.kind() == v1::SEGMENT_KIND_SCREW;
   EXPECT_GE(screws, 1);
-
-  auto cell = robot::LoadWorkcellFolder((kWorkcells / "kr5-cell").string());
-  ASSERT_TRUE(cell.ok()) << cell.status().ToString();
-  const robot::RobotKinematics& kr5 = (*cell)->robots[0];
-  const robot::testing::ArmReach arm = robot::testing::ArmReachOf(kr5);
-  const auto& track = program.robots(0);
-  double margin = 1e9;
-  int keys = 0;
-  for (const auto& seg : track.segments())
-    for (int64_t k : seg.key_samples()) {
-      if (k < 0) continue;
-      Eigen::VectorXd q(track.joint_names_size());
-      for (int j = 0; j < q.size(); ++j) q[j] = track.samples(static_cast<int>(k)).position(j);
-      margin = std::min(margin, robot::testing::ReachMargin(arm, kr5.Fk(q)));
-      ++keys;
-    }
-  EXPECT_GT(keys, 40);
+  const double margin = ExpectKeysAndLimits(session, plan, program);
   EXPECT_GE(margin, 0.04);
-  std::printf("whole airplane: %d key samples, reach margin min %.1f mm\n", keys, margin * 1e3);
+  std::printf("whole airplane: reach margin min %.1f mm over the key samples\n", margin * 1e3);
+}
+
+// The cassette captured through the server compiles too: its shells, both
+// locks and the release. Its three screws are left out: their steps map the
+// demonstrator's hand on the screwdriver through the screw's grasp onto the
+// gripper, approach axes that no placement of this arm reaches (docs/robot.md
+// "kr5-cell").
+TEST_F(RobotProgramE2e, CassetteWithoutItsScrewsCompiles) {
+  v1::Session s;
+  {
+    v1::CreateSessionRequest req;
+    req.set_assembly("cassette");
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(sessions_->CreateSession(&ctx, req, &s).ok());
+  }
+  synthetic::DemoOptions o;
+  o.session_id = s.id();
+  o.speed = 2;
+  o.tremor_m = 0.0005;
+  o.seed = 7;
+  o.step_timeout_s = 10;
+  o.skip = {"screw_1", "screw_2", "screw_3"};
+  auto run = synthetic::RunDemonstration(channel_, o);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  EndSession(s.id());
+  const auto plan = Plan(s.id());
+  ASSERT_EQ(plan.steps_size(), 4);
+  v1::RobotProgram program;
+  auto st = Compile(s.id(), "kr5-cell", &program);
+  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  ExpectOneClosePerGrasp(plan, program);
+  const double margin = ExpectKeysAndLimits(s.id(), plan, program);
+  EXPECT_GE(margin, 0.04);
+  std::printf("cassette without its screws: reach margin min %.1f mm over the key samples\n",
+              margin * 1e3);
 }
 
 }  // namespace
