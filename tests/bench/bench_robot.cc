@@ -24,7 +24,7 @@ double ThreadCpuS() {
 
 const WorkcellModel& Cell() {
   static const WorkcellModel cell = [] {
-    auto c = testing::Kr5CellForGross();  // its stand 3 cm up (robot_test_util.h)
+    auto c = testing::Kr5Cell();
     if (!c.ok()) std::abort();
     return std::move(*c);
   }();

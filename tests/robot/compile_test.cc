@@ -26,7 +26,7 @@ class CompileAirplane : public ::testing::Test {
   static void SetUpTestSuite() {
     capture_ = new testing::ScriptedCapture(
         testing::Capture("airplane", {"bu_bl", "wt_bu", "c_wt", "bolt"}));
-    auto cell = testing::Kr5CellForGross();
+    auto cell = testing::Kr5Cell();
     ASSERT_TRUE(cell.ok()) << cell.status().ToString();
     cell_ = new WorkcellModel(std::move(*cell));
   }
@@ -265,7 +265,7 @@ namespace {
 TEST(CompileCassette, LocksReleaseAndTopCompile) {
   const auto capture = testing::Capture("cassette", {"lock_l", "lock_r", "release", "top_bottom"});
   ASSERT_EQ(capture.plan.steps_size(), 4);
-  auto cell = testing::Kr5CellForGross();
+  auto cell = testing::Kr5Cell();
   ASSERT_TRUE(cell.ok()) << cell.status().ToString();
   auto program = CompileRobotProgram(capture.plan, *cell, capture.PartPoses(), capture.meshes, {});
   ASSERT_TRUE(program.ok()) << program.status().ToString();

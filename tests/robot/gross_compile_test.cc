@@ -202,7 +202,7 @@ class GrossCompile : public ::testing::Test {
   static void SetUpTestSuite() {
     capture_ = new testing::ScriptedCapture(
         testing::Capture("airplane", {"bu_bl", "wt_bu", "c_wt", "bolt"}));
-    auto cell = testing::Kr5CellForGross();
+    auto cell = testing::Kr5Cell();
     ASSERT_TRUE(cell.ok()) << cell.status().ToString();
     cell_ = new WorkcellModel(std::move(*cell));
     auto p =

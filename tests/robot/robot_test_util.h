@@ -45,22 +45,4 @@ inline Result<WorkcellModel> Kr5Cell() {
   return cell;
 }
 
-// kr5-cell with its stand 3 cm higher (base_pose y 0.20), as kr5-obstacle
-// stands: at kr5-cell's shipped height (0.17) the bicep reaches into the
-// table's edge at the airplane's first approach point and the cassette's
-// third departure, so the compile's collision-checked gross motion refuses
-// them ("link \"bicep\" touches table"); 1 cm up the airplane clears, 3 cm
-// up the cassette too. kr5-cell's stand is the reach work's (issue 13):
-// when it moves clear, the compile tests go back to Kr5Cell().
-inline Result<WorkcellModel> Kr5CellForGross() {
-  Result<WorkcellModel> cell = Kr5Cell();
-  if (!cell.ok()) return cell;
-  democap::v1::RobotSpec& r = *cell->spec.mutable_robots(0);
-  r.mutable_base_pose()->mutable_position_m()->set_y(0.20);
-  auto k = RobotKinematics::Load(cell->folder + "/" + r.urdf(), r);
-  if (!k.ok()) return k.status();
-  cell->robots[0] = std::move(*k);
-  return cell;
-}
-
 }  // namespace democap::robot::testing
