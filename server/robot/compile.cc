@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <set>
 #include <sstream>
 
 #include "server/analysis/assembly_plan.h"
@@ -18,7 +19,6 @@ namespace {
 
 namespace v1 = democap::v1;
 using analysis::FromTransform4x4;
-
 constexpr double kTickS = 0.02;  // scene.proto: Frame.time_us = tick · 20 000
 
 // A TCP set point of a fine motion and what it is, for messages.
@@ -530,7 +530,16 @@ Result<v1::RobotProgram> CompileRobotProgram(const v1::AssemblyPlan& plan,
       }
     }
   }
-  auto planner = GrossPlanner::Create(cell, part_meshes, part_pose, gross);
+  // The planner's world is the program's: a part no step moves (a tool, e.g. the
+  // screwdriver: the spindle turns instead) stays at its tick-0 pose.
+  std::set<std::string> moved;
+  for (const v1::PlanStepRecord& step : plan.steps())
+    for (const std::string& n : step.moving_parts()) moved.insert(n);
+  for (const v1::PlanStepRecord& step : plan.steps()) moved.insert(step.moving_part());
+  const PartPoseAt gross_poses = [&](const std::string& part, int64_t tick) {
+    return part_pose(part, moved.count(part) ? tick : 0);
+  };
+  auto planner = GrossPlanner::Create(cell, part_meshes, gross_poses, gross);
   if (!planner.ok()) return planner.status();
   ProgramBuilder b(cell, part_pose, options, planner->get(), &program);
   for (const v1::PlanStepRecord& step : plan.steps()) DEMOCAP_RETURN_IF_ERROR(b.Step(step));

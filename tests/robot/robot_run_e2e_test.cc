@@ -272,18 +272,25 @@ TEST_F(RobotRunE2e, RealtimeRunIsALiveSessionViewersWatch) {
     if (live.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   ASSERT_FALSE(live.empty()) << "no live run session of " << session;
-  {
+  // Subscribe; UNAVAILABLE while the run's session is stored but not yet
+  // ticking (the row is written first) is retried.
+  std::set<int64_t> samples;
+  grpc::Status sub;
+  for (int attempt = 0; attempt < 200 && samples.size() < 20; ++attempt) {
     v1::SubscribeRequest req;
     req.set_session_id(live);
     grpc::ClientContext ctx;
     auto reader = viewer_->Subscribe(&ctx, req);
     v1::SceneUpdate u;
-    std::set<int64_t> samples;
     while (samples.size() < 20 && reader->Read(&u))
       if (u.frame().robots_size() == 1) samples.insert(u.frame().robots(0).program_sample());
-    EXPECT_GE(samples.size(), 20u) << "the viewer saw the robot at too few samples";
-    ctx.TryCancel();
+    if (samples.size() >= 20) ctx.TryCancel();
+    sub = reader->Finish();
+    if (samples.size() < 20 && sub.error_code() != grpc::StatusCode::UNAVAILABLE) break;
+    if (samples.size() < 20) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+  EXPECT_GE(samples.size(), 20u) << "the viewer saw the robot at too few samples; Subscribe: "
+                                 << sub.error_message();
   runner.join();
   ASSERT_TRUE(status.ok()) << status.error_message();
   EXPECT_EQ(report.session_id(), live);
