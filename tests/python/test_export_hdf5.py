@@ -42,7 +42,8 @@ def test_two_demos_with_their_samples(captures, exported):
     env = json.loads(exported["data"].attrs["env_args"])
     kwargs = env["env_kwargs"]
     assert kwargs["assembly"] == "airplane" and kwargs["tick_rate_hz"] == 50
-    assembly = c._sessions.GetAssembly(session_pb2.GetAssemblyRequest(name="airplane"))
+    # Request text fields are bytes (server-side UTF-8 checks, docs/ARCHITECTURE.md).
+    assembly = c._sessions.GetAssembly(session_pb2.GetAssemblyRequest(name=b"airplane"))
     assert kwargs["assembly_content_hash"] == assembly.content_hash != ""
     assert [m["name"] for m in kwargs["mates"]] == list(assembly.mates)
     assert sorted(exported["mask/complete"][:].tolist()) == [b"demo_0", b"demo_1"]
