@@ -183,7 +183,8 @@ Result<std::shared_ptr<Session>> SessionManager::FindLive(const std::string& id)
   // Stored live but not (or no longer) ticking here: being created (the row
   // is written before the session is scheduled) or finishing. Transient.
   if (ToProto(*rec).status() == democap::v1::SESSION_STATUS_LIVE)
-    return Unavailable("session " + id + " is starting or ending (stored live, not ticking); retry");
+    return Unavailable("session " + id +
+                       " is starting or ending (stored live, not ticking); retry");
   return FailedPrecondition("session " + id + " is not live (status " +
                             democap::v1::SessionStatus_Name(ToProto(*rec).status()) + ")");
 }
