@@ -73,7 +73,28 @@ ALTER TABLE sessions ADD COLUMN robot_run_of TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN workcell TEXT NOT NULL DEFAULT '';
 )sql";
 
-constexpr std::array<std::string_view, 2> kMigrations = {kV1, kV2};
+// Which assembly exactly (issue 16): the content hash of the session's
+// assembly folder (spec and meshes) and the server's version at creation.
+constexpr std::string_view kV3 = R"sql(
+ALTER TABLE sessions ADD COLUMN assembly_hash TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN server_version TEXT NOT NULL DEFAULT '';
+)sql";
+
+// Audit (issue 15): who (token name, peer) did what to which session.
+constexpr std::string_view kV4 = R"sql(
+CREATE TABLE audit (
+  id INTEGER PRIMARY KEY,
+  time_us INTEGER NOT NULL,
+  principal TEXT NOT NULL,
+  peer TEXT NOT NULL,
+  action TEXT NOT NULL,
+  session INTEGER NOT NULL DEFAULT 0,
+  detail TEXT NOT NULL DEFAULT ''
+);
+CREATE INDEX audit_time ON audit (time_us);
+)sql";
+
+constexpr std::array<std::string_view, 4> kMigrations = {kV1, kV2, kV3, kV4};
 
 // The first column of the first row; 0 without a row.
 Result<int> QueryInt(sqlite3* db, const char* sql) {
