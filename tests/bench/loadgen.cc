@@ -5,6 +5,8 @@
 //  - tracker sample -> first viewer update carrying it (HandState.input_sequence), p50/p99/max;
 //  - the sessions' tick lateness and late/rebased ticks (GetSession);
 // It runs for a bounded time and stops by itself.
+// With --replay DB --ids ID,... it instead replays stored captures into N
+// physics sessions (tests/bench/replay_load.h, docs/benchmarks.md).
 #include <grpcpp/grpcpp.h>
 #include <spdlog/spdlog.h>
 
@@ -14,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <sstream>
 #include <thread>
 #include <unordered_map>
 
@@ -24,6 +27,7 @@
 #include "server/common/clock.h"
 #include "server/common/flags.h"
 #include "server/rpc/capture_server.h"
+#include "tests/bench/replay_load.h"
 
 namespace {
 
@@ -47,14 +51,25 @@ double Percentile(std::vector<int64_t> v, double p) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  democap::Flags flags("democap-loadgen [--sessions N] [--seconds S]",
-                       "Load on the live path: N sessions, each with a tracker and a viewer.");
+  democap::Flags flags(
+      "democap-loadgen [--sessions N] [--seconds S]\n"
+      "       democap-loadgen --replay DB --ids ID[,ID...] [--sessions N]",
+      "Load on the live path: N sessions, each with a tracker and a viewer; with --replay, N\n"
+      "physics sessions replaying the hand samples stored captures applied, each checked\n"
+      "against its original.");
   flags.Add("sessions", "N", "1", "concurrent live sessions");
   flags.Add("seconds", "S", "10", "how long to stream (bounded: at most 120)");
   flags.Add("server", "ADDR", "", "use this server instead of starting one in-process");
   flags.Add("recording", "FILE",
             std::string(DEMOCAP_SOURCE_DIR) + "/../shared/data/leap/pinch.json",
             "Leap JSON recording, looped");
+  flags.Add("replay", "DB", "", "replay captures stored in this SQLite file (read from a copy)");
+  flags.Add("ids", "ID,...", "", "with --replay: the sessions to replay, taken in turn");
+  flags.Add("catalog", "DIR", std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog",
+            "assembly folders of the in-process server");
+  flags.Add("server-pid", "PID", "0",
+            "with --server: read that process's CPU time and RSS from /proc (in-process: this "
+            "process, client threads included)");
   if (auto s = flags.Parse(argc, argv); !s.ok() || flags.help_requested()) {
     std::fputs(s.ok() ? flags.Help().c_str() : (s.message() + "\n").c_str(),
                s.ok() ? stdout : stderr);
@@ -63,6 +78,38 @@ int main(int argc, char** argv) {
   const int n = static_cast<int>(flags.GetInt("sessions").ok() ? *flags.GetInt("sessions") : 1);
   const double seconds =
       std::min(120.0, flags.GetDouble("seconds").ok() ? *flags.GetDouble("seconds") : 10);
+  if (n < 1 || n > 256) {
+    std::fprintf(stderr, "--sessions: %d is not in [1, 256]\n", n);
+    return 2;
+  }
+  const bool replay = flags.IsSet("replay");
+  std::vector<democap::bench::ReplaySource> sources;
+  auto dir =
+      std::filesystem::temp_directory_path() / ("democap-loadgen-" + std::to_string(getpid()));
+  if (replay) {
+    std::vector<int64_t> ids;
+    std::stringstream list(flags.Get("ids"));
+    for (std::string item; std::getline(list, item, ',');) {
+      char* end = nullptr;
+      const long long id = std::strtoll(item.c_str(), &end, 10);
+      if (item.empty() || *end != '\0' || id <= 0) {
+        std::fprintf(stderr, "--ids: '%s' is not a session id\n", item.c_str());
+        return 2;
+      }
+      ids.push_back(id);
+    }
+    if (ids.empty()) {
+      std::fprintf(stderr, "--replay needs --ids ID[,ID...]\n");
+      return 2;
+    }
+    auto loaded = democap::bench::LoadReplaySources(flags.Get("replay"), ids, dir.string());
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "%s\n", loaded.status().message().c_str());
+      std::filesystem::remove_all(dir);
+      return 1;
+    }
+    sources = std::move(loaded).value();
+  }
   auto rec = democap::leap::LoadLeapJson(flags.Get("recording"));
   if (!rec.ok()) {
     std::fprintf(stderr, "%s\n", rec.status().message().c_str());
@@ -71,13 +118,12 @@ int main(int argc, char** argv) {
 
   std::unique_ptr<democap::rpc::CaptureServer> server;
   std::string address = flags.Get("server");
-  auto dir =
-      std::filesystem::temp_directory_path() / ("democap-loadgen-" + std::to_string(getpid()));
   if (address.empty()) {
     std::filesystem::create_directories(dir);
     democap::rpc::ServerConfig config;
     config.listen = "127.0.0.1:0";
     config.db_path = (dir / "load.db").string();
+    if (replay) config.catalog_dir = flags.Get("catalog");
     spdlog::set_level(spdlog::level::warn);
     auto s = democap::rpc::CaptureServer::Start(config);
     if (!s.ok()) {
@@ -86,6 +132,17 @@ int main(int argc, char** argv) {
     }
     server = std::move(s).value();
     address = server->address();
+  }
+  if (replay) {
+    democap::bench::ReplayOptions options;
+    options.address = address;
+    options.sessions = n;
+    const auto pid = flags.GetInt("server-pid");
+    options.server_pid = server ? getpid() : (pid.ok() ? static_cast<int>(*pid) : 0);
+    const int rc = democap::bench::RunReplay(sources, options);
+    server.reset();
+    std::filesystem::remove_all(dir);
+    return rc;
   }
   auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
   auto sessions = democap::v1::SessionService::NewStub(channel);
