@@ -136,27 +136,49 @@ double SessionManager::CostMs(const std::string& assembly) const {
   return assembly == kHandsOnlyAssembly ? options_.hands_only_cost_ms : options_.physics_cost_ms;
 }
 
-Status SessionManager::Admit(const AssemblyModel& model) {
+double SessionManager::LiveCostMs(const Session& s, const democap::v1::TickStats& st) {
   constexpr int64_t kMeasuredAfterTicks = 50;
-  int live = 0;
-  double load_ms = 0;
+  if (st.ticks() < kMeasuredAfterTicks) return CostMs(s.info().assembly);
+  measured_cost_ms_[s.info().assembly] = st.tick_duration_p99_ms();
+  return st.tick_duration_p99_ms();
+}
+
+democap::v1::TickCapacity SessionManager::CapacityLocked() {
+  democap::v1::TickCapacity c;
+  c.set_budget_ms(options_.tick_budget_fraction * options_.tick_threads * 20.0);
+  c.set_max_sessions(options_.max_sessions);
+  c.set_tick_threads(options_.tick_threads);
+  c.set_physics_estimate_ms(options_.physics_cost_ms);
   for (const auto& [id, s] : live_) {
     if (s->finished()) continue;
-    ++live;
-    const democap::v1::TickStats st = s->Stats();
-    if (st.ticks() >= kMeasuredAfterTicks) {
-      measured_cost_ms_[s->info().assembly] = st.tick_duration_p99_ms();
-      load_ms += st.tick_duration_p99_ms();
-    } else {
-      load_ms += CostMs(s->info().assembly);
-    }
+    c.set_live_sessions(c.live_sessions() + 1);
+    c.set_used_ms(c.used_ms() + LiveCostMs(*s, s->Stats()));
   }
+  return c;
+}
+
+democap::v1::TickCapacity SessionManager::Capacity() {
+  std::lock_guard lock(mu_);
+  return CapacityLocked();
+}
+
+democap::v1::Session SessionManager::DescribeLive(const Session& s) {
+  democap::v1::Session d = s.Describe();
+  if (d.status() == democap::v1::SESSION_STATUS_LIVE)
+    d.set_tick_cost_ms(LiveCostMs(s, d.tick_stats()));
+  return d;
+}
+
+Status SessionManager::Admit(const AssemblyModel& model) {
+  const democap::v1::TickCapacity c = CapacityLocked();
+  const int live = c.live_sessions();
+  const double load_ms = c.used_ms();
   if (options_.max_sessions > 0 && live >= options_.max_sessions) {
     return ResourceExhausted("sessions: " + std::to_string(live) +
                              " live, the server's limit (--max-sessions " +
                              std::to_string(options_.max_sessions) + ")");
   }
-  const double budget_ms = options_.tick_budget_fraction * options_.tick_threads * 20.0;
+  const double budget_ms = c.budget_ms();
   const double need_ms = CostMs(model.name);
   if (load_ms + need_ms > budget_ms) {
     char m[320];
@@ -195,7 +217,7 @@ Result<democap::v1::Session> SessionManager::Get(const std::string& id) {
   {
     std::lock_guard lock(mu_);
     auto it = live_.find(*n);
-    if (it != live_.end()) return it->second->Describe();
+    if (it != live_.end()) return DescribeLive(*it->second);
   }
   auto rec = db_->GetSession(*n);
   if (!rec.ok()) {
@@ -242,10 +264,11 @@ Result<democap::v1::ListSessionsResponse> SessionManager::List(
     {
       std::lock_guard lock(mu_);
       auto it = live_.find(r.id);
-      if (it != live_.end()) s = it->second->Describe();
+      if (it != live_.end()) s = DescribeLive(*it->second);
     }
     *resp.add_sessions() = std::move(s);
   }
+  *resp.mutable_capacity() = Capacity();
   if (static_cast<int>(rows->size()) == f.limit && !rows->empty())
     resp.set_next_page_token(std::to_string(rows->back().id));
   return resp;

@@ -45,6 +45,9 @@ class SessionManager {
   // Ends every live session as INTERRUPTED, all frames flushed. Idempotent.
   void Shutdown();
 
+  // What the server ticks now against its budget (admission's own figures).
+  democap::v1::TickCapacity Capacity();
+
   const Catalog& catalog() const { return *catalog_; }
   storage::Database& db() { return *db_; }
 
@@ -61,6 +64,11 @@ class SessionManager {
   // RESOURCE_EXHAUSTED when one more session of `model` would pass a limit.
   Status Admit(const AssemblyModel& model);          // mu_ held
   double CostMs(const std::string& assembly) const;  // mu_ held
+  // A live session's cost: its tick p99 once measured (remembered for its
+  // assembly), else CostMs. mu_ held.
+  double LiveCostMs(const Session& s, const democap::v1::TickStats& stats);
+  democap::v1::TickCapacity CapacityLocked();           // mu_ held
+  democap::v1::Session DescribeLive(const Session& s);  // mu_ held
 
   storage::Database* const db_;
   const Catalog* const catalog_;

@@ -5,9 +5,9 @@
 namespace democap::core {
 namespace {
 
-double P99Ms(std::vector<int64_t> v) {
+double PercentileMs(std::vector<int64_t> v, size_t percent) {
   if (v.empty()) return 0;
-  size_t k = (v.size() * 99) / 100;
+  size_t k = (v.size() * percent) / 100;
   if (k >= v.size()) k = v.size() - 1;
   std::nth_element(v.begin(), v.begin() + k, v.end());
   return v[k] / 1000.0;
@@ -41,8 +41,10 @@ democap::v1::TickStats TickStatsAccumulator::ToProto() const {
   s.set_events_dropped(events_dropped_);
   s.set_lateness_mean_ms(ticks_ ? lateness_sum_us_ / ticks_ / 1000.0 : 0);
   s.set_lateness_max_ms(lateness_max_us_ / 1000.0);
-  s.set_lateness_p99_ms(P99Ms(lateness_window_));
-  s.set_tick_duration_p99_ms(P99Ms(duration_window_));
+  s.set_lateness_p99_ms(PercentileMs(lateness_window_, 99));
+  s.set_tick_duration_p99_ms(PercentileMs(duration_window_, 99));
+  s.set_tick_duration_p50_ms(PercentileMs(duration_window_, 50));
+  s.set_tick_duration_max_ms(PercentileMs(duration_window_, 100));
   return s;
 }
 

@@ -97,3 +97,63 @@ TEST_F(TickBudget, ASessionThatWouldPassTheBudgetIsRefusedNamingIt) {
 
 }  // namespace
 }  // namespace democap::e2e
+
+namespace democap::e2e {
+namespace {
+
+// The figures admission uses are what GetSession and ListSessions show
+// (issue 17 item 4): a hands-only session costs the estimate until it has run
+// 50 ticks, then its own tick p99; the capacity sums the live ones.
+class Capacity : public Admission {
+  void ConfigHook(rpc::ServerConfig* c) override {
+    c->tick_threads = 2;
+    c->session.max_sessions = 5;
+  }
+
+ protected:
+  v1::TickCapacity List() {
+    v1::ListSessionsResponse out;
+    grpc::ClientContext ctx;
+    EXPECT_TRUE(sessions_->ListSessions(&ctx, {}, &out).ok());
+    return out.capacity();
+  }
+};
+
+TEST_F(Capacity, SessionsShowTheCostAdmissionCountsAndTheServerItsBudget) {
+  v1::TickCapacity c = List();
+  EXPECT_EQ(c.live_sessions(), 0);
+  EXPECT_EQ(c.used_ms(), 0);
+  EXPECT_DOUBLE_EQ(c.budget_ms(), 0.8 * 2 * 20);
+  EXPECT_EQ(c.max_sessions(), 5);
+  EXPECT_EQ(c.tick_threads(), 2);
+  EXPECT_GT(c.physics_estimate_ms(), 0);
+
+  v1::Session a;
+  ASSERT_TRUE(Create(&a).ok());
+  const v1::Session early = Get(a.id());
+  if (early.tick_stats().ticks() < 50) {
+    EXPECT_DOUBLE_EQ(early.tick_cost_ms(), 0.7);
+  }
+  const v1::Session measured = WaitTicks(a.id(), 60);
+  ASSERT_GE(measured.tick_stats().ticks(), 60);
+  EXPECT_DOUBLE_EQ(measured.tick_cost_ms(), measured.tick_stats().tick_duration_p99_ms());
+  EXPECT_LE(measured.tick_stats().tick_duration_p50_ms(),
+            measured.tick_stats().tick_duration_p99_ms());
+  EXPECT_LE(measured.tick_stats().tick_duration_p99_ms(),
+            measured.tick_stats().tick_duration_max_ms());
+  EXPECT_GT(measured.tick_stats().tick_duration_max_ms(), 0);
+
+  c = List();
+  EXPECT_EQ(c.live_sessions(), 1);
+  EXPECT_GT(c.used_ms(), 0);
+  EXPECT_LT(c.used_ms(), c.budget_ms());
+
+  EndSession(a.id());
+  EXPECT_EQ(Get(a.id()).tick_cost_ms(), 0);  // stored, no longer counted
+  c = List();
+  EXPECT_EQ(c.live_sessions(), 0);
+  EXPECT_EQ(c.used_ms(), 0);
+}
+
+}  // namespace
+}  // namespace democap::e2e
