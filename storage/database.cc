@@ -34,6 +34,7 @@ enum Query {
   kFramesByTime,
   kEvents,
   kInputs,
+  kQueryEvents,
   kNumQueries,
 };
 
@@ -42,14 +43,20 @@ const char* Sql(Query query) {
   switch (query) {
     case kGetSession:
       return "SELECT id, assembly, name, operator, status, created_us, ended_us, frame_count, "
-             "last_tick, settings, stats, resimulated_from, robot_run_of, workcell FROM sessions "
+             "last_tick, settings, stats, resimulated_from, robot_run_of, workcell, assembly_hash, "
+             "server_version, mates_total, mates_assembled FROM sessions "
              "WHERE id = ?1";
     case kListSessions:
       return "SELECT id, assembly, name, operator, status, created_us, ended_us, frame_count, "
-             "last_tick, settings, stats, resimulated_from, robot_run_of, workcell FROM sessions "
+             "last_tick, settings, stats, resimulated_from, robot_run_of, workcell, assembly_hash, "
+             "server_version, mates_total, mates_assembled FROM sessions "
              "WHERE id < ?1 AND (?2 IS NULL OR status = ?2) AND (?3 = '' OR assembly = ?3) "
              "AND (?4 = '' OR operator = ?4) AND (?5 = 0 OR created_us > ?5) "
-             "AND (?6 = 0 OR created_us < ?6) ORDER BY id DESC LIMIT ?7";
+             "AND (?6 = 0 OR created_us < ?6) AND (?8 = '' OR assembly_hash = ?8) "
+             "AND (?9 = 0 OR (mates_total > 0 AND mates_assembled = mates_total)) "
+             "AND mates_assembled >= ?10 AND frame_count >= ?11 AND (?12 = 0 OR frame_count <= "
+             "?12) "
+             "ORDER BY id DESC LIMIT ?7";
     case kGetAssembly:
       return "SELECT name, spec, content_hash, updated_us FROM assemblies WHERE name = ?1";
     case kSessionExists:
@@ -61,7 +68,16 @@ const char* Sql(Query query) {
       return "SELECT tick, time_us, data FROM frames "
              "WHERE session = ?1 AND time_us BETWEEN ?2 AND ?3 ORDER BY time_us, id";
     case kEvents:
-      return "SELECT tick, kind, data FROM events WHERE session = ?1 ORDER BY tick, id";
+      return "SELECT tick, kind, data, time_us, mate FROM events WHERE session = ?1 "
+             "ORDER BY tick, id";
+    case kQueryEvents:
+      // ?1: a JSON array of kinds, so that one prepared statement takes any number; the IN
+      // over json_each drives events_kind_time, one range per kind, then one sort by id.
+      return "SELECT e.id, e.session, e.tick, e.kind, e.data, e.time_us, e.mate FROM events e "
+             "WHERE e.kind IN (SELECT value FROM json_each(?1)) AND e.id > ?2 "
+             "AND e.time_us > ?3 AND e.time_us < ?4 "
+             "AND (?5 = '' OR e.session IN (SELECT id FROM sessions WHERE assembly = ?5)) "
+             "ORDER BY e.id LIMIT ?6";
     case kInputs:
       return "SELECT tick, sequence, side, applied, received_us, data FROM inputs "
              "WHERE session = ?1 AND tick BETWEEN ?2 AND ?3 ORDER BY tick, id";
@@ -88,6 +104,10 @@ bool ReadSessionRow(sqlite3_stmt* stmt, SessionRecord* s) {
   ColumnBytes(stmt, 11, &s->resimulated_from);
   ColumnBytes(stmt, 12, &s->robot_run_of);
   ColumnBytes(stmt, 13, &s->workcell);
+  ColumnBytes(stmt, 14, &s->assembly_hash);
+  ColumnBytes(stmt, 15, &s->server_version);
+  s->mates_total = sqlite3_column_int64(stmt, 16);
+  s->mates_assembled = sqlite3_column_int64(stmt, 17);
   return status && ParseStatusText(status, &s->status);
 }
 
@@ -336,7 +356,12 @@ Result<std::vector<SessionRecord>> Database::ListSessions(const SessionFilter& f
              internal::BindText(stmt, 4, filter.operator_name),
              sqlite3_bind_int64(stmt, 5, filter.created_after_us),
              sqlite3_bind_int64(stmt, 6, filter.created_before_us),
-             sqlite3_bind_int(stmt, 7, filter.limit)});
+             sqlite3_bind_int(stmt, 7, filter.limit),
+             internal::BindText(stmt, 8, filter.assembly_hash),
+             sqlite3_bind_int(stmt, 9, filter.complete ? 1 : 0),
+             sqlite3_bind_int64(stmt, 10, filter.min_mates_assembled),
+             sqlite3_bind_int64(stmt, 11, filter.min_frames),
+             sqlite3_bind_int64(stmt, 12, filter.max_frames)});
       },
       [&](sqlite3_stmt* row) {
         parsed &= internal::ReadSessionRow(row, &sessions.emplace_back());
@@ -411,7 +436,48 @@ Status Database::ReadEvents(int64_t session, const std::vector<int32_t>& kinds,
         }
         event.tick = sqlite3_column_int64(row, 0);
         internal::ColumnBytes(row, 2, &event.data);
+        event.time_us = sqlite3_column_int64(row, 3);
+        internal::ColumnBytes(row, 4, &event.mate);
         return fn(event);
+      });
+}
+
+Status Database::QueryEvents(const EventQuery& query,
+                             const std::function<bool(const QueriedEvent&)>& fn) {
+  if (query.limit < 1) {
+    return InvalidArgument("EventQuery.limit: " + std::to_string(query.limit) + " < 1");
+  }
+  std::string kinds = "[";
+  if (query.kinds.empty()) {
+    // Every kind a row may hold (democap.v1.EventKind is far below 64), through the same plan.
+    for (int k = 0; k < 64; ++k) kinds += (k ? "," : "") + std::to_string(k);
+  }
+  for (size_t i = 0; i < query.kinds.size(); ++i)
+    kinds += (i ? "," : "") + std::to_string(query.kinds[i]);
+  kinds += "]";
+  QueriedEvent found;
+  return readers_->Run(
+      internal::kQueryEvents, "query events",
+      [&](sqlite3_stmt* stmt) {
+        return internal::Binds(
+            {internal::BindText(stmt, 1, kinds), sqlite3_bind_int64(stmt, 2, query.after_id),
+             sqlite3_bind_int64(
+                 stmt, 3,
+                 query.after_us > 0 ? query.after_us : std::numeric_limits<int64_t>::min()),
+             sqlite3_bind_int64(
+                 stmt, 4,
+                 query.before_us > 0 ? query.before_us : std::numeric_limits<int64_t>::max()),
+             internal::BindText(stmt, 5, query.assembly), sqlite3_bind_int(stmt, 6, query.limit)});
+      },
+      [&](sqlite3_stmt* row) {
+        found.id = sqlite3_column_int64(row, 0);
+        found.event.session_id = sqlite3_column_int64(row, 1);
+        found.event.tick = sqlite3_column_int64(row, 2);
+        found.event.kind = sqlite3_column_int(row, 3);
+        internal::ColumnBytes(row, 4, &found.event.data);
+        found.event.time_us = sqlite3_column_int64(row, 5);
+        internal::ColumnBytes(row, 6, &found.event.mate);
+        return fn(found);
       });
 }
 

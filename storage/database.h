@@ -42,8 +42,11 @@ struct NewSession {
   int64_t created_us = 0;  // Unix time
   std::string settings{};  // opaque blob, e.g. the serialized CreateSessionRequest
   std::string resimulated_from{};
-  std::string robot_run_of{};  // a robot run: the captured session
-  std::string workcell{};      // a robot run: its workcell
+  std::string robot_run_of{};    // a robot run: the captured session
+  std::string workcell{};        // a robot run: its workcell
+  std::string assembly_hash{};   // the assembly's content hash at creation
+  std::string server_version{};  // the server's version at creation
+  int64_t mates_total = 0;       // the assembly's mates
 };
 
 struct SessionRecord {
@@ -61,7 +64,17 @@ struct SessionRecord {
   std::string resimulated_from{};
   std::string robot_run_of{};  // a robot run: the captured session
   std::string workcell{};      // a robot run: its workcell
+  std::string assembly_hash{};
+  std::string server_version{};
+  int64_t mates_total = 0;
+  // Distinct mates of the session's stored kAssembledKind events, maintained by the writer in
+  // the transaction that stores them.
+  int64_t mates_assembled = 0;
 };
+
+// EventRecord.kind of an event that assembles EventRecord.mate (democap.v1.EVENT_KIND_ASSEMBLED):
+// the one kind the writer counts (SessionRecord.mates_assembled).
+inline constexpr int32_t kAssembledKind = 9;
 
 // Conditions are ANDed; empty strings and zero bounds match everything.
 struct SessionFilter {
@@ -70,8 +83,13 @@ struct SessionFilter {
   std::string operator_name{};
   int64_t created_after_us = 0;   // only created_us > created_after_us; 0: unbounded
   int64_t created_before_us = 0;  // only created_us < created_before_us; 0: unbounded
-  int limit = 50;                 // at least 1
-  int64_t before_id = 0;          // paging: only ids < before_id (the last id of the previous page)
+  std::string assembly_hash{};
+  bool complete = false;  // only mates_total > 0 and mates_assembled = mates_total
+  int64_t min_mates_assembled = 0;
+  int64_t min_frames = 0;  // only frame_count >= min_frames
+  int64_t max_frames = 0;  // only frame_count <= max_frames; 0: unbounded
+  int limit = 50;          // at least 1
+  int64_t before_id = 0;   // paging: only ids < before_id (the last id of the previous page)
 };
 
 struct FrameRecord {
@@ -94,8 +112,25 @@ struct InputRecord {
 struct EventRecord {
   int64_t session_id = 0;
   int64_t tick = 0;
-  int32_t kind = 0;    // democap.v1.EventKind
-  std::string data{};  // serialized event
+  int32_t kind = 0;     // democap.v1.EventKind
+  std::string data{};   // serialized event
+  int64_t time_us = 0;  // Unix wall time of the tick that raised it
+  std::string mate{};   // the mate it concerns, if any
+};
+
+// Events across sessions (Database::QueryEvents); conditions are ANDed.
+struct EventQuery {
+  std::vector<int32_t> kinds{};  // empty: every kind
+  std::string assembly{};        // '': every assembly
+  int64_t after_us = 0;          // only time_us > after_us; 0: unbounded
+  int64_t before_us = 0;         // only time_us < before_us; 0: unbounded
+  int limit = 100;               // at least 1
+  int64_t after_id = 0;          // paging: only events after this one (QueriedEvent.id)
+};
+
+struct QueriedEvent {
+  int64_t id = 0;  // increases in the order events were stored
+  EventRecord event{};
 };
 
 struct AssemblyRecord {
@@ -215,6 +250,10 @@ class Database {
   // Events of the given kinds (empty: all), by tick then order of enqueueing.
   Status ReadEvents(int64_t session, const std::vector<int32_t>& kinds,
                     const std::function<bool(const EventRecord&)>& fn);
+
+  // Events of every session matching `query`, in the order they were stored, at most
+  // query.limit. Walks events_kind_time (kinds given) or the events' ids, never frames.
+  Status QueryEvents(const EventQuery& query, const std::function<bool(const QueriedEvent&)>& fn);
 
   // Inputs with from_tick <= tick <= to_tick (to_tick -1: to the end), by tick then order of
   // enqueueing.

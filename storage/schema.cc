@@ -75,9 +75,19 @@ ALTER TABLE sessions ADD COLUMN workcell TEXT NOT NULL DEFAULT '';
 
 // Which assembly exactly (issue 16): the content hash of the session's
 // assembly folder (spec and meshes) and the server's version at creation.
+// Queries over the archive (issue 16): the assembly's mate count at creation
+// and the distinct mates ASSEMBLED so far, which the writer maintains in the
+// transaction of the events it counts; each event's wall time and mate.
 constexpr std::string_view kV3 = R"sql(
 ALTER TABLE sessions ADD COLUMN assembly_hash TEXT NOT NULL DEFAULT '';
 ALTER TABLE sessions ADD COLUMN server_version TEXT NOT NULL DEFAULT '';
+ALTER TABLE sessions ADD COLUMN mates_total INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE sessions ADD COLUMN mates_assembled INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE events ADD COLUMN time_us INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE events ADD COLUMN mate TEXT NOT NULL DEFAULT '';
+CREATE INDEX sessions_assembly ON sessions (assembly, assembly_hash);
+CREATE INDEX events_session_kind ON events (session, kind, mate);
+CREATE INDEX events_kind_time ON events (kind, time_us);
 )sql";
 
 // Audit (issue 15): who (token name, peer) did what to which session.

@@ -26,13 +26,18 @@ constexpr const char* kInsertInput =
     "INSERT INTO inputs (session, tick, sequence, side, applied, received_us, data) "
     "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)";
 constexpr const char* kInsertEvent =
-    "INSERT INTO events (session, tick, kind, data) VALUES (?1, ?2, ?3, ?4)";
+    "INSERT INTO events (session, tick, kind, data, time_us, mate) VALUES (?1, ?2, ?3, ?4, ?5, ?6)";
 constexpr const char* kUpdateCounts =
     "UPDATE sessions SET frame_count = frame_count + ?2, last_tick = max(last_tick, ?3) "
     "WHERE id = ?1";
+// Distinct mates, not events: a count that cannot pass mates_total. Reads events_session_kind.
+constexpr const char* kUpdateMates =
+    "UPDATE sessions SET mates_assembled = (SELECT count(DISTINCT mate) FROM events "
+    "WHERE session = ?1 AND kind = ?2 AND mate != '') WHERE id = ?1";
 constexpr const char* kCreateSession =
     "INSERT INTO sessions (assembly, name, operator, status, created_us, settings, "
-    "resimulated_from, robot_run_of, workcell) VALUES (?1, ?2, ?3, 'live', ?4, ?5, ?6, ?7, ?8)";
+    "resimulated_from, robot_run_of, workcell, assembly_hash, server_version, mates_total) "
+    "VALUES (?1, ?2, ?3, 'live', ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)";
 constexpr const char* kFinishSession =
     "UPDATE sessions SET status = ?2, ended_us = ?3, stats = ?4 WHERE id = ?1";
 constexpr const char* kUpsertAssembly =
@@ -61,7 +66,8 @@ int Bind(sqlite3_stmt* stmt, const InputRecord& in) {
 
 int Bind(sqlite3_stmt* stmt, const EventRecord& e) {
   return Binds({sqlite3_bind_int64(stmt, 1, e.session_id), sqlite3_bind_int64(stmt, 2, e.tick),
-                sqlite3_bind_int(stmt, 3, e.kind), BindBlob(stmt, 4, e.data)});
+                sqlite3_bind_int(stmt, 3, e.kind), BindBlob(stmt, 4, e.data),
+                sqlite3_bind_int64(stmt, 5, e.time_us), BindText(stmt, 6, e.mate)});
 }
 
 }  // namespace
@@ -84,11 +90,17 @@ Result<std::unique_ptr<Writer>> Writer::Start(Connection db, const DatabaseOptio
 
 Status Writer::PrepareStatements() {
   const std::pair<Statement*, const char*> statements[] = {
-      {&begin_, "BEGIN IMMEDIATE"},       {&commit_, "COMMIT"},
-      {&rollback_, "ROLLBACK"},           {&insert_frame_, kInsertFrame},
-      {&insert_input_, kInsertInput},     {&insert_event_, kInsertEvent},
-      {&update_counts_, kUpdateCounts},   {&create_session_, kCreateSession},
-      {&finish_session_, kFinishSession}, {&upsert_assembly_, kUpsertAssembly},
+      {&begin_, "BEGIN IMMEDIATE"},
+      {&commit_, "COMMIT"},
+      {&rollback_, "ROLLBACK"},
+      {&insert_frame_, kInsertFrame},
+      {&insert_input_, kInsertInput},
+      {&insert_event_, kInsertEvent},
+      {&update_counts_, kUpdateCounts},
+      {&update_mates_, kUpdateMates},
+      {&create_session_, kCreateSession},
+      {&finish_session_, kFinishSession},
+      {&upsert_assembly_, kUpsertAssembly},
   };
   for (auto& [statement, sql] : statements) {
     auto prepared = Prepare(db_.get(), sql);
@@ -245,6 +257,9 @@ Status Writer::InsertRow(const EventRecord& event) {
       BindOrReset(insert_event_.get(), Bind(insert_event_.get(), event), "insert event"));
   DEMOCAP_RETURN_IF_ERROR(Step(insert_event_.get(), "insert event"));
   ++txn_.events;
+  if (event.kind == kAssembledKind && std::find(txn_.assembled.begin(), txn_.assembled.end(),
+                                                event.session_id) == txn_.assembled.end())
+    txn_.assembled.push_back(event.session_id);
   return Status::Ok();
 }
 
@@ -257,6 +272,14 @@ Status Writer::CommitOpenTransaction() {
                                                sqlite3_bind_int64(update, 3, counts.last_tick)}),
                                         "update frame counts"));
     DEMOCAP_RETURN_IF_ERROR(Step(update, "update frame counts"));
+  }
+  sqlite3_stmt* mates = update_mates_.get();
+  for (const int64_t session : txn_.assembled) {
+    DEMOCAP_RETURN_IF_ERROR(BindOrReset(
+        mates,
+        Binds({sqlite3_bind_int64(mates, 1, session), sqlite3_bind_int(mates, 2, kAssembledKind)}),
+        "update mates assembled"));
+    DEMOCAP_RETURN_IF_ERROR(Step(mates, "update mates assembled"));
   }
   DEMOCAP_RETURN_IF_ERROR(Step(commit_.get(), "commit batch"));
   delta_.frames_written += txn_.frames;
@@ -344,7 +367,10 @@ Result<int64_t> Writer::CreateSession(const NewSession& session) {
                    BindText(stmt, 3, session.operator_name),
                    sqlite3_bind_int64(stmt, 4, session.created_us),
                    BindBlob(stmt, 5, session.settings), BindText(stmt, 6, session.resimulated_from),
-                   BindText(stmt, 7, session.robot_run_of), BindText(stmt, 8, session.workcell)}),
+                   BindText(stmt, 7, session.robot_run_of), BindText(stmt, 8, session.workcell),
+                   BindText(stmt, 9, session.assembly_hash),
+                   BindText(stmt, 10, session.server_version),
+                   sqlite3_bind_int64(stmt, 11, session.mates_total)}),
             "create session");
         !bound.ok())
       return SyncError(std::move(bound));

@@ -63,6 +63,7 @@ class Writer {
     bool failed = false;  // it failed: drop records up to the next commit point
     int64_t frames = 0, inputs = 0, events = 0;  // rows inserted so far
     std::vector<FrameCounts> sessions{};
+    std::vector<int64_t> assembled{};  // sessions with a kAssembledKind event inserted
   };
 
   Writer(Connection db, const DatabaseOptions& options);
@@ -99,7 +100,7 @@ class Writer {
 
   // Writer thread only.
   Statement begin_, commit_, rollback_, insert_frame_, insert_input_, insert_event_, update_counts_,
-      create_session_, finish_session_, upsert_assembly_;
+      update_mates_, create_session_, finish_session_, upsert_assembly_;
   Transaction txn_;
   WriterStats delta_;         // not yet in stats_
   size_t handled_bytes_ = 0;  // queue bytes of the records handled since the last Publish

@@ -1,4 +1,4 @@
 democap_test(storage_test
-  SOURCES database_test.cc fault_test.cc schema_test.cc
+  SOURCES database_test.cc fault_test.cc query_test.cc schema_test.cc
   DEPS democap_storage
   LABELS storage)
