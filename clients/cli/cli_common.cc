@@ -63,4 +63,16 @@ std::string FormatTime(int64_t unix_us) {
   return buf;
 }
 
+Result<int64_t> ParseDate(const std::string& v) {
+  std::tm tm{};
+  const char* end = strptime(v.c_str(), "%Y-%m-%dT%H:%M:%S", &tm);
+  if (!end || *end) {
+    tm = {};
+    end = strptime(v.c_str(), "%Y-%m-%d", &tm);
+  }
+  if (!end || *end)
+    return InvalidArgument("'" + v + "' is not a date (YYYY-MM-DD[THH:MM:SS], UTC)");
+  return static_cast<int64_t>(timegm(&tm)) * 1'000'000;
+}
+
 }  // namespace democap::cli

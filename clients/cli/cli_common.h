@@ -35,6 +35,9 @@ int ParseOrExit(const std::string& command, Flags* flags, int argc, char** argv,
 // unless `multiline`. Empty, with the cause on stderr, if protobuf cannot print it.
 std::string ToJson(const google::protobuf::Message& m, bool multiline = false);
 std::string FormatTime(int64_t unix_us);
+// YYYY-MM-DD or YYYY-MM-DDTHH:MM:SS (UTC) -> Unix microseconds; INVALID_ARGUMENT
+// quoting the text otherwise (callers prefix the flag).
+Result<int64_t> ParseDate(const std::string& text);
 
 int RunSession(int argc, char** argv);
 int RunTrack(int argc, char** argv);
@@ -47,6 +50,7 @@ int RunRecord(int argc, char** argv);
 int RunPlan(int argc, char** argv);
 int RunWorkcell(int argc, char** argv);
 int RunRobot(int argc, char** argv);
+int RunEvents(int argc, char** argv);
 
 // The hand-source options of `track` and `record` (--source, --speed, ...).
 void AddSourceFlags(Flags* flags);

@@ -21,6 +21,7 @@ constexpr char kUsage[] =
     "  export csv ID -o FILE       write a stored session as the seed's CSV record\n"
     "  export hdf5 ID... -o FILE   write stored sessions as one robomimic HDF5 dataset\n"
     "  resim ID                    re-simulate a stored session into a new one\n"
+    "  events [--type KIND]        events across sessions (by kind, assembly, time)\n"
     "  assembly list|show|graph    the catalog's assemblies and their And/Or graphs\n"
     "  plan ID -o FILE             the robot-independent assembly plan of a stored session\n"
     "  workcell list|show          the server's workcells: robots, limits, controller tables\n"
@@ -98,6 +99,7 @@ int main(int argc, char** argv) {
   if (cmd == "plan") return democap::cli::RunPlan(argc, argv);
   if (cmd == "workcell") return democap::cli::RunWorkcell(argc, argv);
   if (cmd == "robot") return democap::cli::RunRobot(argc, argv);
+  if (cmd == "events") return democap::cli::RunEvents(argc, argv);
   std::fprintf(stderr, "democap: unknown command '%s' (see democap --help)\n", cmd.c_str());
   return democap::cli::kExitUsage;
 }

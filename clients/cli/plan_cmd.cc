@@ -11,7 +11,7 @@ namespace democap::cli {
 int RunPlan(int argc, char** argv) {
   Flags f(
       "democap plan ID -o FILE [--cutoff HZ] [--max-spacing F] [--min-spacing F] [--fine-radius M] "
-      "[--straight-turn DEG] [--samples]",
+      "[--straight-turn DEG] [--samples] [--allow-changed]",
       "Extracts the assembly plan of a stored session (workcell paper §4, §5.1): the\n"
       "sequence performed, per step the grasp, approach and departure transforms, gross\n"
       "motion start and goal, fine-motion key locations and screw operations, as JSON\n"
@@ -26,6 +26,8 @@ int RunPlan(int argc, char** argv) {
         "a path turning less than this per maximal key step is straight (0: 10)");
   f.Add("samples", "", "",
         "also the raw and filtered fine-motion paths (for plots: docs/tools/plot_plan.py)");
+  f.Add("allow-changed", "", "",
+        "go on although the assembly's content hash changed since the capture");
   for (int i = 2; i < argc; ++i)
     if (std::string(argv[i]) == "-o") argv[i] = const_cast<char*>("--output");
   if (int rc = ParseOrExit("plan", &f, argc, argv, 2); rc >= 0) return rc;
@@ -46,6 +48,7 @@ int RunPlan(int argc, char** argv) {
     (req.*setter)(*v);
   }
   req.set_include_samples(f.GetBool("samples"));
+  req.set_allow_changed_assembly(f.GetBool("allow-changed"));
   democap::v1::AssemblyPlan plan;
   grpc::ClientContext ctx;
   auto st = democap::v1::ArchiveService::NewStub(Connect(f))->ExtractPlan(&ctx, req, &plan);

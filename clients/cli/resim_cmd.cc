@@ -7,14 +7,16 @@
 namespace democap::cli {
 
 int RunResim(int argc, char** argv) {
-  Flags f("democap resim ID [--theta1 DEG] [--theta2 DEG] [--radius M]",
+  Flags f("democap resim ID [--theta1 DEG] [--theta2 DEG] [--radius M] [--allow-changed]",
           "Re-simulates a stored session: its recorded hands go through the same tick into a\n"
           "new stored session. With unchanged settings every frame is identical to the\n"
-          "original's, which it reports. Prints the new session id.");
+          "original's, which it reports. Prints the new session id. Refused when the\n"
+          "assembly's content hash changed since the capture, unless --allow-changed.");
   AddServerFlag(&f);
   f.Add("theta1", "DEG", "0", "mate angle threshold between Y axes (0: the assembly's)");
   f.Add("theta2", "DEG", "0", "mate angle threshold between Z axes (0: the assembly's)");
   f.Add("radius", "M", "0", "mate position threshold in metres (0: the assembly's)");
+  f.Add("allow-changed", "", "", "go on although the assembly changed since the capture");
   if (int rc = ParseOrExit("resim", &f, argc, argv, 2); rc >= 0) return rc;
   if (f.positionals().size() != 1)
     return Fail("resim", "expects one session ID (see --help)"), kExitUsage;
@@ -27,6 +29,7 @@ int RunResim(int argc, char** argv) {
     if (!v.ok()) return Fail("resim", v.status().message()), kExitUsage;
     (req.*setter)(*v);
   }
+  req.set_allow_changed_assembly(f.GetBool("allow-changed"));
   democap::v1::ResimulateResponse resp;
   grpc::ClientContext ctx;
   auto st = democap::v1::ArchiveService::NewStub(Connect(f))->Resimulate(&ctx, req, &resp);

@@ -25,6 +25,11 @@ void PrintSession(const democap::v1::Session& s) {
   std::printf("id:         %s\n", s.id().c_str());
   std::printf("status:     %s\n", StatusName(s.status()).c_str());
   std::printf("assembly:   %s\n", s.assembly().c_str());
+  std::printf("hash:       %s\n", s.assembly_hash().empty() ? "- (stored before schema v3)"
+                                                            : s.assembly_hash().c_str());
+  std::printf("mates:      %d of %d assembled%s\n", s.mates_assembled(), s.mates_total(),
+              s.mates_total() > 0 && s.mates_assembled() == s.mates_total() ? " (complete)" : "");
+  std::printf("server:     %s\n", s.server_version().empty() ? "-" : s.server_version().c_str());
   std::printf("name:       %s\n", s.name().c_str());
   std::printf("operator:   %s\n", s.operator_().c_str());
   std::printf("created:    %s\n", FormatTime(ToUs(s.created())).c_str());
@@ -45,19 +50,6 @@ void PrintSession(const democap::v1::Session& s) {
                 s.workcell().c_str());
   if (s.status() == democap::v1::SESSION_STATUS_LIVE)
     std::printf("connected:  %d tracker(s), %d viewer(s)\n", s.trackers(), s.viewers());
-}
-
-Result<int64_t> ParseSince(const std::string& v) {
-  // Accepts YYYY-MM-DD or YYYY-MM-DDTHH:MM:SS (UTC).
-  std::tm tm{};
-  const char* end = strptime(v.c_str(), "%Y-%m-%dT%H:%M:%S", &tm);
-  if (!end || *end) {
-    tm = {};
-    end = strptime(v.c_str(), "%Y-%m-%d", &tm);
-  }
-  if (!end || *end)
-    return InvalidArgument("'" + v + "' is not a date (YYYY-MM-DD[THH:MM:SS], UTC)");
-  return static_cast<int64_t>(timegm(&tm)) * 1'000'000;
 }
 
 int New(int argc, char** argv) {
@@ -95,8 +87,10 @@ int New(int argc, char** argv) {
 }
 
 int List(int argc, char** argv) {
-  Flags f("democap session list [--status S] [--assembly NAME] [--operator WHO] [--since DATE]",
-          "Lists stored and live sessions, newest first.");
+  Flags f(
+      "democap session list [--status S] [--assembly NAME] [--operator WHO] [--since DATE] "
+      "[--complete] [--min-mates N] [--min-duration S] [--max-duration S] [--hash H]",
+      "Lists stored and live sessions, newest first. Every filter is ANDed.");
   AddServerFlag(&f);
   f.Add("status", "S", "", "live, ended, interrupted or failed");
   f.Add("assembly", "NAME", "", "only this assembly");
@@ -104,6 +98,11 @@ int List(int argc, char** argv) {
   f.Add("since", "DATE", "", "only created after DATE (YYYY-MM-DD[THH:MM:SS], UTC)");
   f.Add("until", "DATE", "", "only created before DATE");
   f.Add("limit", "N", "50", "at most N sessions (1..1000)");
+  f.Add("complete", "", "", "only sessions whose every mate was assembled");
+  f.Add("min-mates", "N", "0", "only sessions with at least N mates assembled");
+  f.Add("min-duration", "S", "0", "only sessions of at least S seconds (frames x 20 ms)");
+  f.Add("max-duration", "S", "0", "only sessions of at most S seconds (0: no bound)");
+  f.Add("hash", "H", "", "only sessions captured with this assembly content hash");
   if (int rc = ParseOrExit("session list", &f, argc, argv, 3); rc >= 0) return rc;
   democap::v1::ListSessionsRequest req;
   if (!f.Get("status").empty()) {
@@ -120,7 +119,7 @@ int List(int argc, char** argv) {
   req.set_operator_(f.Get("operator"));
   for (const char* name : {"since", "until"}) {
     if (f.Get(name).empty()) continue;
-    auto us = ParseSince(f.Get(name));
+    auto us = ParseDate(f.Get(name));
     if (!us.ok())
       return Fail("session list", std::string("--") + name + ": " + us.status().message()),
              kExitUsage;
@@ -128,6 +127,25 @@ int List(int argc, char** argv) {
         std::string(name) == "since" ? req.mutable_created_after() : req.mutable_created_before();
     ts->set_seconds(*us / 1'000'000);
   }
+  req.set_complete(f.GetBool("complete"));
+  req.set_assembly_hash(f.Get("hash"));
+  auto mates = f.GetInt("min-mates");
+  if (!mates.ok() || *mates < 0 || *mates > 1'000'000)
+    return Fail("session list",
+                "--min-mates: must be an integer >= 0, got '" + f.Get("min-mates") + "'"),
+           kExitUsage;
+  req.set_min_mates_assembled(static_cast<int32_t>(*mates));
+  for (const char* name : {"min-duration", "max-duration"}) {
+    auto s = f.GetDouble(name);
+    if (!s.ok() || !(*s >= 0 && *s <= 1e9))
+      return Fail("session list", std::string("--") + name +
+                                      ": must be a number of seconds >= 0, got '" + f.Get(name) +
+                                      "'"),
+             kExitUsage;
+    std::string(name) == "min-duration" ? req.set_min_duration_s(*s) : req.set_max_duration_s(*s);
+  }
+  if (req.max_duration_s() > 0 && req.max_duration_s() < req.min_duration_s())
+    return Fail("session list", "--max-duration: less than --min-duration"), kExitUsage;
   auto limit = f.GetInt("limit");
   if (!limit.ok() || *limit < 1 || *limit > 1000)
     return Fail("session list", "--limit: must be an integer in 1..1000"), kExitUsage;
@@ -140,13 +158,14 @@ int List(int argc, char** argv) {
     std::printf("%s\n", ToJson(resp).c_str());
     return kExitOk;
   }
-  std::printf("%-6s %-12s %-14s %-20s %-16s %8s  %s\n", "ID", "STATUS", "ASSEMBLY", "CREATED",
-              "OPERATOR", "FRAMES", "NAME");
+  std::printf("%-6s %-12s %-14s %-20s %-16s %8s %5s  %s\n", "ID", "STATUS", "ASSEMBLY", "CREATED",
+              "OPERATOR", "FRAMES", "MATES", "NAME");
   for (const auto& s : resp.sessions())
     std::printf(
-        "%-6s %-12s %-14s %-20s %-16s %8lld  %s\n", s.id().c_str(), StatusName(s.status()).c_str(),
-        s.assembly().c_str(), FormatTime(ToUs(s.created())).c_str(), s.operator_().c_str(),
-        static_cast<long long>(s.frame_count()),
+        "%-6s %-12s %-14s %-20s %-16s %8lld %5s  %s\n", s.id().c_str(),
+        StatusName(s.status()).c_str(), s.assembly().c_str(), FormatTime(ToUs(s.created())).c_str(),
+        s.operator_().c_str(), static_cast<long long>(s.frame_count()),
+        (std::to_string(s.mates_assembled()) + "/" + std::to_string(s.mates_total())).c_str(),
         (s.name() + (s.robot_run_of().empty()
                          ? ""
                          : " [robot run of " + s.robot_run_of() + " in " + s.workcell() + "]"))

@@ -57,6 +57,8 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
   if (!model.ok())
     return FailedPrecondition("session " + req.session_id() +
                               "'s assembly is not in the catalog: " + model.status().message());
+  DEMOCAP_RETURN_IF_ERROR(
+      m.CheckAssemblyUnchanged(*original, req.allow_changed_assembly(), "re-simulating it"));
   SceneOverrides overrides{req.theta1_deg(), req.theta2_deg(), req.radius_m()};
   auto scene = (*model)->NewScene(overrides);
 
@@ -67,6 +69,10 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
   ns.operator_name = original->operator_();
   ns.created_us = WallNowUs();
   ns.resimulated_from = original->id();
+  // The new session ran with the catalog's assembly as it is now.
+  ns.assembly_hash = (*model)->proto.content_hash();
+  ns.server_version = SessionManager::ServerVersion();
+  ns.mates_total = (*model)->proto.mates_size();
   democap::v1::CreateSessionRequest settings;
   settings.set_assembly(original->assembly());
   *settings.mutable_tracker_to_world() = original->tracker_to_world();
@@ -127,8 +133,9 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
     for (const auto& e : frame.events()) {
       if (!failure.ok()) break;
       failure = EnqueueWithRetry([&] {
-        return m.db().EnqueueEvent(storage::EventRecord{
-            *new_id, frame.tick(), static_cast<int32_t>(e.kind()), e.SerializeAsString()});
+        return m.db().EnqueueEvent(
+            storage::EventRecord{*new_id, frame.tick(), static_cast<int32_t>(e.kind()),
+                                 e.SerializeAsString(), frame.wall_time_us(), e.mate()});
       });
     }
     resp.set_frames(resp.frames() + 1);

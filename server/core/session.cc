@@ -224,6 +224,9 @@ bool Session::Tick(int64_t deadline_us) {
   Record(*frame, std::move(inputs), start_us);
 
   std::lock_guard lock(mu_);
+  for (const auto& e : frame->events())
+    if (e.kind() == democap::v1::EVENT_KIND_ASSEMBLED && !e.mate().empty())
+      assembled_mates_.insert(e.mate());
   for (const auto& q : subscribers_) q->Push(frame);
   stats_.Add(start_us - deadline_us, clock_->SteadyUs() - start_us);
   if (final_tick) {
@@ -245,8 +248,9 @@ void Session::Record(const democap::v1::Frame& frame, std::vector<storage::Input
       storage::FrameRecord{info_.id, frame.tick(), frame.time_us(), frame.SerializeAsString()});
   for (auto& in : inputs) refused.inputs += !db_->EnqueueInput(std::move(in));
   for (const auto& e : frame.events())
-    refused.events += !db_->EnqueueEvent(storage::EventRecord{
-        info_.id, frame.tick(), static_cast<int32_t>(e.kind()), e.SerializeAsString()});
+    refused.events += !db_->EnqueueEvent(
+        storage::EventRecord{info_.id, frame.tick(), static_cast<int32_t>(e.kind()),
+                             e.SerializeAsString(), frame.wall_time_us(), e.mate()});
   if (!refused.frames && !refused.inputs && !refused.events) return;
   {
     std::lock_guard lock(mu_);
@@ -311,7 +315,11 @@ democap::v1::Session Session::Describe() const {
   s.set_resimulated_from(info_.resimulated_from);
   s.set_robot_run_of(info_.robot_run_of);
   s.set_workcell(info_.workcell);
+  s.set_assembly_hash(info_.assembly_hash);
+  s.set_server_version(info_.server_version);
+  s.set_mates_total(info_.mates_total);
   std::lock_guard lock(mu_);
+  s.set_mates_assembled(static_cast<int32_t>(assembled_mates_.size()));
   *s.mutable_tick_stats() = stats_.ToProto();
   s.set_frame_count(stats_.ToProto().ticks());
   s.set_trackers(static_cast<int32_t>(streams_.size()));

@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,9 @@ struct SessionInfo {
   std::string resimulated_from;
   std::string robot_run_of;  // a robot run: the captured session and the workcell
   std::string workcell;
+  std::string assembly_hash;  // the model's content hash
+  std::string server_version;
+  int32_t mates_total = 0;
 };
 
 class Session {
@@ -156,6 +160,7 @@ class Session {
   bool finished_ = false;                                                 // guarded by mu_
   storage::SessionStatus final_status_ = storage::SessionStatus::kEnded;  // guarded by mu_
   TickStatsAccumulator stats_;                                            // guarded by mu_
+  std::set<std::string> assembled_mates_;  // guarded by mu_; as the writer counts them
   std::condition_variable finished_cv_;
 };
 

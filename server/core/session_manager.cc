@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "server/common/clock.h"
@@ -50,6 +51,27 @@ Result<int64_t> SessionManager::ParseId(const std::string& id, const char* field
   return static_cast<int64_t>(*v);
 }
 
+const char* SessionManager::ServerVersion() { return DEMOCAP_VERSION; }
+
+Status SessionManager::CheckAssemblyUnchanged(const democap::v1::Session& session,
+                                              bool allow_changed, const std::string& what) const {
+  auto model = catalog_->Find(session.assembly());
+  if (!model.ok() || session.assembly_hash().empty()) return Status::Ok();
+  const std::string& now = (*model)->proto.content_hash();
+  if (now.empty() || now == session.assembly_hash()) return Status::Ok();
+  if (allow_changed) {
+    SPDLOG_WARN("session {}: {} although assembly '{}' changed since ({} -> {}): as asked",
+                session.id(), what, session.assembly(), session.assembly_hash(), now);
+    return Status::Ok();
+  }
+  return FailedPrecondition("session " + session.id() + " was captured with assembly '" +
+                            session.assembly() + "' of content hash " + session.assembly_hash() +
+                            "; the catalog's '" + session.assembly() + "' now has content hash " +
+                            now + " (its spec or meshes changed since), so " + what +
+                            " would not replay the capture; set allow_changed_assembly "
+                            "(democap --allow-changed) to go on anyway");
+}
+
 Result<democap::v1::Session> SessionManager::Create(const democap::v1::CreateSessionRequest& req) {
   DEMOCAP_RETURN_IF_ERROR(CheckText(req.assembly(), "assembly"));
   DEMOCAP_RETURN_IF_ERROR(CheckText(req.name(), "name"));
@@ -77,6 +99,9 @@ Result<democap::v1::Session> SessionManager::Start(const democap::v1::CreateSess
   info.name = req.name();
   info.operator_name = req.operator_();
   info.created_us = clock_->WallUs();
+  info.assembly_hash = model->proto.content_hash();
+  info.server_version = ServerVersion();
+  info.mates_total = model->proto.mates_size();
   if (req.has_tracker_to_world()) {
     const auto& q = req.tracker_to_world().orientation();
     const double n = std::sqrt(q.w() * q.w() + q.x() * q.x() + q.y() * q.y() + q.z() * q.z());
@@ -109,6 +134,9 @@ Result<democap::v1::Session> SessionManager::Start(const democap::v1::CreateSess
   ns.settings = settings.SerializeAsString();
   ns.robot_run_of = robot_run_of;
   ns.workcell = workcell;
+  ns.assembly_hash = info.assembly_hash;
+  ns.server_version = info.server_version;
+  ns.mates_total = info.mates_total;
   auto id = db_->CreateSession(ns);
   if (!id.ok()) return id.status();
   info.id = *id;
@@ -226,6 +254,29 @@ Result<democap::v1::ListSessionsResponse> SessionManager::List(
     DEMOCAP_RETURN_IF_ERROR(CheckTimestamp(req.created_before(), "created_before"));
     f.created_before_us = FromTimestamp(req.created_before());
   }
+  DEMOCAP_RETURN_IF_ERROR(CheckText(req.assembly_hash(), "assembly_hash"));
+  f.assembly_hash = req.assembly_hash();
+  f.complete = req.complete();
+  if (req.min_mates_assembled() < 0)
+    return InvalidArgument("min_mates_assembled: " + std::to_string(req.min_mates_assembled()) +
+                           " < 0");
+  f.min_mates_assembled = req.min_mates_assembled();
+  // Duration is frames x 20 ms (the tick), so that it is a column the writer keeps, not a
+  // difference of wall times that an interrupted session lacks.
+  constexpr double kMaxDurationS = 1e9;
+  for (auto [v, name] : {std::pair{req.min_duration_s(), "min_duration_s"},
+                         std::pair{req.max_duration_s(), "max_duration_s"}})
+    if (!std::isfinite(v) || v < 0 || v > kMaxDurationS)
+      return InvalidArgument(std::string(name) + ": " + std::to_string(v) +
+                             " is not a duration in [0, 1e9] s");
+  if (req.max_duration_s() > 0 && req.max_duration_s() < req.min_duration_s())
+    return InvalidArgument("max_duration_s: " + std::to_string(req.max_duration_s()) +
+                           " < min_duration_s " + std::to_string(req.min_duration_s()));
+  f.min_frames = static_cast<int64_t>(std::ceil(req.min_duration_s() * 50 - 1e-9));
+  f.max_frames =
+      req.max_duration_s() > 0
+          ? std::max<int64_t>(1, static_cast<int64_t>(std::floor(req.max_duration_s() * 50 + 1e-9)))
+          : 0;
   if (req.page_size() < 0 || req.page_size() > 1000)
     return InvalidArgument("page_size: " + std::to_string(req.page_size()) + " outside [0, 1000]");
   f.limit = req.page_size() == 0 ? 50 : req.page_size();
@@ -318,6 +369,10 @@ democap::v1::Session SessionManager::ToProto(const storage::SessionRecord& r) {
   s.set_resimulated_from(r.resimulated_from);
   s.set_robot_run_of(r.robot_run_of);
   s.set_workcell(r.workcell);
+  s.set_assembly_hash(r.assembly_hash);
+  s.set_server_version(r.server_version);
+  s.set_mates_assembled(static_cast<int32_t>(r.mates_assembled));
+  s.set_mates_total(static_cast<int32_t>(r.mates_total));
   democap::v1::CreateSessionRequest settings;
   if (settings.ParseFromString(r.settings))
     *s.mutable_tracker_to_world() = settings.tracker_to_world();

@@ -48,6 +48,15 @@ class SessionManager {
   const Catalog& catalog() const { return *catalog_; }
   storage::Database& db() { return *db_; }
 
+  // FAILED_PRECONDITION naming both hashes when `session` (stored) was captured with another
+  // content of its assembly than the catalog's now, unless `allow_changed`; OK when either hash
+  // is unknown (a session stored before schema v3) or the catalog lacks the assembly (callers
+  // judge that themselves). `what` says what would use it, e.g. "re-simulating it".
+  Status CheckAssemblyUnchanged(const democap::v1::Session& session, bool allow_changed,
+                                const std::string& what) const;
+  // This build's version (CMake's PROJECT_VERSION), stored with every session.
+  static const char* ServerVersion();
+
   // "42" -> 42; INVALID_ARGUMENT naming the field otherwise.
   static Result<int64_t> ParseId(const std::string& id, const char* field = "session_id");
 

@@ -228,6 +228,8 @@ Status Hdf5DatasetWriter::BeginDemo(const democap::v1::Session& session,
   DEMOCAP_RETURN_IF_ERROR(
       internal::SetAttribute(g, "assembly_content_hash", m.assembly.content_hash()));
   DEMOCAP_RETURN_IF_ERROR(
+      internal::SetAttribute(g, "captured_assembly_hash", session.assembly_hash()));
+  DEMOCAP_RETURN_IF_ERROR(
       internal::SetAttribute(g, "mates_assembled", static_cast<int64_t>(mates.size())));
   return internal::SetAttribute(g, "complete", static_cast<int64_t>(complete));
 }

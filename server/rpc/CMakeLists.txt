@@ -1,6 +1,7 @@
 democap_library(democap_rpc
   SOURCES capture_server.cc session_service.cc tracker_service.cc viewer_service.cc archive_service.cc
     stored_plan.cc workcell_service.cc robot_run.cc robot_run_scene.cc archive_hdf5.cc archive_arrays.cc
+    archive_query.cc
   DEPS democap_export democap_core democap_workcells democap_scene democap_analysis democap_proto gRPC::grpc++ gRPC::grpc++_reflection)
 
 add_executable(democap-server server_main.cc)

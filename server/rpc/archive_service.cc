@@ -139,7 +139,8 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*,
     options.segmentation.mate_radius_m = req->fine_radius_m();
   }
   options.include_samples = req->include_samples();
-  auto plan = BuildStoredPlan(m_, req->session_id(), options, "extracting its plan");
+  auto plan = BuildStoredPlan(m_, req->session_id(), options, "extracting its plan",
+                              req->allow_changed_assembly());
   if (!plan.ok()) return ToGrpc(plan.status());
   *out = std::move(plan->plan);
   return grpc::Status::OK;

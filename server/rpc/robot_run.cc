@@ -187,7 +187,8 @@ Result<v1::RobotRunReport> RunStoredProgram(core::SessionManager* m,
         if (!failure.ok()) break;
         failure = EnqueueWithRetry([&] {
           return m->db().EnqueueEvent(storage::EventRecord{id, tick, static_cast<int32_t>(e.kind()),
-                                                           e.SerializeAsString()});
+                                                           e.SerializeAsString(),
+                                                           frame.wall_time_us(), e.mate()});
         });
       }
       if (last) break;

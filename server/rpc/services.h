@@ -74,6 +74,9 @@ class ArchiveServiceImpl final : public democap::v1::ArchiveService::Service {
   // archive_arrays.cc: GetFrames' checks, frames as obs/ columns in 1024-row blocks.
   grpc::Status GetFrameArrays(grpc::ServerContext*, const democap::v1::GetFrameArraysRequest*,
                               grpc::ServerWriter<democap::v1::FrameArrays>*) override;
+  // archive_query.cc: events across sessions; INVALID_ARGUMENT naming the field.
+  grpc::Status QueryEvents(grpc::ServerContext*, const democap::v1::QueryEventsRequest*,
+                           democap::v1::QueryEventsResponse*) override;
 
  private:
   core::SessionManager* m_;

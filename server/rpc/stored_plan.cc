@@ -8,13 +8,15 @@
 namespace democap::rpc {
 
 Result<StoredPlan> BuildStoredPlan(core::SessionManager* m, const std::string& session_id,
-                                   const analysis::PlanOptions& options, const std::string& what) {
+                                   const analysis::PlanOptions& options, const std::string& what,
+                                   bool allow_changed_assembly) {
   StoredPlan out;
   auto session = m->Get(session_id);
   if (!session.ok()) return session.status();
   out.session = std::move(session).value();
   if (out.session.status() == democap::v1::SESSION_STATUS_LIVE)
     return FailedPrecondition("session " + out.session.id() + " is live; end it before " + what);
+  DEMOCAP_RETURN_IF_ERROR(m->CheckAssemblyUnchanged(out.session, allow_changed_assembly, what));
   Status parse;
   Status s =
       m->db().ReadFrames(std::stoll(out.session.id()), 0, -1, [&](const storage::FrameRecord& rec) {

@@ -26,10 +26,16 @@ struct StoredPlan {
 };
 
 // NOT_FOUND (unknown session), FAILED_PRECONDITION (a live session; `what`
-// says what needs it ended, e.g. "extracting its plan"), INTERNAL (a stored
-// frame that does not parse), or BuildAssemblyPlan's error.
+// says what needs it ended, e.g. "extracting its plan"; or an assembly whose
+// content hash changed since the capture, naming both hashes, unless
+// `allow_changed_assembly`), INTERNAL (a stored frame that does not parse),
+// or BuildAssemblyPlan's error. Robot programs (CompileRobotProgram and
+// RunRobotProgram) keep the default: a program's grasps and gross motion use
+// the catalog's meshes at the stored poses, which a changed assembly would
+// make wrong without a word, and their requests have no field to go on.
 Result<StoredPlan> BuildStoredPlan(core::SessionManager* m, const std::string& session_id,
-                                   const analysis::PlanOptions& options, const std::string& what);
+                                   const analysis::PlanOptions& options, const std::string& what,
+                                   bool allow_changed_assembly = false);
 
 // T_world_part of `part` in the stored frame of `tick`: NOT_FOUND naming the
 // tick when no frame was stored there, or the part when the frame lacks it.

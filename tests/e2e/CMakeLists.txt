@@ -12,3 +12,6 @@ democap_test(plan_e2e_test SOURCES plan_e2e_test.cc
 democap_test(cli_record_test SOURCES cli_record_test.cc DEPS ${e2e_deps} LABELS e2e)
 add_dependencies(cli_record_test democap)
 democap_test(resim_difference_test SOURCES resim_difference_test.cc DEPS ${e2e_deps} democap_scene LABELS e2e)
+democap_test(archive_query_test SOURCES archive_query_test.cc DEPS ${e2e_deps} LABELS e2e)
+add_dependencies(archive_query_test democap)
+target_compile_definitions(archive_query_test PRIVATE DEMOCAP_VERSION_FOR_TEST="${PROJECT_VERSION}")
