@@ -32,6 +32,7 @@ class ArchiveQuery : public ServerFixture {
   void SetUp() override {
     dir_ = MakeTempDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
     // The server reads a copy, so the test may edit it; never the repository's catalog.
+    fs::create_directories(Spec().parent_path());
     fs::copy(fs::path(DEMOCAP_SOURCE_DIR) / "server/catalog/airplane", Spec().parent_path(),
              fs::copy_options::recursive);
     StartServer();
