@@ -33,6 +33,8 @@ def test_two_demos_with_their_samples(captures, exported):
         assert demo.attrs["num_samples"] == stored
         assert demo.attrs["session_id"] == sid
         assert demo.attrs["operator"] == f"op{i}"
+        # The hash the session was captured with (issue 16 item 1), not only the catalog's now.
+        assert demo.attrs["captured_assembly_hash"] == c.session(sid).assembly_hash != ""
         for name in ("actions", "rewards", "dones", "obs/time_s", "obs/right_palm_pos"):
             assert demo[name].shape[0] == stored, name
         assert demo["obs/right_palm_pos"].compression == "gzip"

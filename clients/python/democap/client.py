@@ -37,6 +37,21 @@ def _request(cls, **fields):
     return msg
 
 
+def _timestamp(t):
+    """datetime (naive: UTC) or Unix seconds -> google.protobuf.Timestamp; None stays None."""
+    if t is None:
+        return None
+    from google.protobuf.timestamp_pb2 import Timestamp
+    ts = Timestamp()
+    if hasattr(t, "timestamp"):
+        if t.tzinfo is None:
+            import datetime
+            t = t.replace(tzinfo=datetime.timezone.utc)
+        t = t.timestamp()
+    ts.FromNanoseconds(int(round(float(t) * 1e9)))
+    return ts
+
+
 def _text(v):
     return v.decode("utf-8") if isinstance(v, bytes) else v
 
@@ -70,9 +85,13 @@ class Client:
     def session(self, session_id):
         return self._sessions.GetSession(_request(session_pb2.GetSessionRequest, id=session_id))
 
-    def sessions(self, status=None, assembly=None, operator=None, limit=None):
+    def sessions(self, status=None, assembly=None, operator=None, limit=None, complete=None,
+                 min_mates=None, min_duration_s=None, max_duration_s=None, assembly_hash=None):
         """Stored and live sessions, newest first (all pages, at most `limit`).
-        status: a SessionStatus value or its name ("ENDED", "SESSION_STATUS_LIVE")."""
+        status: a SessionStatus value or its name ("ENDED", "SESSION_STATUS_LIVE");
+        complete: only sessions whose every mate was ASSEMBLED; min_mates: at least
+        that many mates assembled; durations are frames x 20 ms; assembly_hash: the
+        content hash the session was captured with (Session.assembly_hash)."""
         if isinstance(status, str):
             name = status.upper()
             status = session_pb2.SessionStatus.Value(
@@ -80,7 +99,10 @@ class Client:
         out, token = [], ""
         while True:
             req = _request(session_pb2.ListSessionsRequest, status=status, assembly=assembly,
-                           operator=operator, page_size=1000, page_token=token)
+                           operator=operator, page_size=1000, page_token=token,
+                           complete=complete, min_mates_assembled=min_mates,
+                           min_duration_s=min_duration_s, max_duration_s=max_duration_s,
+                           assembly_hash=assembly_hash)
             resp = self._sessions.ListSessions(req)
             out.extend(resp.sessions)
             token = _text(resp.next_page_token)
@@ -120,14 +142,33 @@ class Client:
         names = self.part_names(self.session(session_id).assembly)
         return frames_to_arrays(self.raw_frames(session_id, from_tick, to_tick), names)
 
-    def events(self, session_id, kinds=None):
-        """democap.v1.Event list; kinds: EventKind values or names ("ASSEMBLED")."""
-        values = [scene_pb2.EventKind.Value(k if k.startswith("EVENT_KIND_") else
-                                            "EVENT_KIND_" + k) if isinstance(k, str) else k
-                  for k in (kinds or [])]
-        return list(self._archive.GetEvents(_request(archive_pb2.GetEventsRequest,
-                                                     session_id=session_id,
-                                                     kinds=values)).events)
+    def events(self, session_id=None, kinds=None, assembly=None, after=None, before=None,
+               limit=None):
+        """With a session_id: that session's democap.v1.Event list (GetEvents).
+        Without: events across every session (QueryEvents), oldest first, all
+        pages up to `limit`, as QueryEventsResponse.Hit (session_id, time,
+        event), filtered by assembly and a wall-time range (after/before:
+        datetime or Unix seconds). kinds: EventKind values or names ("REFUSED")."""
+        values = [scene_pb2.EventKind.Value(k.upper() if k.upper().startswith("EVENT_KIND_")
+                                            else "EVENT_KIND_" + k.upper())
+                  if isinstance(k, str) else k for k in (kinds or [])]
+        if session_id is not None:
+            if assembly is not None or after is not None or before is not None:
+                raise ValueError("assembly/after/before: only across sessions (no session_id)")
+            return list(self._archive.GetEvents(_request(archive_pb2.GetEventsRequest,
+                                                         session_id=session_id,
+                                                         kinds=values)).events)
+        out, token = [], ""
+        while True:
+            page = 1000 if limit is None else max(1, min(1000, limit - len(out)))
+            req = _request(archive_pb2.QueryEventsRequest, kinds=values, assembly=assembly,
+                           after=_timestamp(after), before=_timestamp(before),
+                           page_size=page, page_token=token)
+            resp = self._archive.QueryEvents(req)
+            out.extend(resp.events)
+            token = _text(resp.next_page_token)
+            if not token or (limit is not None and len(out) >= limit):
+                return out[:limit] if limit is not None else out
 
     def subscribe(self, session_id, decimation=1, queue_size=0, timeout_s=None):
         """A generator of democap.v1.SceneUpdate of a live session; the last one
