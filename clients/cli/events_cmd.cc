@@ -93,7 +93,7 @@ int RunEvents(int argc, char** argv) {
     std::printf("%s\n", ToJson(all).c_str());
     return kExitOk;
   }
-  std::printf("%-20s %-6s %7s %-18s %-6s %-24s %-8s %s\n", "TIME", "SESSION", "TICK", "KIND",
+  std::printf("%-20s %-7s %7s %-18s %-6s %-24s %-8s %s\n", "TIME", "SESSION", "TICK", "KIND",
               "HAND", "PARTS", "MATE", "DETAIL");
   for (const auto& hit : all.events()) {
     const auto& e = hit.event();
@@ -102,7 +102,7 @@ int RunEvents(int argc, char** argv) {
                                                                         : "-";
     const std::string parts =
         e.part().empty() ? "-" : e.part() + (e.other_part().empty() ? "" : "+" + e.other_part());
-    std::printf("%-20s %-6s %7lld %-18s %-6s %-24s %-8s %s\n",
+    std::printf("%-20s %-7s %7lld %-18s %-6s %-24s %-8s %s\n",
                 FormatTime(hit.time().seconds() * 1'000'000 + hit.time().nanos() / 1000).c_str(),
                 hit.session_id().c_str(), static_cast<long long>(e.tick()),
                 KindName(e.kind()).c_str(), hand.c_str(), parts.c_str(),
