@@ -6,9 +6,16 @@
 #include "server/robot/compile.h"
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <google/protobuf/text_format.h>
 
 #include <gtest/gtest.h>
 
+#include "democap/v1/assembly_spec.pb.h"
+#include "server/core/transforms.h"
 #include "server/robot/gripper.h"
 #include "tests/robot/robot_test_plan.h"
 #include "tests/robot/robot_test_util.h"
@@ -143,8 +150,9 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
       auto T_ref = poses(fm.reference_part(), tick);
       ASSERT_TRUE(T_ref.ok());
       const Eigen::Isometry3d want =
-          untwist(cell_->T_cell_fixture * *T_ref * FromTransform4x4(fm.keys(k).t_ref_palm()) *
-                  g->T_palm_tcp);
+          testing::CorrectedKey(untwist(cell_->T_cell_fixture * *T_ref *
+                                        FromTransform4x4(fm.keys(k).t_ref_palm()) * g->T_palm_tcp),
+                                seg, k);
       const Eigen::Isometry3d got = robot.Fk(Q(track.samples(seg.key_samples(k))));
       EXPECT_LT((got.translation() - want.translation()).norm(), 1e-4)
           << "step " << seg.step() << " fine " << seg.fine_motion() << " key " << k;
@@ -219,6 +227,102 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
   // Starts and ends at home.
   EXPECT_LT((Q(track.samples(0)) - robot.home()).norm(), 1e-12);
   EXPECT_LT((Q(*track.samples().rbegin()) - robot.home()).norm(), 1e-12);
+}
+
+// The assembling motion ends at the mate's CAD pose (docs/robot.md "The
+// mate's CAD pose"): the moving part, carried as the gripper closed on it,
+// lies at the end of each pinch step's FINE segment at its catalog
+// b_in_a relative to the mating part (0.1 mm, 0.1°), where the plan's own
+// last key would have left it millimetres off; the bolt at the end of its
+// SCREW segment is printed. The stored frame of the release
+// holds the mated relative pose the compile reads: the catalog's b_in_a
+// (to the frames' float precision).
+TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
+  const v1::AssemblyPlan& plan = capture_->plan;
+  const auto poses = capture_->PartPoses();
+  auto program = CompileRobotProgram(plan, *cell_, poses, capture_->meshes, {});
+  ASSERT_TRUE(program.ok()) << program.status().ToString();
+  const v1::RobotTrack& track = program->robots(0);
+  const RobotKinematics& robot = cell_->robots[0];
+  v1::AssemblySpec spec;
+  {
+    std::ifstream in(std::string(DEMOCAP_SOURCE_DIR) +
+                     "/server/catalog/airplane/assembly.textproto");
+    std::stringstream text;
+    text << in.rdbuf();
+    ASSERT_TRUE(google::protobuf::TextFormat::ParseFromString(text.str(), &spec));
+  }
+  const auto world = [&](const std::string& part, int64_t tick) {
+    auto T = poses(part, tick);
+    EXPECT_TRUE(T.ok()) << T.status().ToString();
+    return Eigen::Isometry3d(cell_->T_cell_fixture * (T.ok() ? *T : Eigen::Isometry3d::Identity()));
+  };
+  int pinch = 0, threaded = 0;
+  for (const v1::PlanStepRecord& step : plan.steps()) {
+    const v1::MateSpec* mate = nullptr;
+    for (const auto& m : spec.mates())
+      if (m.name() == step.mate()) mate = &m;
+    ASSERT_NE(mate, nullptr) << step.mate();
+    const Eigen::Isometry3d b_in_a = core::ToEigen(mate->b_in_a());
+    // The stored mated pose is the catalog's.
+    const Eigen::Isometry3d stored = world(mate->part_a(), step.release_tick()).inverse() *
+                                     world(mate->part_b(), step.release_tick());
+    if (mate->kind() != v1::MateSpec::KIND_THREADED) {  // a bolt ends turned about its axis
+      EXPECT_LT((stored.translation() - b_in_a.translation()).norm(), 1e-6) << step.mate();
+      EXPECT_LT(AngleBetween(stored, b_in_a), 1e-5) << step.mate();  // frames hold floats
+    }
+    // The part as the gripper holds it.
+    int64_t close = -1;
+    for (const auto& in : track.instructions())
+      if (in.step() == step.index() && in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE)
+        close = in.sample();
+    ASSERT_GE(close, 0);
+    const Eigen::Isometry3d T_tcp_part =
+        robot.Fk(Q(track.samples(static_cast<int>(close)))).inverse() *
+        world(step.moving_part(), step.grasp().tick());
+    const bool moving_is_b = step.moving_part() == mate->part_b();
+    const auto miss = [&](const Eigen::Isometry3d& moving, const Eigen::Isometry3d& mating) {
+      const Eigen::Isometry3d rel =
+          moving_is_b ? mating.inverse() * moving : moving.inverse() * mating;
+      return std::pair{(rel.translation() - b_in_a.translation()).norm(),
+                       AngleBetween(rel, b_in_a)};
+    };
+    const Eigen::Isometry3d mating = world(step.mating_part(), step.assembled_tick() - 1);
+    for (const auto& seg : track.segments()) {
+      if (seg.step() != step.index()) continue;
+      const Eigen::Isometry3d carried =
+          robot.Fk(Q(track.samples(static_cast<int>(seg.last_sample())))) * T_tcp_part;
+      if (mate->kind() != v1::MateSpec::KIND_THREADED && seg.kind() == v1::SEGMENT_KIND_FINE) {
+        const auto [d, a] = miss(carried, mating);
+        EXPECT_LT(d, 1e-4) << step.mate();
+        EXPECT_LT(a, 0.1 * M_PI / 180) << step.mate();
+        // Uncorrected, the plan's last key: the correction's size.
+        const auto& fm = step.fine(2);
+        const auto& last = fm.keys(fm.keys_size() - 1);
+        auto g = GraspToGripper(step.grasp(), cell_->spec.robots(0).gripper(), step.index());
+        ASSERT_TRUE(g.ok());
+        const Eigen::Isometry3d key =
+            world(fm.reference_part(), std::llround(last.t_s() / kTickS)) *
+            FromTransform4x4(last.t_ref_palm()) * g->T_palm_tcp;
+        const auto [d0, a0] = miss(key * T_tcp_part, mating);
+        const auto& c = seg.mate_correction().position_m();
+        std::printf(
+            "%s: the plan's last key leaves the part %.2f mm / %.2f deg off, the program %.4f mm / "
+            "%.4f deg (correction %.2f mm)\n",
+            step.mate().c_str(), d0 * 1e3, a0 * 180 / M_PI, d * 1e3, a * 180 / M_PI,
+            Eigen::Vector3d(c.x(), c.y(), c.z()).norm() * 1e3);
+        ++pinch;
+      }
+      if (mate->kind() == v1::MateSpec::KIND_THREADED && seg.kind() == v1::SEGMENT_KIND_SCREW) {
+        const auto [d, a] = miss(carried, world(step.mating_part(), step.screws(0).start_tick()));
+        std::printf("%s: seated %.4f mm / %.4f deg off its CAD pose after the screwing\n",
+                    step.mate().c_str(), d * 1e3, a * 180 / M_PI);
+        ++threaded;  // not asserted: the bolt follows the plan's keys (docs/robot-run.md)
+      }
+    }
+  }
+  EXPECT_EQ(pinch, 3);
+  EXPECT_EQ(threaded, 1);
 }
 
 TEST_F(CompileAirplane, KeyOutOfReachNamesTheStepAndKey) {

@@ -27,6 +27,7 @@
 #include "tests/e2e/e2e_util.h"
 #include "tests/robot/program_readers.h"
 #include "tests/robot/reach_margin.h"
+#include "tests/robot/robot_test_util.h"
 
 namespace democap::e2e {
 namespace {
@@ -231,6 +232,7 @@ class RobotProgramE2e : public ServerFixture {
           const double twist = 2 * std::atan2(rel.vec().dot(*axis), rel.w());
           want.linear() = Eigen::AngleAxisd(-twist, *axis).toRotationMatrix() * want.linear();
         }
+        want = robot::testing::CorrectedKey(want, seg, k);
         const Eigen::Isometry3d got = kr5.Fk(Q(seg.key_samples(k)));
         EXPECT_LT((got.translation() - want.translation()).norm(), 1e-4)
             << "step " << seg.step() << " fine " << seg.fine_motion() << " key " << k;
