@@ -2,10 +2,11 @@
 // docs/robot-run.md): a synthetic capture's program for kr5-cell run in the
 // physics scene assembles every step with no link touching a part or the
 // table; the run's stored frames carry each robot's joints equal to the
-// program's samples; the run's session names its source and workcell; the
-// test hook that moves one step's fine segment by 5 mm makes that step
-// MISSED, its position error 5 mm from the program's own; `democap robot
-// run` prints the report.
+// program's samples; the run's session names its source and workcell; with
+// a strict 2 mm / 5° mate the program assembles every pinch step (it ends
+// each at the CAD pose) and the test hook that moves one step's fine
+// segment by 5 mm makes that step MISSED by about 5 mm; `democap robot run`
+// prints the report.
 #include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
 
@@ -76,11 +77,13 @@ class RobotRunE2e : public ServerFixture {
   }
 
   grpc::Status Run(const std::string& session, v1::RobotRunReport* out,
-                   const v1::FineSegmentOffset* offset = nullptr, double mate_radius_m = 0) {
+                   const v1::FineSegmentOffset* offset = nullptr, double mate_radius_m = 0,
+                   double mate_angle_deg = 0) {
     v1::RunRobotProgramRequest req;
     req.set_session_id(session);
     req.set_workcell("kr5-cell");
     req.set_mate_radius_m(mate_radius_m);
+    req.set_mate_angle_deg(mate_angle_deg);
     if (offset) *req.mutable_test_offset() = *offset;
     grpc::ClientContext ctx;
     return workcells_->RunRobotProgram(&ctx, req, out);
@@ -197,22 +200,29 @@ TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
   }
   EXPECT_EQ(previous, program.robots(0).samples_size() - 1);
 
-  // The test hook. The demonstration's plan leaves each part a few mm from
-  // its CAD pose for the capture's 1 cm snap to close (the ASSEMBLED
-  // details say how far), so with the file's radius a 5 mm offset can
-  // still snap: both runs use a 1 mm radius, where the program as compiled
-  // misses by its own error e and the offset one by e + 5 mm.
+  // A strict mate (2 mm / 5°, a fifth of the catalog's 1 cm / 10°): the
+  // program ends each assembling motion at the CAD pose, so it assembles
+  // without the snap's help. The test hook moves the last step 5 mm: with
+  // the catalog's 1 cm radius the snap would close that, so the miss run is
+  // strict too, and reports the step MISSED by about 5 mm.
   const int last = 2;
   v1::RobotRunReport strict, missed;
   {
-    auto st = Run(session, &strict, nullptr, 0.001);
+    auto st = Run(session, &strict, nullptr, 0.002, 5);
     ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  }
+  ExpectEveryStepAssembled(strict, 3);
+  for (const auto& s : strict.steps()) {
+    EXPECT_LE(s.miss_distance_m(), 0.002) << Describe(strict);
+    std::printf("strict: step %d %s ASSEMBLED %.3f mm / %.2f deg (y) / %.2f deg (z) off\n",
+                s.step(), s.mate().c_str(), s.miss_distance_m() * 1000, s.miss_beta_deg(),
+                s.miss_gamma_deg());
   }
   v1::FineSegmentOffset offset;
   offset.set_step(report.steps(last).step());
   offset.mutable_offset_m()->set_x(0.005);
   {
-    auto st = Run(session, &missed, &offset, 0.001);
+    auto st = Run(session, &missed, &offset, 0.002, 5);
     ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
   }
   ASSERT_EQ(strict.steps_size(), 3) << Describe(strict);
@@ -228,10 +238,12 @@ TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
                                 moved.miss_offset_m().z());
   EXPECT_NEAR((e_moved - e_plain).norm(), 0.005, 0.001) << Describe(strict) << Describe(missed);
   EXPECT_NEAR(moved.miss_distance_m(), e_moved.norm(), 1e-9);
+  EXPECT_NEAR(moved.miss_distance_m(), 0.005, 0.001) << Describe(missed);
   EXPECT_FALSE(missed.all_assembled());
-  std::printf("offset 5 mm: step %d missed by %.2f mm (as compiled, %.2f mm); |e' - e| %.2f mm\n",
-              moved.step(), moved.miss_distance_m() * 1000, plain.miss_distance_m() * 1000,
-              (e_moved - e_plain).norm() * 1000);
+  std::printf(
+      "offset 5 mm: step %d missed by %.2f mm (as compiled, %.2f mm off); |e' - e| %.2f mm\n",
+      moved.step(), moved.miss_distance_m() * 1000, plain.miss_distance_m() * 1000,
+      (e_moved - e_plain).norm() * 1000);
 
   // The CLI: the report, exit 0; the run's session shows its source.
   auto [rc, out] = Democap("robot run " + session + " --workcell kr5-cell");
@@ -299,14 +311,12 @@ TEST_F(RobotRunE2e, RealtimeRunIsALiveSessionViewersWatch) {
   EXPECT_GE(report.run_wall_s(), 0.9 * report.ticks() * 0.02);
 }
 
-// The whole airplane, the bolt driven by the spindle. Disabled like
-// robot_program_e2e_test's whole-airplane compile: the bolt's kit keys can
-// lie out of the KR5's reach from kr5-cell's stand ("step 3 (mate bolt)
-// PLAN_STEP_ASSEMBLE key 15 of 25: ... out of reach: best residual 16.79 mm"
-// on 2026-12-18). From a capture that compiled, the three pinch mates
-// assembled and the bolt was MISSED by 84 mm / 14° / 19°: the plan's bolt
-// motion follows the hand that held the screwdriver 10 cm above the head
-// (docs/robot-run.md). Run with --gtest_also_run_disabled_tests.
+// The whole airplane, the bolt driven by the spindle. Disabled: the bolt
+// is MISSED (84 mm on 2026-12-18): the plan's bolt motion after the
+// insertion follows the hand on the screwdriver's handle, 10 cm above the
+// head. Moving the bolt itself to its entry pose and spindling there puts
+// the gripper's body, with the hand's grip, into the cockpit, wing and upper
+// body (docs/robot-run.md "Figures"). Run with --gtest_also_run_disabled_tests.
 TEST_F(RobotRunE2e, DISABLED_WholeAirplaneRunAssemblesEveryStep) {
   const std::string session = Capture("airplane");
   v1::RobotRunReport report;
