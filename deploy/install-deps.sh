@@ -15,7 +15,8 @@ done
 # ccache: the build's compiler launcher when present (top CMakeLists.txt).
 # libhdf5-dev: the HDF5 export (server/export/); python3-*: the Python client
 # (clients/python/, its stubs from protobuf-compiler-grpc's grpc_python_plugin)
-# and its tests (tests/python/: pytest, h5py).
+# and its tests (tests/python/: pytest, h5py). libssl-dev and openssl: the
+# tokens' PBKDF2 (server/rpc/auth/) and the lab CA (deploy/make-lab-ca.sh).
 packages=(
   build-essential cmake ninja-build pkg-config git ccache
   protobuf-compiler protobuf-compiler-grpc libprotobuf-dev libgrpc++-dev
@@ -23,7 +24,7 @@ packages=(
   nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev libboost-dev
   liburdfdom-dev liborocos-kdl-dev
   libfcl-dev libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
-  libhdf5-dev
+  libhdf5-dev libssl-dev openssl
   python3-grpcio python3-protobuf python3-numpy python3-h5py python3-pytest
 )
 if ((browsers)); then

@@ -10,13 +10,15 @@ set(DEMOCAP_PROTOS
   democap/v1/plan.proto
   democap/v1/archive.proto
   democap/v1/workcell.proto
-  democap/v1/robot_program.proto)
+  democap/v1/robot_program.proto
+  democap/v1/audit.proto)
 set(DEMOCAP_GRPC_PROTOS
   democap/v1/session.proto
   democap/v1/tracker.proto
   democap/v1/viewer.proto
   democap/v1/archive.proto
-  democap/v1/robot_program.proto)
+  democap/v1/robot_program.proto
+  democap/v1/audit.proto)
 
 set(gen_dir ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${gen_dir})

@@ -220,11 +220,17 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path,
     return InvalidArgument(path + ": max_file_bytes: " + std::to_string(options.max_file_bytes) +
                            " < 0");
   }
+  // Created mode 600 (issue 15): SQLite gives its -wal and -shm files the
+  // database file's mode. An existing file keeps its mode.
+  if (Status created = internal::CreatePrivateFile(path); !created.ok()) return created;
   auto conn = internal::OpenConnection(path, /*create=*/true);
   if (!conn.ok()) return conn.status();
   sqlite3* db = conn->get();
   DEMOCAP_RETURN_IF_ERROR(
       Exec(db, ("PRAGMA page_size=" + std::to_string(internal::kPageSize)).c_str()));
+  // Takes effect only on a file without tables yet: lets DeleteSession give
+  // pages back with incremental_vacuum instead of rewriting the file.
+  DEMOCAP_RETURN_IF_ERROR(Exec(db, "PRAGMA auto_vacuum=INCREMENTAL"));
   {
     auto stmt = internal::Prepare(db, "PRAGMA journal_mode=WAL");
     if (!stmt.ok()) return stmt.status();

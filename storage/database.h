@@ -105,6 +105,24 @@ struct AssemblyRecord {
   int64_t updated_us = 0;  // Unix time of the last UpsertAssembly
 };
 
+// Who did what to which session (issue 15 item 3; docs/security.md).
+struct AuditRecord {
+  int64_t id = 0;
+  int64_t time_us = 0;      // Unix time; 0 in AddAudit: now
+  std::string principal{};  // token name, "cert:CN", or "" (no tokens)
+  std::string peer{};       // gRPC peer, e.g. "ipv4:127.0.0.1:51234"
+  std::string action{};     // create, end, export-csv, export-hdf5, plan, resim, ...
+  int64_t session = 0;      // 0: none
+  std::string detail{};
+};
+
+// What DeleteSession removed and gave back.
+struct DeleteReport {
+  int64_t frames = 0, inputs = 0, events = 0;           // rows deleted
+  int64_t file_bytes_before = 0, file_bytes_after = 0;  // the main file, after a checkpoint
+  std::string reclaim{};                                // "incremental_vacuum" or "VACUUM"
+};
+
 struct DatabaseOptions {
   // Bound of the write queue, in record bytes (blob sizes plus a fixed per-record overhead),
   // counting records from the moment they are enqueued until their batch has committed.
@@ -220,6 +238,21 @@ class Database {
   // enqueueing.
   Status ReadInputs(int64_t session, int64_t from_tick, int64_t to_tick,
                     const std::function<bool(const InputRecord&)>& fn);
+
+  // --- Audit and delete (audit.cc). Synchronous, on the writer thread.
+
+  // Appends an audit row.
+  Status AddAudit(AuditRecord record);
+  // Newest first: rows with id < before_id (0: from the newest), of `session`
+  // (0: all), at most `limit` (1..10000).
+  Result<std::vector<AuditRecord>> ListAudit(int64_t session, int limit, int64_t before_id = 0);
+  // Removes the frames, inputs and events of a session that is not live and
+  // gives their pages back to the file system: incremental_vacuum on a
+  // database created with auto_vacuum=INCREMENTAL (every one Open creates),
+  // else a full VACUUM (older files). The session's row stays, with
+  // frame_count 0 and deleted_us set. kNotFound, kFailedPrecondition for a
+  // live or already deleted session.
+  Result<DeleteReport> DeleteSession(int64_t id, int64_t deleted_us);
 
   WriterStats writer_stats() const;
   const std::string& path() const { return path_; }

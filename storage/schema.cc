@@ -81,6 +81,8 @@ ALTER TABLE sessions ADD COLUMN server_version TEXT NOT NULL DEFAULT '';
 )sql";
 
 // Audit (issue 15): who (token name, peer) did what to which session.
+// A deleted session keeps its row (ids are never reused, the audit names
+// it) with deleted_us set; its frames, inputs and events are gone.
 constexpr std::string_view kV4 = R"sql(
 CREATE TABLE audit (
   id INTEGER PRIMARY KEY,
@@ -92,6 +94,8 @@ CREATE TABLE audit (
   detail TEXT NOT NULL DEFAULT ''
 );
 CREATE INDEX audit_time ON audit (time_us);
+CREATE INDEX audit_session ON audit (session);
+ALTER TABLE sessions ADD COLUMN deleted_us INTEGER NOT NULL DEFAULT 0;
 )sql";
 
 constexpr std::array<std::string_view, 4> kMigrations = {kV1, kV2, kV3, kV4};

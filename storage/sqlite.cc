@@ -1,5 +1,8 @@
 #include "storage/sqlite.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 namespace democap::storage::internal {
 namespace {
 
@@ -60,6 +63,17 @@ Result<Statement> Prepare(sqlite3* db, std::string_view sql) {
     return Error(db, "prepare " + std::string(sql));
   }
   return Statement(stmt);
+}
+
+Status CreatePrivateFile(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd >= 0) {
+    ::close(fd);
+    return Status::Ok();
+  }
+  // EEXIST: leave it as it is. Anything else (a missing folder): SQLite's
+  // open fails the same way and names the cause.
+  return Status::Ok();
 }
 
 Result<Connection> OpenConnection(const std::string& path, bool create) {

@@ -52,6 +52,10 @@ Result<Statement> Prepare(sqlite3* db, std::string_view sql);
 // timeout and foreign keys on. Errors name the path.
 Result<Connection> OpenConnection(const std::string& path, bool create);
 
+// Creates an empty file mode 600 at `path` if there is none; leaves an
+// existing file alone. Always OK: a failure is SQLite's open's to report.
+Status CreatePrivateFile(const std::string& path);
+
 // Resets and clears bindings of a reused statement when it goes out of scope, so that a
 // statement never holds a read snapshot or a dangling SQLITE_STATIC binding afterwards.
 class ScopedReset {

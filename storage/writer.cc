@@ -150,6 +150,10 @@ Status Writer::Call(std::function<Status()> fn) {
   return done.get();
 }
 
+Status Writer::RunOnWriter(std::function<Status(sqlite3* db)> fn) {
+  return Call(std::function<Status()>([&] { return fn(db_.get()); }));
+}
+
 WriterStats Writer::stats() const {
   std::lock_guard lock(mu_);
   return stats_;

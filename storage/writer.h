@@ -41,6 +41,10 @@ class Writer {
                         const std::string& content_hash);
   Status Flush();
 
+  // Runs fn(db) on the writer thread after everything queued before has
+  // committed, outside any transaction; returns its status (audit.cc).
+  Status RunOnWriter(std::function<Status(sqlite3* db)> fn);
+
   WriterStats stats() const;
 
  private:

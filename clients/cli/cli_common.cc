@@ -14,10 +14,31 @@ void AddServerFlag(Flags* flags) {
   flags->Add("server", "ADDR", env != nullptr && *env != '\0' ? env : kDefaultServer,
              "democap-server address (host:port; default $DEMOCAP_SERVER, else 127.0.0.1:50551)");
   flags->Add("json", "", "", "machine-readable JSON output");
+  const auto env_or = [](const char* name) {
+    const char* v = std::getenv(name);
+    return std::string(v != nullptr ? v : "");
+  };
+  flags->Add("token", "TOKEN", env_or("DEMOCAP_TOKEN"),
+             "token for a server with --tokens (default $DEMOCAP_TOKEN; needs --tls-ca)");
+  flags->Add("tls-ca", "FILE", env_or("DEMOCAP_TLS_CA"),
+             "connect with TLS, trusting this PEM CA (default $DEMOCAP_TLS_CA)");
+  flags->Add("tls-cert", "FILE", env_or("DEMOCAP_TLS_CERT"),
+             "PEM client certificate for mutual TLS (default $DEMOCAP_TLS_CERT)");
+  flags->Add("tls-key", "FILE", env_or("DEMOCAP_TLS_KEY"),
+             "PEM key of --tls-cert (default $DEMOCAP_TLS_KEY)");
 }
 
 std::shared_ptr<grpc::Channel> Connect(const Flags& flags) {
-  return client::OpenChannel(flags.Get("server"));
+  client::ChannelOptions options;
+  const std::string error =
+      client::LoadSecurity(flags.Get("tls-ca"), flags.Get("tls-cert"), flags.Get("tls-key"),
+                           flags.Get("token"), &options);
+  if (!error.empty()) {
+    // A usage error every command shares; reported before any call.
+    std::fprintf(stderr, "democap: %s\n", error.c_str());
+    std::exit(kExitUsage);
+  }
+  return client::OpenChannel(flags.Get("server"), options);
 }
 
 int Fail(const std::string& command, const std::string& message) {

@@ -47,6 +47,8 @@ int RunRecord(int argc, char** argv);
 int RunPlan(int argc, char** argv);
 int RunWorkcell(int argc, char** argv);
 int RunRobot(int argc, char** argv);
+int RunAudit(int argc, char** argv);          // audit_cmd.cc
+int RunSessionDelete(int argc, char** argv);  // audit_cmd.cc, from RunSession
 
 // The hand-source options of `track` and `record` (--source, --speed, ...).
 void AddSourceFlags(Flags* flags);

@@ -14,6 +14,7 @@ constexpr char kUsage[] =
     "\n"
     "commands:\n"
     "  session new|list|show|end   create, list, inspect and end capture sessions\n"
+    "  session delete ID           remove a stored session's frames (admin)\n"
     "  track                       stream a hand source (Leap JSON, synthetic hands) into a "
     "session\n"
     "  record --assembly NAME      create a session, stream a source into it, end it\n"
@@ -27,9 +28,11 @@ constexpr char kUsage[] =
     "  robot compile ID --workcell NAME -o DIR\n"
     "                              a robot program (json, csv, krl, urscript) from a stored "
     "session\n"
+    "  audit                       who created, ended, exported, deleted which session (admin)\n"
     "\n"
     "Every command takes --server ADDR (default $DEMOCAP_SERVER, else 127.0.0.1:50551),\n"
-    "--json and --help, before or after the command (as in git or kubectl).\n"
+    "--token TOKEN, --tls-ca FILE, --tls-cert FILE, --tls-key FILE ($DEMOCAP_TOKEN, ...:\n"
+    "docs/security.md), --json and --help, before or after the command (as in git or kubectl).\n"
     "democap --version prints the version and the API's proto package.\n"
     "Exit status: 0 ok, 1 the operation failed (reason on stderr), 2 bad usage.\n";
 
@@ -43,19 +46,22 @@ std::vector<char*> HoistGlobalOptions(int argc, char** argv) {
          std::strcmp(argv[i], "-h") != 0 && std::strcmp(argv[i], "--version") != 0;
        ++i) {
     const std::string a = argv[i];
-    if (a == "--server") {
+    const std::string name = a.substr(0, a.find('='));
+    const bool valued = name == "--server" || name == "--token" || name == "--tls-ca" ||
+                        name == "--tls-cert" || name == "--tls-key";
+    if (valued && name == a) {
       if (i + 1 >= argc) {
-        std::fputs("democap: --server: missing value (host:port)\n", stderr);
+        std::fprintf(stderr, "democap: %s: missing value\n", a.c_str());
         return {};
       }
       globals.push_back(argv[i]);
       globals.push_back(argv[++i]);
-    } else if (a.rfind("--server=", 0) == 0 || a == "--json") {
+    } else if (valued || a == "--json") {
       globals.push_back(argv[i]);
     } else {
       std::fprintf(stderr,
-                   "democap: unknown global option '%s' (--server ADDR, --json, --help, "
-                   "--version)\n",
+                   "democap: unknown global option '%s' (--server ADDR, --token, --tls-ca, "
+                   "--tls-cert, --tls-key, --json, --help, --version)\n",
                    argv[i]);
       return {};
     }
@@ -98,6 +104,7 @@ int main(int argc, char** argv) {
   if (cmd == "plan") return democap::cli::RunPlan(argc, argv);
   if (cmd == "workcell") return democap::cli::RunWorkcell(argc, argv);
   if (cmd == "robot") return democap::cli::RunRobot(argc, argv);
+  if (cmd == "audit") return democap::cli::RunAudit(argc, argv);
   std::fprintf(stderr, "democap: unknown command '%s' (see democap --help)\n", cmd.c_str());
   return democap::cli::kExitUsage;
 }

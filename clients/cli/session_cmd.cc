@@ -1,4 +1,4 @@
-// democap session new|list|show|end
+// democap session new|list|show|end (delete: audit_cmd.cc)
 #include <cstdio>
 #include <ctime>
 
@@ -192,11 +192,13 @@ int RunSession(int argc, char** argv) {
   if (sub == "list") return List(argc, argv);
   if (sub == "show") return ShowOrEnd(argc, argv, false);
   if (sub == "end") return ShowOrEnd(argc, argv, true);
+  if (sub == "delete") return RunSessionDelete(argc, argv);
   if (sub == "--help" || sub == "-h") {
-    std::puts("usage: democap session new|list|show|end [options]  (each takes --help)");
+    std::puts("usage: democap session new|list|show|end|delete [options]  (each takes --help)");
     return kExitOk;
   }
-  std::fprintf(stderr, "democap session: expected new, list, show or end, got '%s'\n", sub.c_str());
+  std::fprintf(stderr, "democap session: expected new, list, show, end or delete, got '%s'\n",
+               sub.c_str());
   return kExitUsage;
 }
 

@@ -21,10 +21,24 @@ struct ChannelOptions {
   // 1 s backoff; gRPC's default grows to 120 s). For a client that outlives
   // server restarts, e.g. the web viewer's bridge.
   bool quick_reconnect = false;
+  // TLS (docs/security.md): on when `tls_ca_pem` is set, trusting only that
+  // CA; `tls_cert_pem` and `tls_key_pem` present a client certificate (a
+  // server with --tls-client-ca). PEM text, not paths (LoadSecurity).
+  std::string tls_ca_pem, tls_cert_pem, tls_key_pem;
+  // Sent with every call as `authorization: Bearer TOKEN` (needs TLS).
+  std::string token;
 };
 
-// An insecure channel to `address` (host:port). Connects lazily: a server
-// that is down shows as UNAVAILABLE on the first call, not here.
+// Fills `options`' TLS and token fields from file paths (each may be
+// empty). Returns "" on success, else the error naming the flag and file:
+// an unreadable file, a key without a certificate, a token without a CA.
+std::string LoadSecurity(const std::string& ca_path, const std::string& cert_path,
+                         const std::string& key_path, const std::string& token,
+                         ChannelOptions* options);
+
+// A channel to `address` (host:port): plaintext, or TLS with the token as
+// call credentials. Connects lazily: a server that is down (or a TLS
+// handshake that fails) shows as UNAVAILABLE on the first call, not here.
 std::shared_ptr<grpc::Channel> OpenChannel(const std::string& address,
                                            const ChannelOptions& options = {});
 

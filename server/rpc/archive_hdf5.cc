@@ -189,6 +189,10 @@ grpc::Status ArchiveServiceImpl::ExportHdf5(grpc::ServerContext* ctx,
     if (ctx->IsCancelled() || !out->Write(chunk)) return grpc::Status::CANCELLED;
     offset += n;
   }
+  std::string ids;
+  for (const auto& id : req->session_ids()) ids += (ids.empty() ? "" : ",") + id;
+  for (const auto& id : req->session_ids())
+    RecordAudit(m_, *ctx, "export-hdf5", id, "sessions " + ids);
   return grpc::Status::OK;
 }
 

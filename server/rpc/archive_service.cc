@@ -107,10 +107,11 @@ grpc::Status ArchiveServiceImpl::ExportCsv(grpc::ServerContext* ctx,
       });
   if (!s.ok()) return ToGrpc(s);
   if (!client_gone && !chunk.data().empty()) writer->Write(chunk);
+  if (!client_gone) RecordAudit(m_, *ctx, "export-csv", session->id());
   return grpc::Status::OK;
 }
 
-grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*,
+grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext* ctx,
                                              const democap::v1::ExtractPlanRequest* req,
                                              democap::v1::AssemblyPlan* out) {
   auto session = StoredSession(m_, req->session_id());
@@ -142,15 +143,17 @@ grpc::Status ArchiveServiceImpl::ExtractPlan(grpc::ServerContext*,
   auto plan = BuildStoredPlan(m_, req->session_id(), options, "extracting its plan");
   if (!plan.ok()) return ToGrpc(plan.status());
   *out = std::move(plan->plan);
+  RecordAudit(m_, *ctx, "plan", session->id());
   return grpc::Status::OK;
 }
 
-grpc::Status ArchiveServiceImpl::Resimulate(grpc::ServerContext*,
+grpc::Status ArchiveServiceImpl::Resimulate(grpc::ServerContext* ctx,
                                             const democap::v1::ResimulateRequest* req,
                                             democap::v1::ResimulateResponse* out) {
   auto r = core::Resimulate(*m_, *req);
   if (!r.ok()) return ToGrpc(r.status());
   *out = std::move(r).value();
+  RecordAudit(m_, *ctx, "resim", req->session_id(), "into session " + out->new_session_id());
   return grpc::Status::OK;
 }
 

@@ -1,10 +1,15 @@
 #include "server/rpc/capture_server.h"
 
+#include <grpcpp/ext/health_check_service_server_builder_option.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include <fstream>
+#include <sstream>
+
 #include "server/robot/workcell_loader.h"
+#include "server/rpc/auth/authorizer.h"
 #include "server/rpc/services.h"
 #include "server/scene/assembly_loader.h"
 
@@ -40,6 +45,78 @@ bool IsLoopback(const std::string& listen) {
   return false;
 }
 
+// Drops the reflection plugin that InitProtoReflectionServerBuilderPlugin
+// registers for every builder of the process.
+class NoReflection final : public grpc::ServerBuilderOption {
+ public:
+  void UpdateArguments(grpc::ChannelArguments*) override {}
+  void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
+    std::erase_if(*plugins, [](const auto& p) { return p->name() == "proto_server_reflection"; });
+  }
+};
+
+Result<std::string> ReadPem(const std::string& path, const char* flag) {
+  std::ifstream in(path);
+  if (!in) return NotFound(std::string(flag) + " " + path + ": cannot be read");
+  std::stringstream text;
+  text << in.rdbuf();
+  if (text.str().find("-----BEGIN ") == std::string::npos)
+    return InvalidArgument(std::string(flag) + " " + path + ": not a PEM file");
+  return text.str();
+}
+
+// The listening port's credentials: plaintext, or TLS (mutual with a client
+// CA) carrying the token authorizer. Refuses what would expose the server:
+// tokens without TLS, off loopback without both unless insecure_remote.
+Result<std::shared_ptr<grpc::ServerCredentials>> MakeCredentials(const ServerConfig& config) {
+  const bool tls = !config.tls_cert.empty() || !config.tls_key.empty();
+  if (tls && (config.tls_cert.empty() || config.tls_key.empty()))
+    return InvalidArgument("--tls-cert and --tls-key: give both or neither");
+  if (!tls && !config.tls_client_ca.empty())
+    return InvalidArgument("--tls-client-ca needs --tls-cert and --tls-key");
+  if (!tls && !config.tokens_file.empty())
+    return FailedPrecondition(
+        "--tokens needs --tls-cert and --tls-key: a token sent in "
+        "plaintext can be read off the wire");
+  if (!IsLoopback(config.listen)) {
+    if (!config.insecure_remote && (!tls || config.tokens_file.empty()))
+      return FailedPrecondition(
+          "--listen " + config.listen +
+          ": listening off loopback needs TLS and tokens (--tls-cert, --tls-key, --tokens; "
+          "docs/security.md); pass --insecure-remote to accept anyone on the network");
+    if (config.insecure_remote && (!tls || config.tokens_file.empty()))
+      SPDLOG_WARN(
+          "*** --insecure-remote: listening on {} {}: anyone who reaches the port may "
+          "create, end, read and re-simulate every session ***",
+          config.listen, tls ? "with TLS but no tokens" : "in plaintext without tokens");
+  }
+  if (!tls) return grpc::InsecureServerCredentials();
+  grpc::SslServerCredentialsOptions options(
+      config.tls_client_ca.empty() ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                                   : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+  auto cert = ReadPem(config.tls_cert, "--tls-cert");
+  if (!cert.ok()) return cert.status();
+  auto key = ReadPem(config.tls_key, "--tls-key");
+  if (!key.ok()) return key.status();
+  options.pem_key_cert_pairs.push_back({*key, *cert});
+  if (!config.tls_client_ca.empty()) {
+    auto ca = ReadPem(config.tls_client_ca, "--tls-client-ca");
+    if (!ca.ok()) return ca.status();
+    options.pem_root_certs = *ca;
+  }
+  auto creds = grpc::SslServerCredentials(options);
+  if (!config.tokens_file.empty()) {
+    auto tokens = auth::LoadTokens(config.tokens_file);
+    if (!tokens.ok()) return tokens.status();
+    if (tokens->empty())
+      return InvalidArgument("--tokens " + config.tokens_file +
+                             ": no tokens (democap-server token add NAME --role R)");
+    SPDLOG_INFO("tokens: {} from {}", tokens->size(), config.tokens_file);
+    creds->SetAuthMetadataProcessor(std::make_shared<auth::TokenAuthorizer>(std::move(*tokens)));
+  }
+  return creds;
+}
+
 }  // namespace
 
 grpc::Status ToGrpc(const Status& status) {
@@ -49,21 +126,18 @@ grpc::Status ToGrpc(const Status& status) {
 
 struct CaptureServer::Services {
   Services(core::SessionManager* m, const robot::WorkcellCatalog* cells)
-      : session(m), tracker(m), viewer(m), archive(m), workcell(m, cells) {}
+      : session(m), tracker(m), viewer(m), archive(m), workcell(m, cells), audit(m) {}
   SessionServiceImpl session;
   TrackerServiceImpl tracker;
   ViewerServiceImpl viewer;
   ArchiveServiceImpl archive;
   WorkcellServiceImpl workcell;
+  AuditServiceImpl audit;
 };
 
 Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& config) {
-  if (!IsLoopback(config.listen) && !config.insecure_remote)
-    return FailedPrecondition(
-        "--listen " + config.listen +
-        ": listening off loopback needs TLS and tokens, which this build does "
-        "not have; pass --insecure-remote to accept plaintext, unauthenticated "
-        "connections from the network");
+  auto credentials = MakeCredentials(config);
+  if (!credentials.ok()) return credentials.status();
   std::unique_ptr<CaptureServer> s(new CaptureServer());
   s->config_ = config;
   auto db = storage::Database::Open(config.db_path, config.storage);
@@ -93,13 +167,20 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(config.listen, grpc::InsecureServerCredentials(), &s->port_);
+  if (!config.health)
+    builder.SetOption(std::make_unique<grpc::HealthCheckServiceServerBuilderOption>(nullptr));
+  const bool reflection =
+      config.reflection == ServerConfig::Reflection::kOn ||
+      (config.reflection == ServerConfig::Reflection::kAuto && config.tokens_file.empty());
+  if (!reflection) builder.SetOption(std::make_unique<NoReflection>());
+  builder.AddListeningPort(config.listen, *credentials, &s->port_);
   builder.SetMaxReceiveMessageSize(1 << 20);
   builder.RegisterService(&s->services_->session);
   builder.RegisterService(&s->services_->tracker);
   builder.RegisterService(&s->services_->viewer);
   builder.RegisterService(&s->services_->archive);
   builder.RegisterService(&s->services_->workcell);
+  builder.RegisterService(&s->services_->audit);
   s->server_ = builder.BuildAndStart();
   if (!s->server_ || s->port_ == 0)
     return Unavailable("--listen " + config.listen +

@@ -29,9 +29,20 @@ struct ServerConfig {
   std::string catalog_dir;    // assembly folders; empty: built-ins only
   std::string workcells_dir;  // workcell folders (server/robot/workcell_loader.h); empty: none
   int tick_threads = 2;
-  // Listening off loopback needs TLS and tokens, which this build does not
-  // have yet: it is refused unless this is set.
+  // TLS (docs/security.md): PEM files; a client CA makes it mutual TLS
+  // (clients must present a certificate it signed). Empty: plaintext.
+  std::string tls_cert, tls_key, tls_client_ca;
+  // Tokens file (server/rpc/auth/tokens.h); needs TLS. Empty: no tokens,
+  // every caller may do everything (the loopback default).
+  std::string tokens_file;
+  // Listening off loopback needs TLS and tokens; without them it is refused
+  // unless this is set (a lab that accepts anyone on its network).
   bool insecure_remote = false;
+  // The gRPC health service (open to all: it tells only SERVING or not) and
+  // server reflection (role viewer when tokens are on). Reflection's
+  // default: on without tokens (grpcurl on loopback, as before), off with.
+  bool health = true;
+  enum class Reflection { kAuto, kOn, kOff } reflection = Reflection::kAuto;
   core::SessionOptions session;
   storage::DatabaseOptions storage;
   // Time of the ticks, timeouts and stored times; must outlive the server.

@@ -12,7 +12,12 @@
 #include "server/common/flags.h"
 #include "server/rpc/capture_server.h"
 
+namespace democap::rpc {
+int RunTokenCommand(int argc, char** argv);  // token_cmd.cc
+}
+
 int main(int argc, char** argv) {
+  if (argc >= 2 && !std::strcmp(argv[1], "token")) return democap::rpc::RunTokenCommand(argc, argv);
   if (argc == 2 && !std::strcmp(argv[1], "--version")) {
     std::printf("democap-server %s (proto package %s)\n", DEMOCAP_VERSION,
                 democap::v1::Session::descriptor()->file()->package().c_str());
@@ -21,7 +26,8 @@ int main(int argc, char** argv) {
   democap::Flags flags(
       "democap-server [options]",
       "The democap capture server: ticks sessions at 50 Hz, takes hand streams\n"
-      "from trackers, serves live state to viewers and stores every frame in SQLite.");
+      "from trackers, serves live state to viewers and stores every frame in SQLite.\n"
+      "democap-server token add NAME --role ROLE: make a token (see token --help).");
   flags.Add("listen", "ADDR", democap::rpc::kDefaultListen,
             "gRPC address to listen on (host:port)");
   flags.Add("db", "PATH", "democap.db", "SQLite database file (created if missing)");
@@ -39,7 +45,19 @@ int main(int argc, char** argv) {
   flags.Add("tick-budget", "FRACTION", "0.8",
             "share of --tick-threads x 20 ms the live sessions' ticks may use; a session that "
             "would pass it is refused (RESOURCE_EXHAUSTED)");
-  flags.Add("insecure-remote", "", "", "allow listening off loopback without TLS or tokens");
+  flags.Add("tls-cert", "FILE", "", "PEM certificate (chain) of the server: serve TLS");
+  flags.Add("tls-key", "FILE", "", "PEM private key of --tls-cert");
+  flags.Add("tls-client-ca", "FILE", "",
+            "PEM CA: clients must present a certificate it signed (mutual TLS)");
+  flags.Add("tokens", "FILE", "",
+            "tokens file (democap-server token add): every call needs a token whose role "
+            "allows it; needs TLS");
+  flags.Add("health", "on|off", "on", "the gRPC health service (no token needed)");
+  flags.Add("reflection", "auto|on|off", "auto",
+            "gRPC server reflection; auto: on without --tokens, off with (then 'on' needs "
+            "role viewer)");
+  flags.Add("insecure-remote", "", "",
+            "allow listening off loopback without TLS and tokens (loud warning)");
   flags.Add("config", "FILE", "", "read options from FILE ('name = value' lines); flags win");
   if (auto s = flags.Parse(argc, argv); !s.ok()) {
     std::fprintf(stderr, "democap-server: %s\n", s.message().c_str());
@@ -103,6 +121,23 @@ int main(int argc, char** argv) {
   }
   if (!config.workcells_dir.empty()) SPDLOG_INFO("workcells {}", config.workcells_dir);
   config.insecure_remote = flags.GetBool("insecure-remote");
+  config.tls_cert = flags.Get("tls-cert");
+  config.tls_key = flags.Get("tls-key");
+  config.tls_client_ca = flags.Get("tls-client-ca");
+  config.tokens_file = flags.Get("tokens");
+  const std::string health = flags.Get("health"), reflection = flags.Get("reflection");
+  if ((health != "on" && health != "off") ||
+      (reflection != "auto" && reflection != "on" && reflection != "off")) {
+    std::fprintf(stderr, "democap-server: %s\n",
+                 health != "on" && health != "off" ? "--health: must be on or off"
+                                                   : "--reflection: must be auto, on or off");
+    return 2;
+  }
+  config.health = health == "on";
+  using Reflection = democap::rpc::ServerConfig::Reflection;
+  config.reflection = reflection == "on"    ? Reflection::kOn
+                      : reflection == "off" ? Reflection::kOff
+                                            : Reflection::kAuto;
   auto threads = flags.GetInt("tick-threads");
   auto timeout = flags.GetInt("hand-timeout-ms");
   for (const auto* r : {&threads, &timeout})

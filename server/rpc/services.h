@@ -4,6 +4,7 @@
 #pragma once
 
 #include "democap/v1/archive.grpc.pb.h"
+#include "democap/v1/audit.grpc.pb.h"
 #include "democap/v1/robot_program.grpc.pb.h"
 #include "democap/v1/session.grpc.pb.h"
 #include "democap/v1/tracker.grpc.pb.h"
@@ -28,6 +29,9 @@ class SessionServiceImpl final : public democap::v1::SessionService::Service {
                               democap::v1::ListAssembliesResponse*) override;
   grpc::Status GetAssembly(grpc::ServerContext*, const democap::v1::GetAssemblyRequest*,
                            democap::v1::Assembly*) override;
+  // audit_service.cc: admin only (the authorizer), not a live session.
+  grpc::Status DeleteSession(grpc::ServerContext*, const democap::v1::DeleteSessionRequest*,
+                             democap::v1::DeleteSessionResponse*) override;
 
  private:
   core::SessionManager* m_;
@@ -103,5 +107,22 @@ class WorkcellServiceImpl final : public democap::v1::WorkcellService::Service {
   core::SessionManager* m_;
   const robot::WorkcellCatalog* cells_;
 };
+
+// The audit (audit_service.cc): lists what RecordAudit stored.
+class AuditServiceImpl final : public democap::v1::AuditService::Service {
+ public:
+  explicit AuditServiceImpl(core::SessionManager* m) : m_(m) {}
+  grpc::Status ListAudit(grpc::ServerContext*, const democap::v1::ListAuditRequest*,
+                         democap::v1::ListAuditResponse*) override;
+
+ private:
+  core::SessionManager* m_;
+};
+
+// Stores who (auth::CallerName, peer) did `action` to `session_id` (not a
+// canonical id: none). Called by the handlers after success; a failure to
+// store is logged.
+void RecordAudit(core::SessionManager* m, const grpc::ServerContext& ctx, const char* action,
+                 std::string_view session_id, std::string detail = "");
 
 }  // namespace democap::rpc

@@ -1,4 +1,5 @@
 #include "server/common/input_text.h"
+#include "server/rpc/auth/authorizer.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
 
@@ -6,19 +7,21 @@ namespace democap::rpc {
 
 using grpc::ServerContext;
 
-grpc::Status SessionServiceImpl::CreateSession(ServerContext*,
+grpc::Status SessionServiceImpl::CreateSession(ServerContext* ctx,
                                                const democap::v1::CreateSessionRequest* req,
                                                democap::v1::Session* out) {
   auto r = m_->Create(*req);
   if (!r.ok()) return ToGrpc(r.status());
   *out = std::move(r).value();
+  RecordAudit(m_, *ctx, "create", out->id(), out->assembly());
   return grpc::Status::OK;
 }
 
-grpc::Status SessionServiceImpl::GetSession(ServerContext*,
+grpc::Status SessionServiceImpl::GetSession(ServerContext* ctx,
                                             const democap::v1::GetSessionRequest* req,
                                             democap::v1::Session* out) {
   if (auto id = ParseSessionId(req->id(), "id"); !id.ok()) return ToGrpc(id.status());
+  if (auto scope = auth::CheckSessionScope(*ctx, req->id()); !scope.ok()) return scope;
   auto r = m_->Get(req->id());
   if (!r.ok()) return ToGrpc(r.status());
   *out = std::move(r).value();
@@ -34,13 +37,14 @@ grpc::Status SessionServiceImpl::ListSessions(ServerContext*,
   return grpc::Status::OK;
 }
 
-grpc::Status SessionServiceImpl::EndSession(ServerContext*,
+grpc::Status SessionServiceImpl::EndSession(ServerContext* ctx,
                                             const democap::v1::EndSessionRequest* req,
                                             democap::v1::Session* out) {
   if (auto id = ParseSessionId(req->id(), "id"); !id.ok()) return ToGrpc(id.status());
   auto r = m_->End(req->id());
   if (!r.ok()) return ToGrpc(r.status());
   *out = std::move(r).value();
+  RecordAudit(m_, *ctx, "end", out->id(), std::to_string(out->frame_count()) + " frames");
   return grpc::Status::OK;
 }
 

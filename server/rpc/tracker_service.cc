@@ -3,6 +3,7 @@
 #include "server/common/clock.h"
 #include "server/common/input_text.h"
 #include "server/core/hand_validation.h"
+#include "server/rpc/auth/authorizer.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
 
@@ -23,6 +24,8 @@ grpc::Status TrackerServiceImpl::StreamHands(
   if (session_id.empty())
     return ToGrpc(InvalidArgument(
         "session_id: required on the first HandFrame (or as call metadata 'democap-session')"));
+  // A tracker token streams only into its sessions (server/rpc/auth/).
+  if (auto scope = auth::CheckSessionScope(*ctx, session_id); !scope.ok()) return scope;
   auto session = m_->FindLive(session_id);
   if (!session.ok()) return ToGrpc(session.status());
   auto acks = std::make_shared<core::AckQueue>();

@@ -1,3 +1,4 @@
+#include "server/rpc/auth/authorizer.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
 
@@ -12,6 +13,7 @@ grpc::Status ViewerServiceImpl::Subscribe(grpc::ServerContext* ctx,
   if (req->queue_size() < 0 || req->queue_size() > 1024)
     return ToGrpc(
         InvalidArgument("queue_size: " + std::to_string(req->queue_size()) + " outside [0, 1024]"));
+  if (auto scope = auth::CheckSessionScope(*ctx, req->session_id()); !scope.ok()) return scope;
   auto session = m_->FindLive(req->session_id());
   if (!session.ok()) {
     if (session.status().code() == Code::kFailedPrecondition)

@@ -153,21 +153,23 @@ grpc::Status WorkcellServiceImpl::GetWorkcell(grpc::ServerContext*,
   return grpc::Status::OK;
 }
 
-grpc::Status WorkcellServiceImpl::CompileRobotProgram(grpc::ServerContext*,
+grpc::Status WorkcellServiceImpl::CompileRobotProgram(grpc::ServerContext* ctx,
                                                       const v1::CompileRobotProgramRequest* req,
                                                       v1::RobotProgram* out) {
   auto compiled = CompileStored(m_, *cells_, *req);
   if (!compiled.ok()) return ToGrpc(compiled.status());
   *out = std::move(compiled->program);
+  RecordAudit(m_, *ctx, "robot-compile", req->session_id(), "workcell " + req->workcell());
   return grpc::Status::OK;
 }
 
-grpc::Status WorkcellServiceImpl::RunRobotProgram(grpc::ServerContext*,
+grpc::Status WorkcellServiceImpl::RunRobotProgram(grpc::ServerContext* ctx,
                                                   const v1::RunRobotProgramRequest* req,
                                                   v1::RobotRunReport* out) {
   auto report = RunStoredProgram(m_, *cells_, *req);
   if (!report.ok()) return ToGrpc(report.status());
   *out = std::move(report).value();
+  RecordAudit(m_, *ctx, "robot-run", out->robot_run_of(), "into session " + out->session_id());
   return grpc::Status::OK;
 }
 

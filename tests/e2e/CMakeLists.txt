@@ -12,3 +12,5 @@ democap_test(plan_e2e_test SOURCES plan_e2e_test.cc
 democap_test(cli_record_test SOURCES cli_record_test.cc DEPS ${e2e_deps} LABELS e2e)
 add_dependencies(cli_record_test democap)
 democap_test(resim_difference_test SOURCES resim_difference_test.cc DEPS ${e2e_deps} democap_scene LABELS e2e)
+democap_test(security_test SOURCES security_test.cc DEPS ${e2e_deps} democap_client_common LABELS e2e)
+democap_test(auth_tokens_test SOURCES auth_tokens_test.cc DEPS ${e2e_deps})

@@ -45,10 +45,36 @@ class Client:
     """One channel to a democap-server. Methods raise grpc.RpcError with the
     server's status (e.g. NOT_FOUND naming the session) on failure."""
 
-    def __init__(self, addr, channel=None):
+    def __init__(self, addr, channel=None, token=None, tls_ca=None, tls_cert=None,
+                 tls_key=None):
+        """TLS when `tls_ca` (a PEM file) is given; `tls_cert`/`tls_key`
+        present a client certificate; `token` ("NAME.SECRET", needs TLS) is
+        sent as `authorization: Bearer` on every call (docs/security.md).
+        Each defaults to $DEMOCAP_TOKEN, $DEMOCAP_TLS_CA, ... like `democap`."""
         self.addr = addr
-        self.channel = channel or grpc.insecure_channel(
-            addr, options=[("grpc.max_receive_message_length", 64 << 20)])
+        token = token or os.environ.get("DEMOCAP_TOKEN") or None
+        tls_ca = tls_ca or os.environ.get("DEMOCAP_TLS_CA") or None
+        tls_cert = tls_cert or os.environ.get("DEMOCAP_TLS_CERT") or None
+        tls_key = tls_key or os.environ.get("DEMOCAP_TLS_KEY") or None
+        options = [("grpc.max_receive_message_length", 64 << 20)]
+        if channel is None and tls_ca is None:
+            if token:
+                raise ValueError("token needs TLS (tls_ca): a token sent in plaintext "
+                                 "can be read off the wire")
+            channel = grpc.insecure_channel(addr, options=options)
+        elif channel is None:
+            def read(path):
+                with open(path, "rb") as f:
+                    return f.read()
+            creds = grpc.ssl_channel_credentials(
+                root_certificates=read(tls_ca),
+                private_key=read(tls_key) if tls_key else None,
+                certificate_chain=read(tls_cert) if tls_cert else None)
+            if token:
+                creds = grpc.composite_channel_credentials(
+                    creds, grpc.access_token_call_credentials(token))
+            channel = grpc.secure_channel(addr, creds, options=options)
+        self.channel = channel
         self._sessions = session_pb2_grpc.SessionServiceStub(self.channel)
         self._archive = archive_pb2_grpc.ArchiveServiceStub(self.channel)
         self._viewer = viewer_pb2_grpc.ViewerServiceStub(self.channel)
@@ -176,6 +202,7 @@ class Client:
         return {"demos": last.demos, "samples": last.samples, "bytes": last.total_bytes}
 
 
-def connect(addr="127.0.0.1:50551", timeout_s=10):
-    """A Client of the server at `addr`, once its channel is ready."""
-    return Client(addr).wait_ready(timeout_s)
+def connect(addr="127.0.0.1:50551", timeout_s=10, **security):
+    """A Client of the server at `addr`, once its channel is ready;
+    `security`: Client's token, tls_ca, tls_cert, tls_key."""
+    return Client(addr, **security).wait_ready(timeout_s)
