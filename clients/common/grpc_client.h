@@ -24,9 +24,9 @@ struct ChannelOptions {
   // TLS (docs/security.md): on when `tls_ca_pem` is set, trusting only that
   // CA; `tls_cert_pem` and `tls_key_pem` present a client certificate (a
   // server with --tls-client-ca). PEM text, not paths (LoadSecurity).
-  std::string tls_ca_pem, tls_cert_pem, tls_key_pem;
+  std::string tls_ca_pem{}, tls_cert_pem{}, tls_key_pem{};
   // Sent with every call as `authorization: Bearer TOKEN` (needs TLS).
-  std::string token;
+  std::string token{};
 };
 
 // Fills `options`' TLS and token fields from file paths (each may be
