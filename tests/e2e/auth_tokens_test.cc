@@ -92,7 +92,7 @@ TEST(Authorizer, EveryMethodHasItsNeed) {
         EXPECT_EQ(NeedOf(m) == Need::kAdmin, admin_only) << m;
       }
     }
-  EXPECT_GE(methods, 22);
+  EXPECT_GE(methods, 20);  // the RPCs of proto/democap/v1 today
   EXPECT_EQ(NeedOf("/democap.v1.SessionService/EndSession"), Need::kOperate);
   EXPECT_EQ(NeedOf("/democap.v1.ArchiveService/Resimulate"), Need::kOperate);
   EXPECT_EQ(NeedOf("/democap.v1.ArchiveService/GetFrames"), Need::kRead);

@@ -2,3 +2,4 @@ democap_test(storage_test
   SOURCES database_test.cc fault_test.cc schema_test.cc
   DEPS democap_storage
   LABELS storage)
+democap_test(storage_audit_test SOURCES audit_test.cc DEPS democap_storage SQLite::SQLite3 LABELS storage)
