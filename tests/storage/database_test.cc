@@ -91,7 +91,9 @@ TEST_F(DatabaseTest, CreatesSchemaInAnEmptyFile) {
   EXPECT_EQ(QueryText(path_,
                       "SELECT group_concat(name, ',') FROM (SELECT name FROM sqlite_schema "
                       "WHERE type = 'table' ORDER BY name)"),
-            "assemblies,events,frames,inputs,schema_version,sessions");
+            "assemblies,audit,events,frames,inputs,schema_version,sessions");
+  // 2: INCREMENTAL, so DeleteSession gives pages back without a VACUUM.
+  EXPECT_EQ(QueryText(path_, "PRAGMA auto_vacuum"), "2");
   // frames is a rowid table (not WITHOUT ROWID), unique by (session, tick).
   EXPECT_EQ(QueryText(path_, "SELECT count(*) FROM pragma_index_list('frames') WHERE \"unique\""),
             "1");
