@@ -15,3 +15,5 @@ democap_test(resim_difference_test SOURCES resim_difference_test.cc DEPS ${e2e_d
 democap_test(archive_query_test SOURCES archive_query_test.cc DEPS ${e2e_deps} LABELS e2e)
 add_dependencies(archive_query_test democap)
 target_compile_definitions(archive_query_test PRIVATE DEMOCAP_VERSION_FOR_TEST="${PROJECT_VERSION}")
+democap_test(security_test SOURCES security_test.cc DEPS ${e2e_deps} democap_client_common LABELS e2e)
+democap_test(auth_tokens_test SOURCES auth_tokens_test.cc DEPS ${e2e_deps})
