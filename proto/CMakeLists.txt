@@ -3,6 +3,7 @@ set(DEMOCAP_PROTOS
   democap/v1/geometry.proto
   democap/v1/assembly_spec.proto
   democap/v1/hand.proto
+  democap/v1/hand_mapping.proto
   democap/v1/scene.proto
   democap/v1/session.proto
   democap/v1/tracker.proto

@@ -40,13 +40,22 @@ const char* Holder(democap::v1::GraspHolder h) {
 
 constexpr size_t kHandColumns =
     1 + kPose.size() + kDigits.size() * kBones.size() * kPose.size() + kContacts.size();
+// Per side, after the parts (issue 14): mode, tracked palm pose, target distance.
+constexpr size_t kMappingColumns = 1 + kPose.size() + 1;
+
+const democap::v1::HandState* HandOf(const democap::v1::Frame& frame, democap::v1::HandSide side) {
+  for (const auto& h : frame.hands())
+    if (h.hand().side() == side) return &h;
+  return nullptr;
+}
 
 }  // namespace
 
 CsvExporter::CsvExporter(std::vector<std::string> parts) : parts_(std::move(parts)) {}
 
 size_t CsvExporter::columns() const {
-  return 2 + kSides.size() * kHandColumns + parts_.size() * (kPose.size() + 1);
+  return 2 + kSides.size() * kHandColumns + parts_.size() * (kPose.size() + 1) +
+         kSides.size() * kMappingColumns;
 }
 
 std::string CsvExporter::Header() const {
@@ -63,6 +72,11 @@ std::string CsvExporter::Header() const {
     for (const char* c : kPose) h += "," + p + "_" + c;
     h += "," + p + "_grasped";
   }
+  for (const char* side : kSides) {
+    h += std::string(",") + side + "_mode";
+    for (const char* c : kPose) h += std::string(",") + side + "_tracked_palm_" + c;
+    h += std::string(",") + side + "_target_distance";
+  }
   h += '\n';
   return h;
 }
@@ -74,9 +88,7 @@ std::string CsvExporter::Row(const democap::v1::Frame& frame) const {
                               static_cast<long long>(frame.tick())));
   for (int s = 0; s < 2; ++s) {
     const auto side = s == 0 ? democap::v1::HAND_SIDE_LEFT : democap::v1::HAND_SIDE_RIGHT;
-    const democap::v1::HandState* hs = nullptr;
-    for (const auto& h : frame.hands())
-      if (h.hand().side() == side) hs = &h;
+    const democap::v1::HandState* hs = HandOf(frame, side);
     if (!hs) {
       r += ",0";
       Empty(&r, kHandColumns - 1);
@@ -112,6 +124,21 @@ std::string CsvExporter::Row(const democap::v1::Frame& frame) const {
     Pose(&r, ps->pose().position_m(), ps->pose().orientation());
     r += ',';
     r += Holder(ps->grasped_by());
+  }
+  for (auto side : {democap::v1::HAND_SIDE_LEFT, democap::v1::HAND_SIDE_RIGHT}) {
+    const democap::v1::HandState* hs = HandOf(frame, side);
+    if (!hs) {
+      Empty(&r, kMappingColumns);
+      continue;
+    }
+    // Without a mapping the tracked hand is the virtual one.
+    const auto& tracked = hs->has_tracked() ? hs->tracked() : hs->hand();
+    r += hs->mode() == democap::v1::HAND_CONTROL_MODE_VELOCITY ? ",velocity" : ",position";
+    Pose(&r, tracked.palm_position_m(), tracked.palm_orientation());
+    if (hs->has_tracked() && hs->target_distance_m() >= 0)
+      Num(&r, hs->target_distance_m());
+    else
+      r += ',';
   }
   r += '\n';
   return r;

@@ -70,6 +70,7 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
   democap::v1::CreateSessionRequest settings;
   settings.set_assembly(original->assembly());
   *settings.mutable_tracker_to_world() = original->tracker_to_world();
+  if (original->has_hand_mapping()) *settings.mutable_hand_mapping() = original->hand_mapping();
   ns.settings = settings.SerializeAsString();
   auto new_id = m.db().CreateSession(ns);
   if (!new_id.ok()) return new_id.status();
@@ -80,15 +81,31 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
   bool identical = true;
   resp.set_first_difference_tick(-1);
   Status failure;
+  std::string mapping_applied;  // the hand mapping last given to the scene, serialised
   Status read = m.db().ReadFrames(source, 0, -1, [&](const storage::FrameRecord& rec) {
     democap::v1::Frame frame;
     if (!frame.ParseFromString(rec.data)) {
       failure = Internal("stored frame of tick " + std::to_string(rec.tick) + " does not parse");
       return false;
     }
+    // A frame with a hand mapping recorded the tracked hands and the mapping
+    // in effect: the scene maps them again (core/hand_mapping.h).
+    if (frame.has_hand_mapping()) {
+      std::string mapping = frame.hand_mapping().SerializeAsString();
+      if (mapping != mapping_applied) scene->SetHandMapping(frame.hand_mapping());
+      mapping_applied = std::move(mapping);
+      frame.clear_hand_mapping();
+    }
     TickHands hands;
     for (auto& hs : *frame.mutable_hands()) {
       hs.clear_contacts();
+      if (hs.has_tracked()) {
+        *hs.mutable_hand() = hs.tracked();
+        hs.clear_tracked();
+        hs.clear_mode();
+        hs.clear_neutral_m();
+        hs.clear_target_distance_m();
+      }
       (hs.hand().side() == democap::v1::HAND_SIDE_LEFT ? hands.left : hands.right) = hs.hand();
     }
     bool ended = false;

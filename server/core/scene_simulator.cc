@@ -1,12 +1,27 @@
 #include "server/core/scene_simulator.h"
 
+#include "server/core/hand_mapping.h"
+
 namespace democap::core {
 namespace {
 
-// Hands only: nothing to simulate besides the hands already in the frame.
+// Hands only: nothing to simulate besides the hands already in the frame,
+// mapped when there is a mapping (no parts, so no switching rule: the mode
+// changes by override only).
 class HandsOnlyScene final : public SceneSimulator {
  public:
-  void Step(const TickHands&, democap::v1::Frame*) override {}
+  void Step(const TickHands& hands, democap::v1::Frame* frame) override {
+    if (!mapping_) return;
+    TickHands mapped = hands;
+    MapHands([](int) { return std::optional<double>(); }, &*mapping_, &mapped, frame);
+  }
+  void SetHandMapping(const democap::v1::HandMapping& resolved) override {
+    if (!mapping_) mapping_.emplace();
+    SetOptions(resolved, &*mapping_);
+  }
+
+ private:
+  std::optional<HandMappingState> mapping_;
 };
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "democap/v1/hand.pb.h"
+#include "democap/v1/hand_mapping.pb.h"
 #include "democap/v1/scene.pb.h"
 #include "democap/v1/session.pb.h"
 
@@ -30,6 +31,11 @@ class SceneSimulator {
   // tutorial and appends events. `frame->hands` is already filled with the
   // applied hands (one HandState per tracked hand, left first).
   virtual void Step(const TickHands& hands, democap::v1::Frame* frame) = 0;
+  // Maps the tracked hands of the following Steps through `resolved`
+  // (core/hand_mapping.h, defaults filled in); a scene starts without a
+  // mapping (the virtual hands are the tracked ones) and keeps one once set.
+  // A scene without tracked hands (a robot run) ignores it.
+  virtual void SetHandMapping(const democap::v1::HandMapping& resolved) { (void)resolved; }
 };
 
 // Events a SceneSimulator raises (as opposed to the session's own:

@@ -47,7 +47,20 @@ Session::Session(SessionInfo info, std::shared_ptr<const AssemblyModel> model,
       options_(options),
       clock_(clock),
       T_world_tracker_(ToEigen(info_.tracker_to_world)),
-      scene_(model_->NewScene()) {}
+      scene_(model_->NewScene()),
+      hand_mapping_(info_.hand_mapping) {
+  if (hand_mapping_) scene_->SetHandMapping(*hand_mapping_);
+}
+
+Status Session::SetHandMapping(const democap::v1::HandMapping& resolved) {
+  std::lock_guard lock(mu_);
+  if (end_requested_) return FailedPrecondition("session " + id_string() + " has ended");
+  if (hand_mapping_ && hand_mapping_->SerializeAsString() == resolved.SerializeAsString())
+    return Status::Ok();
+  hand_mapping_ = resolved;
+  hand_mapping_changed_ = true;
+  return Status::Ok();
+}
 
 Result<int64_t> Session::AttachTracker(std::shared_ptr<AckQueue> acks, const std::string& peer) {
   std::lock_guard lock(mu_);
@@ -201,11 +214,15 @@ bool Session::Tick(int64_t deadline_us) {
   TickHands hands;
   std::vector<storage::InputRecord> inputs;
   bool final_tick;
+  std::optional<democap::v1::HandMapping> new_mapping;
   {
     std::lock_guard lock(mu_);
     final_tick = end_requested_;
     CollectInputs(tick, start_us, &hands, frame.get(), &inputs);
+    if (hand_mapping_changed_) new_mapping = hand_mapping_;
+    hand_mapping_changed_ = false;
   }
+  if (new_mapping) scene_->SetHandMapping(*new_mapping);
   for (auto [had, now, side] :
        {std::tuple{&had_left_, hands.left.has_value(), democap::v1::HAND_SIDE_LEFT},
         std::tuple{&had_right_, hands.right.has_value(), democap::v1::HAND_SIDE_RIGHT}}) {
@@ -312,6 +329,7 @@ democap::v1::Session Session::Describe() const {
   s.set_robot_run_of(info_.robot_run_of);
   s.set_workcell(info_.workcell);
   std::lock_guard lock(mu_);
+  if (hand_mapping_) *s.mutable_hand_mapping() = *hand_mapping_;
   *s.mutable_tick_stats() = stats_.ToProto();
   s.set_frame_count(stats_.ToProto().ticks());
   s.set_trackers(static_cast<int32_t>(streams_.size()));

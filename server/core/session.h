@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -60,6 +61,7 @@ struct SessionInfo {
   std::string resimulated_from;
   std::string robot_run_of;  // a robot run: the captured session and the workcell
   std::string workcell;
+  std::optional<democap::v1::HandMapping> hand_mapping;  // resolved; absent: none
 };
 
 class Session {
@@ -109,6 +111,11 @@ class Session {
   storage::SessionStatus final_status() const;
   bool finished() const;
 
+  // Replaces the hand mapping (resolved: core/hand_mapping.h) from the next
+  // tick on; FAILED_PRECONDITION once the session is ending. A mapping equal
+  // to the one in effect changes nothing (re-simulation relies on it).
+  Status SetHandMapping(const democap::v1::HandMapping& resolved);
+
   // A snapshot for GetSession (status LIVE).
   democap::v1::Session Describe() const;
   democap::v1::TickStats Stats() const;
@@ -152,6 +159,8 @@ class Session {
   std::map<int64_t, Stream> streams_;                                     // guarded by mu_
   int64_t next_stream_ = 1;                                               // guarded by mu_
   std::vector<std::shared_ptr<FrameQueue>> subscribers_;                  // guarded by mu_
+  std::optional<democap::v1::HandMapping> hand_mapping_;                  // guarded by mu_
+  bool hand_mapping_changed_ = false;                                     // guarded by mu_
   bool end_requested_ = false;                                            // guarded by mu_
   bool finished_ = false;                                                 // guarded by mu_
   storage::SessionStatus final_status_ = storage::SessionStatus::kEnded;  // guarded by mu_

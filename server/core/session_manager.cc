@@ -6,6 +6,7 @@
 
 #include "server/common/clock.h"
 #include "server/common/input_text.h"
+#include "server/core/hand_mapping.h"
 #include "server/core/transforms.h"
 
 namespace democap::core {
@@ -91,6 +92,11 @@ Result<democap::v1::Session> SessionManager::Start(const democap::v1::CreateSess
     info.tracker_to_world.mutable_orientation()->set_w(1);
     info.tracker_to_world.mutable_position_m();
   }
+  if (req.has_hand_mapping()) {
+    auto mapping = ResolveHandMapping(req.hand_mapping(), "hand_mapping.");
+    if (!mapping.ok()) return mapping.status();
+    info.hand_mapping = *mapping;
+  }
   // Admission and insertion under create_mu_: two creations cannot both
   // pass a limit that only one fits.
   std::lock_guard create_lock(create_mu_);
@@ -106,6 +112,7 @@ Result<democap::v1::Session> SessionManager::Start(const democap::v1::CreateSess
   democap::v1::CreateSessionRequest settings = req;
   settings.set_assembly(info.assembly);
   *settings.mutable_tracker_to_world() = info.tracker_to_world;
+  if (info.hand_mapping) *settings.mutable_hand_mapping() = *info.hand_mapping;
   ns.settings = settings.SerializeAsString();
   ns.robot_run_of = robot_run_of;
   ns.workcell = workcell;
@@ -319,8 +326,10 @@ democap::v1::Session SessionManager::ToProto(const storage::SessionRecord& r) {
   s.set_robot_run_of(r.robot_run_of);
   s.set_workcell(r.workcell);
   democap::v1::CreateSessionRequest settings;
-  if (settings.ParseFromString(r.settings))
+  if (settings.ParseFromString(r.settings)) {
     *s.mutable_tracker_to_world() = settings.tracker_to_world();
+    if (settings.has_hand_mapping()) *s.mutable_hand_mapping() = settings.hand_mapping();
+  }
   if (!r.stats.empty()) s.mutable_tick_stats()->ParseFromString(r.stats);
   return s;
 }

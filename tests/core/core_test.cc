@@ -105,7 +105,10 @@ TEST(CsvExporter, HeaderAndRowsHaveTheSameColumnsAndUntrackedHandsAreEmpty) {
   const std::string row = csv.Row(f);
   EXPECT_EQ(commas(row), commas(header));
   EXPECT_EQ(row.rfind("0.140,7,0,,", 0), 0u) << row.substr(0, 40);  // left hand empty
-  EXPECT_NE(row.find(",right\n"), std::string::npos);
+  // Then the mapping columns: the left's 9 empty, the right in position
+  // mode (no mapping) with its tracked palm, no target distance.
+  EXPECT_NE(row.find(",right" + std::string(10, ',') + "position,"), std::string::npos) << row;
+  EXPECT_EQ(row.substr(row.size() - 2), ",\n");
 }
 
 TEST(Transforms, HandMovesRigidlyWithTheTrackerPose) {
