@@ -28,6 +28,8 @@ class SessionServiceImpl final : public democap::v1::SessionService::Service {
                               democap::v1::ListAssembliesResponse*) override;
   grpc::Status GetAssembly(grpc::ServerContext*, const democap::v1::GetAssemblyRequest*,
                            democap::v1::Assembly*) override;
+  grpc::Status SetHandMapping(grpc::ServerContext*, const democap::v1::SetHandMappingRequest*,
+                              democap::v1::SetHandMappingResponse*) override;
 
  private:
   core::SessionManager* m_;

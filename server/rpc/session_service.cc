@@ -1,4 +1,5 @@
 #include "server/common/input_text.h"
+#include "server/core/hand_mapping.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
 
@@ -66,6 +67,21 @@ grpc::Status SessionServiceImpl::GetAssembly(ServerContext*,
   auto model = m_->catalog().Find(req->name());
   if (!model.ok()) return ToGrpc(model.status());
   *out = (*model)->proto;
+  return grpc::Status::OK;
+}
+
+grpc::Status SessionServiceImpl::SetHandMapping(grpc::ServerContext*,
+                                                const democap::v1::SetHandMappingRequest* req,
+                                                democap::v1::SetHandMappingResponse* out) {
+  if (auto id = ParseSessionId(req->session_id(), "session_id"); !id.ok())
+    return ToGrpc(id.status());
+  if (!req->has_mapping()) return ToGrpc(InvalidArgument("mapping: missing"));
+  auto mapping = core::ResolveHandMapping(req->mapping(), "mapping.");
+  if (!mapping.ok()) return ToGrpc(mapping.status());
+  auto session = m_->FindLive(req->session_id());
+  if (!session.ok()) return ToGrpc(session.status());
+  if (Status s = (*session)->SetHandMapping(*mapping); !s.ok()) return ToGrpc(s);
+  *out->mutable_mapping() = *mapping;
   return grpc::Status::OK;
 }
 

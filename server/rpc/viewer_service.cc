@@ -1,3 +1,4 @@
+#include "server/core/recommended_view.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/services.h"
 
@@ -23,6 +24,7 @@ grpc::Status ViewerServiceImpl::Subscribe(grpc::ServerContext* ctx,
   auto queue = (*session)->Subscribe(req->queue_size() == 0 ? 16 : req->queue_size());
   int64_t dropped_total = 0, dropped_since = 0;
   std::vector<democap::v1::Event> carried;  // events of ticks skipped by decimation
+  core::ViewEasing view;                    // this viewer's eased recommended view
   while (!ctx->IsCancelled()) {
     auto item = queue->Pop(std::chrono::milliseconds(200));
     if (!item) {
@@ -41,6 +43,8 @@ grpc::Status ViewerServiceImpl::Subscribe(grpc::ServerContext* ctx,
     }
     democap::v1::SceneUpdate update;
     *update.mutable_frame() = frame;
+    if (democap::v1::RecommendedView v; core::UpdateView(frame, &view, &v))
+      *update.mutable_view() = v;
     if (!carried.empty()) {
       google::protobuf::RepeatedPtrField<democap::v1::Event> merged;
       for (auto& e : carried) *merged.Add() = std::move(e);

@@ -5,6 +5,7 @@
 #include "server/scene/scene_contacts.h"
 #include "server/scene/scene_grasps.h"
 #include "server/scene/scene_guidance.h"
+#include "server/scene/scene_hand_mapping.h"
 #include "server/scene/scene_hands.h"
 #include "server/scene/scene_mates.h"
 #include "server/scene/scene_robots.h"
@@ -81,8 +82,13 @@ PhysicsScene::PhysicsScene(const PhysicsAssemblyModel& model, const RobotSceneMo
 
 PhysicsScene::~PhysicsScene() = default;
 
-void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame) {
-  PoseHands(model_.environment.hand, hands, &state_);
+void PhysicsScene::Step(const core::TickHands& tracked, democap::v1::Frame* frame) {
+  core::TickHands mapped;
+  if (state_.hand_mapping) {
+    mapped = tracked;
+    MapHands(model_, &state_, &mapped, frame);
+  }
+  PoseHands(model_.environment.hand, state_.hand_mapping ? mapped : tracked, &state_);
   if (robots_) robots_->BeginTick(&state_);
   AdvanceGraspTargets(&state_);
   for (int k = 0; k < options_.substeps; ++k) {
@@ -100,6 +106,11 @@ void PhysicsScene::Step(const core::TickHands& hands, democap::v1::Frame* frame)
   WriteFrame(model_, state_, contacts, frame);
   if (robots_) robots_->WriteFrame(state_, frame);
   frame->set_state_hash(state_.Hash());
+}
+
+void PhysicsScene::SetHandMapping(const democap::v1::HandMapping& resolved) {
+  if (!state_.hand_mapping) state_.hand_mapping.emplace();
+  core::SetOptions(resolved, &*state_.hand_mapping);
 }
 
 int PhysicsScene::PartIndex(const std::string& instance) const {

@@ -3,6 +3,8 @@
 // a list of stages, each in a file named for it, over one SceneState
 // (scene_state.h) that a SceneWorld (the Bullet engine) advances:
 //
+//   scene_hand_mapping  tracked hands to virtual hands (position/velocity
+//                       control, workcell paper §4), with a hand mapping
 //   scene_hands     the hand samples as collision geometry
 //   scene_grasps    grasped bodies' servo targets, then (after the contacts)
 //                   the 5-frame grasp hysteresis
@@ -52,6 +54,7 @@ class PhysicsScene final : public core::SceneSimulator {
   PhysicsScene& operator=(const PhysicsScene&) = delete;
 
   void Step(const core::TickHands& hands, democap::v1::Frame* frame) override;
+  void SetHandMapping(const democap::v1::HandMapping& resolved) override;
 
   const SceneState& state() const { return state_; }
 

@@ -131,7 +131,9 @@ std::string SceneState::Encode() const {
       e.Double(r.spindle_left_deg);
     }
   }
-  return e.Take();
+  std::string out = e.Take();
+  if (hand_mapping) core::EncodeHandMapping(*hand_mapping, &out);
+  return out;
 }
 
 uint64_t SceneState::Hash() const {

@@ -24,6 +24,7 @@
 #include "democap/v1/scene.pb.h"
 #include "server/assembly/order_state.h"
 #include "server/assembly/screw_joint.h"
+#include "server/core/hand_mapping.h"
 #include "server/scene/grasp_classifier.h"
 
 namespace democap::scene {
@@ -119,15 +120,17 @@ struct SceneState {
   std::vector<bool> mate_was_satisfied;  // per model mate: for REFUSED once per approach
   std::vector<ScrewState> screws;
   std::string last_tutorial;
-  std::vector<RobotState> robots;  // a robot run's; empty otherwise
+  std::vector<RobotState> robots;                      // a robot run's; empty otherwise
+  std::optional<core::HandMappingState> hand_mapping;  // absent: virtual hands = tracked
 
   // The canonical byte encoding of every field above, in declaration order:
   // integers as 8-byte little-endian, doubles and floats by their IEEE bits
   // (so -0 differs from 0 and NaNs by payload), bools as one byte, strings
   // and containers length-prefixed, optionals by a presence byte, Eigen
   // values by their coefficients (an isometry as its 4x4 matrix's top three
-  // rows, column-major); robots only when there are any (so a capture's
-  // encoding is what it was before robot runs). OrderState's sets are ordered, so the encoding
+  // rows, column-major); robots only when there are any and the hand
+  // mapping only when there is one (so a capture without them encodes as it
+  // did before robot runs and hand mappings). OrderState's sets are ordered, so the encoding
   // never depends on pointer values or hash-table order.
   std::string Encode() const;
   // FNV-1a (64-bit) of Encode(): stable across runs, builds and machines

@@ -12,3 +12,4 @@ democap_test(plan_e2e_test SOURCES plan_e2e_test.cc
 democap_test(cli_record_test SOURCES cli_record_test.cc DEPS ${e2e_deps} LABELS e2e)
 add_dependencies(cli_record_test democap)
 democap_test(resim_difference_test SOURCES resim_difference_test.cc DEPS ${e2e_deps} democap_scene LABELS e2e)
+democap_test(hand_mapping_e2e_test SOURCES hand_mapping_e2e_test.cc DEPS ${e2e_deps} LABELS e2e)
