@@ -25,7 +25,8 @@ std::string RpcError(const std::string& what, const grpc::Status& s) {
 }  // namespace
 
 Result<DemoReport> Run::Go() {
-  auto sessions = democap::v1::SessionService::NewStub(channel_);
+  sessions_ = democap::v1::SessionService::NewStub(channel_);
+  auto& sessions = sessions_;
   democap::v1::Session session;
   {
     grpc::ClientContext ctx;
@@ -42,6 +43,7 @@ Result<DemoReport> Run::Go() {
                               "', not '" + assembly + "'");
   if (session.has_tracker_to_world())
     T_tracker_world_ = core::ToEigen(session.tracker_to_world()).inverse();
+  if (session.has_hand_mapping()) mapping_ = session.hand_mapping();
   democap::v1::Assembly proto;
   {
     grpc::ClientContext ctx;
@@ -116,6 +118,8 @@ Arm Run::MakeArm(HandSide side, uint64_t salt) {
         0.05,
         std::nullopt,
         Eigen::Vector3d::Zero(),
+        Eigen::Vector3d::Zero(),
+        false,
         Eigen::Vector3d::Zero()};
   a.grip.translation() = Home(side);
   return a;
@@ -148,6 +152,7 @@ void Run::Emit() {
     arm.warm = s.pose;
     arm.has_warm = true;
     HandPose p = s.pose;
+    if (mapping_) p.T_world_palm.translation() = TrackedPalm(arm, p.T_world_palm.translation());
     p.T_world_palm = T_tracker_world_ * p.T_world_palm;
     p.T_world_palm.translation() += arm.tremor.Offset(t_s);
     democap::v1::Hand h = BuildHand(arm.side, p);
@@ -214,7 +219,10 @@ Status Run::Step(Arm& arm, const Mate& m, const Waypoint& wp) {
 Status Run::Move(Arm& arm, const Mate& m, const Waypoint& wp) {
   const Eigen::Isometry3d from = arm.grip;
   const double o0 = arm.opening;
-  const int n = std::max(1, static_cast<int>(std::lround(wp.duration_s / o_.speed * o_.rate_hz)));
+  const bool long_move = IsLongMove(from, wp);
+  if (long_move) DEMOCAP_RETURN_IF_ERROR(SetMode(arm, democap::v1::HAND_CONTROL_MODE_VELOCITY));
+  const double duration_s = long_move ? LongMoveDuration(from, wp) : wp.duration_s / o_.speed;
+  const int n = std::max(1, static_cast<int>(std::lround(duration_s * o_.rate_hz)));
   for (int i = 1; i <= n; ++i) {
     const double tau = static_cast<double>(i) / n;
     arm.grip = MinimumJerkPose(from, wp.T_world_grip, tau);
@@ -222,6 +230,7 @@ Status Run::Move(Arm& arm, const Mate& m, const Waypoint& wp) {
     Emit();
     if (!ok_stream_) return Unavailable("StreamHands: the server closed the stream");
   }
+  if (long_move) DEMOCAP_RETURN_IF_ERROR(Settle(arm, m, wp));
   if (wp.wait == Wait::kNone) return Status::Ok();
   const auto deadline =
       Clock::now() + std::chrono::milliseconds(static_cast<int64_t>(o_.step_timeout_s * 1e3));

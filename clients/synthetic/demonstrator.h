@@ -46,6 +46,7 @@ struct DemoReport {
   std::vector<std::string> skipped;    // with the reason, "mate: why"
   std::vector<std::string> lifted;     // an assembly without mates: parts picked up and put back
   uint64_t samples = 0;
+  int velocity_moves = 0;  // long moves made in velocity control (a session with a hand mapping)
   int64_t rejected = 0;
   std::string first_rejection;
 };

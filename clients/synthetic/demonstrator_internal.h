@@ -22,6 +22,7 @@
 #include "clients/synthetic/live_state.h"
 #include "clients/synthetic/planner.h"
 #include "clients/synthetic/tremor.h"
+#include "democap/v1/session.grpc.pb.h"
 #include "democap/v1/tracker.grpc.pb.h"
 
 namespace democap::synthetic::internal {
@@ -42,6 +43,10 @@ struct Arm {
   std::optional<Eigen::Vector3d> fixed_palm;                 // world, while releasing
   Eigen::Vector3d palm_shift = Eigen::Vector3d::Zero();      // fixed_palm - solved palm
   Eigen::Vector3d released_shift = Eigen::Vector3d::Zero();  // the grip's, by the last release
+  // With a hand mapping: the tracked palm last sent (world), which differs
+  // from the virtual one the grip plans (demonstrator_mapping.cc).
+  bool has_tracked = false;
+  Eigen::Vector3d last_tracked = Eigen::Vector3d::Zero();
 };
 
 // One demonstration; Go() once. Its thread streams the samples; two more
@@ -82,6 +87,22 @@ class Run {
   Eigen::Isometry3d GoalOfB(const Mate& m) const;
   Arm& ChooseArm(const Eigen::Isometry3d& T_world_b);
 
+  // demonstrator_mapping.cc: a session with a hand mapping
+  // (docs/hand-mapping.md). The tracked palm to send for the virtual palm
+  // wanted at `desired` (world): in position mode through the last frame's
+  // tracked/virtual pair, in velocity mode the displacement from the
+  // neutral point whose velocity closes the gap in ~0.25 s; at most 1 m/s.
+  Eigen::Vector3d TrackedPalm(Arm& arm, const Eigen::Vector3d& desired);
+  // The override of `arm`'s hand (UNSPECIFIED: the server's rule), by
+  // SessionService.SetHandMapping.
+  Status SetMode(const Arm& arm, democap::v1::HandControlMode mode);
+  // A long move (more than kLongMoveM) in velocity mode: the override set,
+  // the path slowed to 80 % of the mapping's top speed, then held until the
+  // virtual palm is within 2 mm of the path's end, the override cleared.
+  bool IsLongMove(const Eigen::Isometry3d& from, const Waypoint& wp) const;
+  double LongMoveDuration(const Eigen::Isometry3d& from, const Waypoint& wp) const;
+  Status Settle(Arm& arm, const Mate& m, const Waypoint& wp);
+
   // demonstrator_tasks.cc: the assembly.
   Result<Grip> Pick(Arm& arm, const Mate& m, const MotionParams& p);
   Status Insert(Arm& arm, const Mate& m, const Eigen::Isometry3d& entry_grip, double opening);
@@ -90,6 +111,8 @@ class Run {
 
   std::shared_ptr<grpc::Channel> channel_;
   DemoOptions o_;
+  std::unique_ptr<democap::v1::SessionService::Stub> sessions_;
+  std::optional<democap::v1::HandMapping> mapping_;  // the session's, as last set
   PlanModel model_;
   DemoReport report_;
   LiveState live_;

@@ -8,6 +8,15 @@ void LiveState::OnUpdate(const democap::v1::SceneUpdate& u) {
   std::lock_guard<std::mutex> lock(mu_);
   for (const auto& p : u.frame().parts()) parts_[p.instance()] = p;
   contacts_.clear();
+  for (const auto& h : u.frame().hands()) {
+    if (!h.has_tracked()) continue;
+    ObservedHand& o = hands_[h.hand().side()];
+    o.virtual_palm_m = core::ToEigen(h.hand().palm_position_m());
+    o.tracked_palm_m = core::ToEigen(h.tracked().palm_position_m());
+    o.mode = h.mode();
+    o.neutral_m = core::ToEigen(h.neutral_m());
+    o.tick = u.frame().tick();
+  }
   for (const auto& h : u.frame().hands())
     for (const auto& c : h.contacts())
       for (const auto& part : c.parts()) {
@@ -92,6 +101,14 @@ std::string LiveState::TakeRefusal() {
 std::string LiveState::Contacts() const {
   std::lock_guard<std::mutex> lock(mu_);
   return contacts_.empty() ? "none" : contacts_;
+}
+
+bool LiveState::Hand(democap::v1::HandSide side, ObservedHand* out) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = hands_.find(side);
+  if (it == hands_.end()) return false;
+  *out = it->second;
+  return true;
 }
 
 }  // namespace democap::synthetic::internal

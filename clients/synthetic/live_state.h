@@ -20,6 +20,17 @@
 
 namespace democap::synthetic::internal {
 
+// A hand as the last update showed it, with the session's hand mapping
+// (docs/hand-mapping.md): where its virtual palm is, where its tracked palm
+// was, its mode and the velocity mode's neutral point (world).
+struct ObservedHand {
+  Eigen::Vector3d virtual_palm_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d tracked_palm_m = Eigen::Vector3d::Zero();
+  democap::v1::HandControlMode mode = democap::v1::HAND_CONTROL_MODE_POSITION;
+  Eigen::Vector3d neutral_m = Eigen::Vector3d::Zero();
+  int64_t tick = -1;
+};
+
 class LiveState {
  public:
   void OnUpdate(const democap::v1::SceneUpdate& u);
@@ -39,6 +50,9 @@ class LiveState {
   std::string TakeRefusal();
   // The fingers touching parts at the last update, "thumb-cube, palm-cube".
   std::string Contacts() const;
+  // The hand of `side` at the last update that showed it mapped; false
+  // before one (or in a session without a mapping).
+  bool Hand(democap::v1::HandSide side, ObservedHand* out) const;
 
  private:
   mutable std::mutex mu_;  // guards everything below
@@ -47,6 +61,7 @@ class LiveState {
   std::map<std::string, double> advance_;  // last SCREW_PROGRESS value per mate
   std::vector<std::string> refused_;
   std::string contacts_;
+  std::map<int, ObservedHand> hands_;  // by HandSide
 };
 
 }  // namespace democap::synthetic::internal

@@ -4,3 +4,5 @@ democap_test(synthetic_e2e_test SOURCES synthetic_e2e_test.cc
   DEPS democap_synthetic democap_rpc democap_leap SQLite::SQLite3 LABELS synthetic TIMEOUT 600 SERIAL)
 democap_test(synthetic_orders_test SOURCES synthetic_orders_test.cc
   DEPS democap_synthetic democap_rpc democap_leap SQLite::SQLite3 LABELS synthetic TIMEOUT 600 SERIAL)
+democap_test(reach_e2e_test SOURCES reach_e2e_test.cc
+  DEPS democap_synthetic democap_rpc democap_leap SQLite::SQLite3 LABELS synthetic TIMEOUT 300 SERIAL)
