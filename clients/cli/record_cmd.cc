@@ -19,6 +19,9 @@ int RunRecord(int argc, char** argv) {
   f.Add("assembly", "NAME", "", "catalog assembly to demonstrate (required)");
   f.Add("name", "TEXT", "", "session name");
   f.Add("operator", "WHO", "", "who demonstrates");
+  f.Add("hand-mapping", "", "",
+        "give the session a hand mapping with its defaults: position control near the work,\n"
+        "velocity control for long moves (docs/hand-mapping.md)");
   AddSourceFlags(&f);
   if (int rc = ParseOrExit("record", &f, argc, argv, 2); rc >= 0) return rc;
   if (f.Get("assembly").empty()) return Fail("record", "--assembly: required"), kExitUsage;
@@ -31,6 +34,7 @@ int RunRecord(int argc, char** argv) {
     req.set_assembly(f.Get("assembly"));
     req.set_name(f.Get("name"));
     req.set_operator_(f.Get("operator"));
+    if (f.GetBool("hand-mapping")) req.mutable_hand_mapping();
     grpc::ClientContext ctx;
     if (auto st = stub->CreateSession(&ctx, req, &s); !st.ok()) return FailRpc("record", st, f);
   }

@@ -158,9 +158,13 @@ int RunView(int argc, char** argv) {
       continue;
     last_print = now;
     std::string hands;
-    for (const auto& h : fr.hands())
+    for (const auto& h : fr.hands()) {
       hands += (hands.empty() ? "" : "+") +
                std::string(h.hand().side() == democap::v1::HAND_SIDE_LEFT ? "left" : "right");
+      // With a hand mapping: each hand's control mode (docs/hand-mapping.md).
+      if (h.has_tracked())
+        hands += h.mode() == democap::v1::HAND_CONTROL_MODE_VELOCITY ? "(velocity)" : "(position)";
+    }
     int grasped = 0;
     for (const auto& p : fr.parts()) grasped += p.grasped_by() != democap::v1::GRASP_HOLDER_NONE;
     char line[256];

@@ -31,16 +31,22 @@ json HandToJson(const democap::v1::HandState& hs) {
     if (list.is_null()) list = json::array();
     for (const auto& p : c.parts()) list.push_back(p);
   }
-  return json{{"side", ShortEnumName(democap::v1::HandSide_Name(h.side()), "HAND_SIDE_")},
-              {"palm", Vec(h.palm_position_m())},
-              {"palm_q", QuatJson(h.palm_orientation())},
-              {"grab", h.grab_strength()},
-              {"pinch", h.pinch_strength()},
-              {"joints", std::move(joints)},
-              {"widths", std::move(widths)},
-              {"contacts", std::move(contacts)},
-              {"seq", hs.input_sequence()},
-              {"age_us", hs.input_age_us()}};
+  json out{{"side", ShortEnumName(democap::v1::HandSide_Name(h.side()), "HAND_SIDE_")},
+           {"palm", Vec(h.palm_position_m())},
+           {"palm_q", QuatJson(h.palm_orientation())},
+           {"grab", h.grab_strength()},
+           {"pinch", h.pinch_strength()},
+           {"joints", std::move(joints)},
+           {"widths", std::move(widths)},
+           {"contacts", std::move(contacts)},
+           {"seq", hs.input_sequence()},
+           {"age_us", hs.input_age_us()}};
+  // With a hand mapping: the control mode and the tracked palm (docs/hand-mapping.md).
+  if (hs.has_tracked()) {
+    out["mode"] = ShortEnumName(democap::v1::HandControlMode_Name(hs.mode()), "HAND_CONTROL_MODE_");
+    out["tracked_palm"] = Vec(hs.tracked().palm_position_m());
+  }
+  return out;
 }
 
 json EventToJson(const democap::v1::Event& e) {
@@ -111,13 +117,21 @@ nlohmann::json FrameToJson(const democap::v1::Frame& f) {
 }
 
 nlohmann::json UpdateToJson(const democap::v1::SceneUpdate& u, int64_t bridge_dropped) {
-  return json{{"type", "update"},
-              {"frame", FrameToJson(u.frame())},
-              {"dropped_total", u.dropped_total()},
-              {"dropped_since_last", u.dropped_since_last()},
-              {"status", ShortEnumName(democap::v1::SessionStatus_Name(u.session_status()),
-                                       "SESSION_STATUS_")},
-              {"bridge_dropped", bridge_dropped}};
+  json out{{"type", "update"},
+           {"frame", FrameToJson(u.frame())},
+           {"dropped_total", u.dropped_total()},
+           {"dropped_since_last", u.dropped_since_last()},
+           {"status",
+            ShortEnumName(democap::v1::SessionStatus_Name(u.session_status()), "SESSION_STATUS_")},
+           {"bridge_dropped", bridge_dropped}};
+  // The recommended view (issue 14), in a session with a hand mapping.
+  if (u.has_view())
+    out["view"] = json{{"target", Vec(u.view().target_m())},
+                       {"distance", u.view().distance_m()},
+                       {"fov", u.view().fov_deg()},
+                       {"mode", ShortEnumName(democap::v1::HandControlMode_Name(u.view().mode()),
+                                              "HAND_CONTROL_MODE_")}};
+  return out;
 }
 
 nlohmann::json ProtoToJson(const google::protobuf::Message& m) {

@@ -115,8 +115,9 @@ TEST_F(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
   ASSERT_TRUE(csv_reader->Finish().ok());
   EXPECT_NE(csv.find(",cube_x,cube_y,cube_z,cube_qw,cube_qx,cube_qy,cube_qz,cube_grasped"),
             std::string::npos);
-  EXPECT_NE(csv.find(",right\n"), std::string::npos);
-  EXPECT_NE(csv.find(",none\n"), std::string::npos);
+  // The grasped cell, then the mapping columns (issue 14: mode, tracked palm, distance).
+  EXPECT_NE(csv.find(",right,"), std::string::npos);
+  EXPECT_NE(csv.find(",none,"), std::string::npos);
   EXPECT_NE(csv.find(",right_contact_thumb"), std::string::npos);
 
   // Re-simulating the stored session gives the same frames, byte for byte.

@@ -140,6 +140,7 @@ export class LiveClient {
   onUpdate(m) {
     const now = performance.now();
     const f = m.frame;
+    this.recommended = m.view || null;  // the server's eased recommended view (issue 14)
     this.buffer.push({ frame: f, arrival_ms: now });
     if (this.buffer.length > BUFFER) this.buffer.shift();
     // Clock offset between arrival and session time: the smallest over the

@@ -128,6 +128,16 @@ export class SceneView {
     this.controls.enableDamping = false;
     this.follow = true;
     this.followDistance = 0.7;
+    // The server's recommended view (issue 14), followed while the user has
+    // not moved the camera since (a drag, a wheel zoom).
+    this.recommended = null;
+    this.userMoved = false;
+    this.onUserMoved = null;
+    this.controls.addEventListener('start', () => {
+      if (!this.recommended || this.userMoved) return;
+      this.userMoved = true;
+      if (this.onUserMoved) this.onUserMoved();
+    });
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x444444, 1.6));
     const sun = new THREE.DirectionalLight(0xffffff, 1.6);
     sun.position.set(0.5, 1.5, 1.0);
@@ -282,6 +292,10 @@ export class SceneView {
   // held), moving in closer during fine motion: a held part moving slowly.
   updateCamera(dt) {
     if (!this.follow || !this.lastFrame) return;
+    if (this.recommended) {
+      if (!this.userMoved) this.followRecommended();
+      return;
+    }
     const pts = [];
     let held = false;
     for (const [, part] of this.parts)
@@ -306,6 +320,24 @@ export class SceneView {
     this.camera.position.copy(this.controls.target).add(offset);
     this.zoomedIn = fine;
   }
+
+  // The server eases the view; the camera keeps its direction and takes the
+  // target, distance and field of view as they come.
+  followRecommended() {
+    const v = this.recommended;
+    this.controls.target.set(v.target[0], v.target[1], v.target[2]);
+    const offset = this.camera.position.clone().sub(this.controls.target);
+    if (offset.length() < 1e-6) offset.set(0.5, 0.55, 0.85);
+    offset.normalize().multiplyScalar(v.distance);
+    this.camera.position.copy(this.controls.target).add(offset);
+    if (Math.abs(this.camera.fov - v.fov) > 1e-3) {
+      this.camera.fov = v.fov;
+      this.camera.updateProjectionMatrix();
+    }
+    this.zoomedIn = v.mode === 'POSITION';
+  }
+
+  resumeFollowing() { this.userMoved = false; }
 
   render(dt) {
     this.updateCamera(dt);

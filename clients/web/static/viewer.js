@@ -254,6 +254,10 @@ $('filters').addEventListener('submit', (e) => { e.preventDefault(); listSession
 $('tab-live').onclick = () => startLive('latest');
 $('tab-replay').onclick = () => startReplay(null);
 $('follow').onchange = (e) => { view.follow = e.target.checked; };
+// The recommended view is followed until the user moves the camera; the
+// button hands control back to it.
+view.onUserMoved = () => { $('follow-view').hidden = false; };
+$('follow-view').onclick = () => { view.resumeFollowing(); $('follow-view').hidden = true; };
 $('play').onclick = () => {
   if (!replay) return;
   if (!replay.playing && replay.tick >= replay.lastTick) replay.seek(0);
@@ -295,6 +299,7 @@ function frameLoop(t) {
   }
   const dt = Math.min(0.1, (t - lastT) / 1000);
   lastT = t;
+  view.recommended = live ? live.recommended : null;
   if (live) {
     const cur = live.current(performance.now());
     if (cur) {
@@ -335,7 +340,10 @@ window.democapViewer = {
   status: () => (live ? { bridge: live.bridgeUp, server: live.serverUp, state: live.state,
     session: live.sessionInfo ? live.sessionInfo.id : null } : null),
   counters: () => (live ? { ...live.counters } : null),
-  camera: () => ({ zoomedIn: !!view.zoomedIn, target: view.controls.target.toArray() }),
+  camera: () => ({ zoomedIn: !!view.zoomedIn, target: view.controls.target.toArray(),
+    distance: view.camera.position.distanceTo(view.controls.target), fov: view.camera.fov,
+    following: !view.userMoved, recommended: view.recommended ? view.recommended.mode : null,
+    recommendedDistance: view.recommended ? view.recommended.distance : null }),
   replay: () => (replay ? { id: replay.id, loaded: !!replay.loaded, tick: replay.tick, lastTick: replay.lastTick,
     playing: replay.playing } : null),
   seek: (n) => (replay ? replay.seek(n) : Promise.reject(new Error('not in replay mode'))),
