@@ -32,6 +32,8 @@ class SessionServiceImpl final : public democap::v1::SessionService::Service {
   // audit_service.cc: admin only (the authorizer), not a live session.
   grpc::Status DeleteSession(grpc::ServerContext*, const democap::v1::DeleteSessionRequest*,
                              democap::v1::DeleteSessionResponse*) override;
+  grpc::Status SetHandMapping(grpc::ServerContext*, const democap::v1::SetHandMappingRequest*,
+                              democap::v1::SetHandMappingResponse*) override;
 
  private:
   core::SessionManager* m_;

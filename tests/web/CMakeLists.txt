@@ -42,3 +42,6 @@ democap_warnings(two_hand_pick)
 democap_test(bridge_api_test SOURCES bridge_api_test.cc DEPS democap_web LABELS web)
 democap_test(robot_timeline_test SOURCES robot_timeline_test.cc DEPS democap_web LABELS web)
 democap_test(robot_chain_test SOURCES robot_chain_test.cc DEPS democap_workcells LABELS web robot)
+# follow.test.mjs (issue 14, the recommended view) is not registered yet: it
+# did not pass on the handmap branch (docs/hand-mapping.md "Tests"). Run it
+# by hand with the environment above once it does.

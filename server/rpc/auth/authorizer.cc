@@ -20,6 +20,7 @@ const std::map<std::string_view, Need>& Table() {
       {"/democap.v1.SessionService/ListAssemblies", Need::kSession},
       {"/democap.v1.SessionService/GetAssembly", Need::kSession},
       {"/democap.v1.SessionService/DeleteSession", Need::kAdmin},
+      {"/democap.v1.SessionService/SetHandMapping", Need::kOperate},
       {"/democap.v1.TrackerService/StreamHands", Need::kStream},
       {"/democap.v1.ViewerService/Subscribe", Need::kSession},
       {"/democap.v1.ArchiveService/GetFrames", Need::kRead},
