@@ -20,6 +20,11 @@ endif()
 
 option(DEMOCAP_WERROR "Treat warnings as errors on democap's own targets" ON)
 option(DEMOCAP_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# Sanitizer and fuzzing builds, each in a build folder of its own
+# (tests/fuzz/sanitizers.cmake, docs/security.md): "address" is ASan + UBSan,
+# "thread" TSan; DEMOCAP_FUZZ (clang only) adds the libFuzzer targets.
+set(DEMOCAP_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, address or thread")
+option(DEMOCAP_FUZZ "Build the libFuzzer targets in tests/fuzz (clang, implies address)" OFF)
 
 # All dependencies come from Debian's packages.
 find_package(Threads REQUIRED)
@@ -54,6 +59,7 @@ endif()
 # democap_analysis; set for every target of the project so that a new one (a
 # robot stage) has it too. Bullet's own code is Debian's build.
 add_compile_options(-ffp-contract=off)
+include(tests/fuzz/sanitizers.cmake)
 
 # Warnings (and -Werror) on our own targets only.
 function(democap_warnings target)

@@ -6,3 +6,7 @@ foreach(dir common storage leap geometry scene catalog assembly analysis robot c
 endforeach()
 # Workcell and robot program tests (their own file: tests/robot/program_tests.cmake).
 include(robot/program_tests.cmake)
+# libFuzzer targets (DEMOCAP_FUZZ, a clang build folder of its own).
+if(DEMOCAP_FUZZ)
+  add_subdirectory(fuzz)
+endif()

@@ -65,6 +65,13 @@ Status Flags::Parse(int argc, char** argv, int first) {
 Status Flags::LoadConfigFile(const std::string& path) {
   std::ifstream in(path);
   if (!in) return NotFound("config file '" + path + "' cannot be opened");
+  std::stringstream text;
+  text << in.rdbuf();
+  return LoadConfigText(text.str(), path);
+}
+
+Status Flags::LoadConfigText(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
   std::string line;
   int n = 0;
   while (std::getline(in, line)) {

@@ -23,7 +23,11 @@ class Flags {
   // missing value. `--help`/`-h` sets help_requested().
   Status Parse(int argc, char** argv, int first = 1);
   // Reads "name = value" lines (# comments) for options not given on the command line.
+  // NOT_FOUND when it cannot be opened; else as LoadConfigText.
   Status LoadConfigFile(const std::string& path);
+  // The same lines from memory; INVALID_ARGUMENT "`path`:LINE: ..." for a
+  // line without '=' or an unknown option.
+  Status LoadConfigText(const std::string& text, const std::string& path);
 
   std::string Get(const std::string& name) const;
   bool GetBool(const std::string& name) const;
