@@ -11,7 +11,11 @@ namespace democap::web::internal {
 
 using nlohmann::json;
 
-Reply JsonReply(const json& j, int status) { return Reply{status, "application/json", j.dump()}; }
+// Invalid UTF-8 (a parameter the page percent-encoded as %FF, quoted in an
+// error) becomes U+FFFD: json's default is to throw, which ended the bridge.
+Reply JsonReply(const json& j, int status) {
+  return Reply{status, "application/json", j.dump(-1, ' ', false, json::error_handler_t::replace)};
+}
 
 // A bad request: the message names the parameter.
 Reply BadParam(const std::string& param, const std::string& message) {

@@ -35,6 +35,21 @@ TEST(ParseTarget, RefusesBrokenEscapesAndRepeats) {
   EXPECT_TRUE(ParseTarget("/a%zz", &path, &params));
 }
 
+// Found by web_request_fuzz: a parameter name or value that decodes to
+// invalid UTF-8, quoted in the error, made json's dump throw and the bridge
+// end (std::terminate). Now the reply is JSON with U+FFFD in its place.
+TEST(ParseTarget, InvalidUtf8InAnErrorIsReplacedNotThrown) {
+  std::string path;
+  Params params;
+  ASSERT_FALSE(ParseTarget("/api/frames?sessio%FF%FEn=4&from=0", &path, &params));
+  auto bad = CheckParams(params, {"session", "from", "to"}, {"session"});
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400);
+  EXPECT_EQ(Body(*bad)["param"], "sessio\xef\xbf\xbd\xef\xbf\xbdn");
+  EXPECT_EQ(BadParam("id", "'\xff' is not an id").status, 400);
+  EXPECT_TRUE(nlohmann::json::accept(BadParam("id", "'\xff' is not an id").body));
+}
+
 TEST(CheckParams, NamesTheUnknownOrMissingParameter) {
   auto bad = CheckParams({{"sesion", "1"}}, {"session", "from", "to"}, {"session"});
   ASSERT_TRUE(bad);
