@@ -15,7 +15,8 @@ done
 # ccache: the build's compiler launcher when present (top CMakeLists.txt).
 # libhdf5-dev: the HDF5 export (server/export/); python3-*: the Python client
 # (clients/python/, its stubs from protobuf-compiler-grpc's grpc_python_plugin)
-# and its tests (tests/python/: pytest, h5py).
+# and its tests (tests/python/: pytest, h5py). clang-14, libclang-rt-14-dev:
+# the libFuzzer targets (tests/fuzz/, libFuzzer and the sanitizer runtimes).
 packages=(
   build-essential cmake ninja-build pkg-config git ccache
   protobuf-compiler protobuf-compiler-grpc libprotobuf-dev libgrpc++-dev
@@ -25,6 +26,7 @@ packages=(
   libfcl-dev libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
   libhdf5-dev
   python3-grpcio python3-protobuf python3-numpy python3-h5py python3-pytest
+  clang-14 libclang-rt-14-dev
 )
 if ((browsers)); then
   packages+=(chromium firefox-esr xvfb libgl1-mesa-dri)

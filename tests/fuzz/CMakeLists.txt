@@ -25,7 +25,16 @@ endfunction()
 democap_fuzzer(leap_json_fuzz SOURCES leap_json_fuzz.cc DEPS democap_leap)
 democap_fuzzer(hand_frame_fuzz SOURCES hand_frame_fuzz.cc DEPS democap_core)
 democap_fuzzer(assembly_spec_fuzz SOURCES assembly_spec_fuzz.cc DEPS democap_scene)
-democap_fuzzer(workcell_spec_fuzz SOURCES workcell_spec_fuzz.cc DEPS democap_workcells)
+# The workcell loader's own sources rather than democap_workcells, whose
+# democap_robot (planners, OMPL, FCL) BuildWorkcellModel never reaches: the
+# target builds in a fraction of the time.
+set(robot ${PROJECT_SOURCE_DIR}/server/robot)
+democap_fuzzer(workcell_spec_fuzz
+  SOURCES workcell_spec_fuzz.cc ${robot}/workcell_spec.cc ${robot}/workcell_loader.cc
+          ${robot}/kinematics.cc ${PROJECT_SOURCE_DIR}/server/core/transforms.cc
+  DEPS democap_proto democap_geometry spdlog::spdlog Eigen3::Eigen urdfdom::urdfdom_model
+       ${orocos_kdl_LIBRARIES})
+target_include_directories(workcell_spec_fuzz SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 democap_fuzzer(web_request_fuzz SOURCES web_request_fuzz.cc DEPS democap_web)
 democap_fuzzer(flags_fuzz SOURCES flags_fuzz.cc DEPS democap_common)
 
