@@ -12,6 +12,8 @@
 #include <memory>
 #include <string>
 
+#include <unistd.h>
+
 #include "democap/v1/assembly_spec.pb.h"
 #include "server/common/text_proto_errors.h"
 #include "server/scene/assembly_loader.h"
