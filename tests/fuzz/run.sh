@@ -21,8 +21,10 @@ for t in "${targets[@]}"; do
   name=${t%_fuzz}
   mkdir -p "$build/fuzz-corpus/$name"
   log="$build/fuzz-logs/$t.log"
-  # -timeout: one input taking 10 s is a finding (a spec that hangs the server's load).
-  if "$build/tests/fuzz/$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+  # -timeout: one input taking 30 s is a finding (a spec that hangs the server's
+  # load). Not less: a two-robot workcell loads 14 meshes under ASan, 1.8 s
+  # alone and 12 s on the loaded machine (docs/security.md).
+  if "$build/tests/fuzz/$t" -max_total_time="$seconds" -timeout=30 -rss_limit_mb=2048 \
       -print_final_stats=1 -artifact_prefix="$build/fuzz-artifacts/$t-" \
       "$build/fuzz-corpus/$name" "tests/fuzz/corpus/$name" >"$log" 2>&1; then
     echo "$t: ok: $(grep -E '^#[0-9]+' "$log" | tail -1)"
