@@ -1,7 +1,7 @@
 # libFuzzer targets (docs/security.md "Fuzzing"): built only with
 # DEMOCAP_FUZZ=ON in a clang build folder of its own, where every library is
 # compiled with ASan + UBSan and libFuzzer's coverage (sanitizers.cmake).
-# Each target has a seed corpus in corpus/<name>/ (from the project's own
+# Each target <name>_fuzz has a seed corpus in corpus/<name>/ (from the project's own
 # catalog, workcells, Leap recordings and page requests) and a ctest that runs
 # it once over those seeds and the regression inputs in regressions/<name>/
 # (every crash found, kept). `tests/fuzz/run.sh` fuzzes them for a time.
@@ -12,16 +12,16 @@ function(democap_fuzzer name)
   target_link_options(${name} PRIVATE -fsanitize=fuzzer)
   target_compile_definitions(${name} PRIVATE DEMOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   democap_warnings(${name})
-  set(inputs ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
-    list(APPEND inputs ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${name})
+  string(REGEX REPLACE "_fuzz$" "" short ${name})
+  set(inputs ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${short})
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${short})
+    list(APPEND inputs ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${short})
   endif()
   # -runs=0 with folders: each input once, no fuzzing; fails on a finding.
   add_test(NAME ${name}_seeds COMMAND ${name} -runs=0 ${inputs})
   set_tests_properties(${name}_seeds PROPERTIES LABELS fuzz TIMEOUT 120)
 endfunction()
 
-# The names are corpus/ folders' names with "_fuzz" cut off.
 democap_fuzzer(leap_json_fuzz SOURCES leap_json_fuzz.cc DEPS democap_leap)
 democap_fuzzer(hand_frame_fuzz SOURCES hand_frame_fuzz.cc DEPS democap_core)
 democap_fuzzer(assembly_spec_fuzz SOURCES assembly_spec_fuzz.cc DEPS democap_scene)
