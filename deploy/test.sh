@@ -6,5 +6,6 @@ bash deploy/install-deps.sh
 bash deploy/build.sh
 ctest --test-dir build --output-on-failure --timeout 300 -j 2
 # Sanitizers and fuzzing (issue 15; docs/security.md "Sanitizers", "Fuzzing"),
-# after the tests above, each in a build folder of its own; any finding fails.
+# after the tests above, in a clang build folder of their own (build-fuzz/);
+# any finding fails.
 bash tests/fuzz/ci.sh
