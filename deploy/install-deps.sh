@@ -18,6 +18,8 @@ done
 # and its tests (tests/python/: pytest, h5py); python3-matplotlib: the plots of
 # docs/tools/ (plot_palm_speed.py, plot_plan.py). libssl-dev and openssl: the
 # tokens' PBKDF2 (server/rpc/auth/) and the lab CA (deploy/make-lab-ca.sh).
+# clang-14, libclang-rt-14-dev: the libFuzzer targets (tests/fuzz/, libFuzzer and
+# the sanitizer runtimes).
 packages=(
   build-essential cmake ninja-build pkg-config git ccache
   protobuf-compiler protobuf-compiler-grpc libprotobuf-dev libgrpc++-dev
@@ -28,6 +30,7 @@ packages=(
   libhdf5-dev libssl-dev openssl
   python3-grpcio python3-protobuf python3-numpy python3-h5py python3-pytest
   python3-matplotlib
+  clang-14 libclang-rt-14-dev
 )
 if ((browsers)); then
   packages+=(chromium firefox-esr xvfb libgl1-mesa-dri)
