@@ -41,13 +41,6 @@ struct SessionLoad {
   int64_t updates = 0, dropped = 0;
 };
 
-double Percentile(std::vector<int64_t> v, double p) {
-  if (v.empty()) return 0;
-  size_t k = std::min(v.size() - 1, static_cast<size_t>(v.size() * p));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k] / 1000.0;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -257,7 +250,8 @@ int main(int argc, char** argv) {
   std::printf(
       "sessions %d, %.0f s: sample->viewer latency p50 %.2f ms, p99 %.2f ms, max %.2f ms (%zu "
       "samples)\n",
-      n, seconds, Percentile(all, 0.5), Percentile(all, 0.99), Percentile(all, 1.0), all.size());
+      n, seconds, democap::bench::PercentileMs(all, 0.5), democap::bench::PercentileMs(all, 0.99),
+      democap::bench::PercentileMs(all, 1.0), all.size());
   std::printf(
       "ticks %lld, late (>2 ms) %lld, rebased %lld, worst session lateness p99 %.2f ms max %.2f "
       "ms, "

@@ -57,13 +57,6 @@ ProcessUsage ReadUsage(int pid) {
   return u;
 }
 
-double Percentile(std::vector<int64_t> v, double p) {
-  if (v.empty()) return 0;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(static_cast<double>(v.size()) * p));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return static_cast<double>(v[k]) / 1000.0;
-}
-
 // One replayed session: filled by its viewer and tracker threads.
 struct Replay {
   const ReplaySource* source = nullptr;
@@ -177,6 +170,13 @@ void Tracker(const std::shared_ptr<grpc::Channel>& channel, const ReplayOptions&
 }
 
 }  // namespace
+
+double PercentileMs(std::vector<int64_t> us, double p) {
+  if (us.empty()) return 0;
+  const size_t k = std::min(us.size() - 1, static_cast<size_t>(static_cast<double>(us.size()) * p));
+  std::nth_element(us.begin(), us.begin() + static_cast<std::ptrdiff_t>(k), us.end());
+  return static_cast<double>(us[k]) / 1000.0;
+}
 
 Result<std::vector<ReplaySource>> LoadReplaySources(const std::string& db_path,
                                                     const std::vector<int64_t>& ids,
@@ -297,7 +297,7 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
         got.empty() ? " nothing" : got.c_str(), static_cast<long long>(r->stats.ticks()),
         static_cast<long long>(r->stats.late_ticks()), static_cast<long long>(r->stats.rebased()),
         r->stats.tick_duration_p50_ms(), r->stats.tick_duration_p99_ms(),
-        r->stats.tick_duration_max_ms(), Percentile(r->latencies_us, 0.99),
+        r->stats.tick_duration_max_ms(), PercentileMs(r->latencies_us, 0.99),
         static_cast<long long>(r->samples_sent), static_cast<long long>(r->late_sends));
   }
   std::printf(
@@ -308,8 +308,8 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
       options.sessions, options.sessions - differed, differed, failed,
       static_cast<long long>(ticks), static_cast<long long>(late),
       ticks ? 100.0 * static_cast<double>(late) / static_cast<double>(ticks) : 0.0,
-      static_cast<long long>(rebased), tick_p99, tick_max, Percentile(all, 0.5),
-      Percentile(all, 0.99), Percentile(all, 1.0));
+      static_cast<long long>(rebased), tick_p99, tick_max, PercentileMs(all, 0.5),
+      PercentileMs(all, 0.99), PercentileMs(all, 1.0));
   if (options.server_pid > 0 && ticks > 0)
     std::printf(
         "server: CPU %.3f ms per tick (all threads), RSS %.1f MB before, %.1f MB with the "

@@ -34,6 +34,10 @@ Result<std::vector<ReplaySource>> LoadReplaySources(const std::string& db_path,
                                                     const std::vector<int64_t>& ids,
                                                     const std::string& scratch_dir);
 
+// The p-quantile (0..1; 1: the max) of microsecond figures, in ms; 0 if
+// empty. Shared by both modes of democap-loadgen.
+double PercentileMs(std::vector<int64_t> us, double p);
+
 struct ReplayOptions {
   std::string address;  // the server under load
   int sessions = 1;     // replayed sessions, the sources taken in turn
