@@ -152,6 +152,8 @@ void Run::Emit() {
     arm.warm = s.pose;
     arm.has_warm = true;
     HandPose p = s.pose;
+    for (int d = 0; d < 2 && arm.release_flatten > 0; ++d)
+      for (double& a : p.digits[d].flex) a *= 1 - arm.release_flatten;
     if (mapping_) p.T_world_palm.translation() = TrackedPalm(arm, p.T_world_palm.translation());
     p.T_world_palm = T_tracker_world_ * p.T_world_palm;
     p.T_world_palm.translation() += arm.tremor.Offset(t_s);
@@ -213,6 +215,7 @@ Status Run::Step(Arm& arm, const Mate& m, const Waypoint& wp) {
   arm.released_shift = arm.palm_shift;
   arm.fixed_palm.reset();
   arm.palm_shift.setZero();
+  arm.release_flatten = 0;
   return st;
 }
 
@@ -235,11 +238,16 @@ Status Run::Move(Arm& arm, const Mate& m, const Waypoint& wp) {
   const auto deadline =
       Clock::now() + std::chrono::milliseconds(static_cast<int64_t>(o_.step_timeout_s * 1e3));
   auto next_nudge = Clock::now() + std::chrono::seconds(1);
+  int next_nudge_count = 0;
   while (!Waited(arm, m, wp.wait)) {
     // A hand that does not come free opens wider and rises a little, as
-    // a person's would: every second, 1 cm wider (to 10 cm) and 3 mm up.
+    // a person's would: every second, 1 cm wider (to 10 cm) and 3 mm up;
+    // after the first second the thumb and index straighten, flat in 4 s.
+    if (wp.wait == Wait::kReleased && next_nudge_count > 0)
+      arm.release_flatten = std::min(arm.release_flatten + 0.25 / o_.rate_hz, 1.0);
     if (wp.wait == Wait::kReleased && Clock::now() > next_nudge) {
       next_nudge = Clock::now() + std::chrono::seconds(1);
+      ++next_nudge_count;
       arm.opening = std::min(arm.opening + 0.01, 0.10);
       arm.grip.translation().y() += 0.003;
       if (arm.fixed_palm) arm.fixed_palm->y() += 0.003;

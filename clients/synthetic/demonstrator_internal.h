@@ -47,6 +47,10 @@ struct Arm {
   // from the virtual one the grip plans (demonstrator_mapping.cc).
   bool has_tracked = false;
   Eigen::Vector3d last_tracked = Eigen::Vector3d::Zero();
+  // A release that does not come free straightens the thumb and index (0:
+  // the pinch, 1: flat): opening the pinch wider only parts the tips, and a
+  // knuckle resting on the part's side keeps it grasped (docs/synthetic.md).
+  double release_flatten = 0;
 };
 
 // One demonstration; Go() once. Its thread streams the samples; two more

@@ -3,7 +3,8 @@
 // with a hand mapping, carries them across in velocity control with its
 // tracked hand inside a 0.4 m box, places them in position control; through
 // a real server every mate is ASSEMBLED, the plan has both steps (from the
-// virtual hands), and Resimulate gives the capture back bit for bit.
+// virtual hands), and Resimulate gives the capture back bit for bit. On
+// failure it prints the hand's trace.
 #include <gtest/gtest.h>
 
 #include "clients/synthetic/demonstrator.h"
@@ -20,13 +21,7 @@ class ReachThroughServer : public ServerFixture {
   }
 };
 
-// DISABLED (issue 14, unfinished): block_1 is carried 1.06 m in velocity
-// control and ASSEMBLED, but the second step ends with "mate b2_b1,
-// release: no release of block_2 within 10 s (contacts: thumb-block_2,
-// index-block_2)": the hand keeps the whole tower grasped while its fingers
-// open (seen in position and in velocity mode). Run it with
-// --gtest_also_run_disabled_tests; on failure it prints the hand's trace.
-TEST_F(ReachThroughServer, DISABLED_BlocksCarriedBeyondReachInVelocityControlAreAssembled) {
+TEST_F(ReachThroughServer, BlocksCarriedBeyondReachInVelocityControlAreAssembled) {
   democap::v1::CreateSessionRequest req;
   req.set_assembly("reach");
   req.mutable_hand_mapping();  // the defaults
