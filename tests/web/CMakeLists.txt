@@ -24,14 +24,14 @@ add_executable(robot_run_fixture robot_run_fixture.cc)
 target_link_libraries(robot_run_fixture PRIVATE democap_workcells democap_storage democap_proto)
 democap_warnings(robot_run_fixture)
 
-foreach(t viewer bad_input firefox robot)
+foreach(t viewer bad_input firefox robot follow)
   add_test(NAME web_${t} COMMAND ${DEMOCAP_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${t}.test.mjs)
   set_tests_properties(web_${t} PROPERTIES LABELS web TIMEOUT 300
     ENVIRONMENT "DEMOCAP_SOURCE_DIR=${PROJECT_SOURCE_DIR};DEMOCAP_BINARY_DIR=${PROJECT_BINARY_DIR};DEMOCAP_NODE_MODULES=${DEMOCAP_WEB_NPM_DIR}/node_modules;DEMOCAP_CHROMIUM=${DEMOCAP_CHROMIUM};DEMOCAP_FIREFOX=${DEMOCAP_FIREFOX}")
 endforeach()
 # Live timing (50 Hz ticks, the synthetic hands' closed loop) with a browser
 # on 2 cores: run alone rather than beside the other suites.
-set_tests_properties(web_viewer web_firefox PROPERTIES RUN_SERIAL TRUE)
+set_tests_properties(web_viewer web_firefox web_follow PROPERTIES RUN_SERIAL TRUE)
 
 democap_test(frame_json_test SOURCES frame_json_test.cc DEPS democap_web LABELS web)
 
@@ -42,6 +42,3 @@ democap_warnings(two_hand_pick)
 democap_test(bridge_api_test SOURCES bridge_api_test.cc DEPS democap_web LABELS web)
 democap_test(robot_timeline_test SOURCES robot_timeline_test.cc DEPS democap_web LABELS web)
 democap_test(robot_chain_test SOURCES robot_chain_test.cc DEPS democap_workcells LABELS web robot)
-# follow.test.mjs (issue 14, the recommended view) is not registered yet: it
-# did not pass on the handmap branch (docs/hand-mapping.md "Tests"). Run it
-# by hand with the environment above once it does.

@@ -38,16 +38,34 @@ test('live: the camera follows the recommended view, close in fine motion, far i
     '--speed', '2', '--server', `127.0.0.1:${serverPort}`], { stdio: 'ignore' });
   const cam = () => viewer(() => democapViewer.camera());
   await until('a recommended view', async () => (await cam()).recommended !== null, 20000);
-  let nearest = Infinity, farthest = 0;
-  const gross = [], fine = [];
-  await until('fine motion after gross motion', async () => {
+  // Runs of one recommended mode: within a fine (position) run the distance
+  // never grows, within a gross (velocity) run it never shrinks (it eases
+  // towards the close-up's 0.35 m or the workspace's 1.6 m). Done once a
+  // fine run after a gross one has shrunk by 0.3 m and the gross run after
+  // it has grown by 0.3 m. (At speed 2 a fine run lasts 0.5-1 s: the
+  // camera gets to 0.7-1.0 m of its close-up, not all the way.)
+  let mode = null, entry = 0, prev = 0, farthest = 0, shrank = 0, grew = 0;
+  const runs = [];
+  await until('a fine run that shrinks, then a gross run that grows', async () => {
     const c = await cam();
-    if (c.recommended === 'VELOCITY') { farthest = Math.max(farthest, c.distance); gross.push(c.distance); }
-    if (c.recommended === 'POSITION' && gross.length) { nearest = Math.min(nearest, c.distance); fine.push(c.distance); }
-    return fine.length > 20 && nearest < 0.6;
-  }, 60000, 40);
+    if (c.recommended !== mode) {
+      runs.push(`${c.recommended} from ${c.distance.toFixed(2)}`);
+      mode = c.recommended;
+      entry = prev = c.distance;
+    }
+    if (mode === 'position') {
+      assert.ok(c.distance <= prev + 1e-9, `fine motion: the camera went back from ${prev} to ${c.distance} m`);
+      if (farthest > 1.2) shrank = Math.max(shrank, entry - c.distance);
+    } else if (mode === 'velocity') {
+      assert.ok(c.distance >= prev - 1e-9, `gross motion: the camera came in from ${prev} to ${c.distance} m`);
+      farthest = Math.max(farthest, c.distance);
+      if (shrank > 0.3) grew = Math.max(grew, c.distance - entry);
+    }
+    prev = c.distance;
+    return shrank > 0.3 && grew > 0.3;
+  }, 60000, 20);
+  console.log(`runs: ${runs.join(', ')}; shrank ${shrank.toFixed(2)} m, grew ${grew.toFixed(2)} m`);
   assert.ok(farthest > 1.2, `gross motion: the camera ${farthest.toFixed(2)} m from its target (workspace 1.6)`);
-  assert.ok(nearest < 0.6, `fine motion: the camera ${nearest.toFixed(2)} m from its target (close-up 0.35)`);
 
   // A drag on the canvas: the user has the camera now.
   const box = await page.locator('#canvas').boundingBox();

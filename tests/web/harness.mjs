@@ -93,7 +93,13 @@ export async function startServer(dir, port) {
 export async function startBridge(serverPort, webPort) {
   const p = new Proc(DEMOCAP, ['view', '--web', `127.0.0.1:${webPort}`, '--server', `127.0.0.1:${serverPort}`],
     'democap view --web');
-  await until('the web viewer bridge', () => p.out.includes('web viewer at'), 15000);
+  // One that exits (e.g. no assets: democap_web_assets not built) says why
+  // at once instead of a 15 s time-out.
+  const exited = p.exited.then(({ code }) => {
+    throw new Error(`democap view --web exited ${code}: ${p.out}`);
+  });
+  exited.catch(() => {});
+  await Promise.race([until('the web viewer bridge', () => p.out.includes('web viewer at'), 15000), exited]);
   return p;
 }
 
