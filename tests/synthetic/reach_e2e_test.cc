@@ -7,6 +7,9 @@
 // failure it prints the hand's trace.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <map>
+
 #include "clients/synthetic/demonstrator.h"
 #include "server/core/transforms.h"
 #include "tests/e2e/e2e_util.h"
@@ -96,6 +99,45 @@ TEST_F(ReachThroughServer, BlocksCarriedBeyondReachInVelocityControlAreAssembled
   EXPECT_EQ(plan.steps(0).mate(), "b1_base");
   EXPECT_EQ(plan.steps(1).mate(), "b2_b1");
   EXPECT_EQ(plan.steps(0).moving_part(), "block_1");
+
+  // Its key poses are the virtual hand's (what the scene applied), not the
+  // tracked one's: the gross motions' ends are the virtual palm at their
+  // ticks, and there the tracked palm is more than 0.5 m away; the grasp's
+  // palm in the part's frame puts the palm on the virtual one too.
+  std::map<int64_t, const democap::v1::Frame*> at;
+  for (const auto& f : frames) at[f.tick()] = &f;
+  const auto palm_at = [&](int64_t tick, bool of_tracked) -> Eigen::Vector3d {
+    const auto it = at.find(tick);
+    if (it == at.end() || it->second->hands_size() == 0) return Eigen::Vector3d::Constant(NAN);
+    const auto& hs = it->second->hands(0);
+    return core::ToEigen((of_tracked ? hs.tracked() : hs.hand()).palm_position_m());
+  };
+  const auto position = [](const democap::v1::Transform4x4& T) {
+    return Eigen::Vector3d(T.m(3), T.m(7), T.m(11));
+  };
+  double farthest_from_tracked = 0;
+  for (const auto& step : plan.steps()) {
+    for (const auto* g : {&step.gross_approach_a(), &step.gross_approach_a_to_b()}) {
+      for (const auto& [tick, T] : {std::pair{g->start_tick(), &g->t_world_start()},
+                                    std::pair{g->goal_tick(), &g->t_world_goal()}}) {
+        SCOPED_TRACE(step.mate() + " tick " + std::to_string(tick));
+        EXPECT_LT((position(*T) - palm_at(tick, false)).norm(), 1e-6);
+        farthest_from_tracked =
+            std::max(farthest_from_tracked, (position(*T) - palm_at(tick, true)).norm());
+      }
+    }
+    const auto it = at.find(step.grasp().tick());
+    ASSERT_NE(it, at.end());
+    Eigen::Isometry3d T_world_part = Eigen::Isometry3d::Identity();
+    for (const auto& p : it->second->parts())
+      if (p.instance() == step.grasp().part()) T_world_part = core::ToEigen(p.pose());
+    const Eigen::Vector3d grasp_palm = T_world_part * position(step.grasp().t_part_palm());
+    EXPECT_LT((grasp_palm - palm_at(step.grasp().tick(), false)).norm(), 1e-6) << step.mate();
+    EXPECT_GT((grasp_palm - palm_at(step.grasp().tick(), true)).norm(), 0.3) << step.mate();
+  }
+  std::fprintf(stderr, "  plan key poses: up to %.3f m from the tracked palm\n",
+               farthest_from_tracked);
+  EXPECT_GT(farthest_from_tracked, 0.5);
 
   democap::v1::ResimulateRequest rr;
   rr.set_session_id(s.id());
