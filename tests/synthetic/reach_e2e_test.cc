@@ -2,13 +2,16 @@
 // more than 1 m from their base. The synthetic demonstrator, in a session
 // with a hand mapping, carries them across in velocity control with its
 // tracked hand inside a 0.4 m box, places them in position control; through
-// a real server every mate is ASSEMBLED, the plan has both steps (from the
-// virtual hands), and Resimulate gives the capture back bit for bit. On
-// failure it prints the hand's trace.
-#include <gtest/gtest.h>
-
+// a real server every mate is ASSEMBLED, the plan (RPC and `democap plan`)
+// has both steps, its key poses the virtual hand's, and Resimulate gives
+// the capture back bit for bit. On failure it prints the hand's trace.
+#include <array>
 #include <cmath>
+#include <cstdio>
 #include <map>
+
+#include <google/protobuf/util/json_util.h>
+#include <gtest/gtest.h>
 
 #include "clients/synthetic/demonstrator.h"
 #include "server/core/transforms.h"
@@ -99,6 +102,26 @@ TEST_F(ReachThroughServer, BlocksCarriedBeyondReachInVelocityControlAreAssembled
   EXPECT_EQ(plan.steps(0).mate(), "b1_base");
   EXPECT_EQ(plan.steps(1).mate(), "b2_b1");
   EXPECT_EQ(plan.steps(0).moving_part(), "block_1");
+  {  // `democap plan` of it: the same steps.
+    const std::string cmd = std::string(DEMOCAP_BINARY_DIR) + "/clients/cli/democap plan " +
+                            s.id() + " -o - --server " + server_->address();
+    std::string json;
+    FILE* p = popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::array<char, 4096> buf;
+    while (size_t n = fread(buf.data(), 1, buf.size(), p)) json.append(buf.data(), n);
+    ASSERT_EQ(pclose(p), 0) << cmd;
+    democap::v1::AssemblyPlan cli;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(json, &cli).ok())
+        << json.substr(0, 200);
+    ASSERT_EQ(cli.steps_size(), plan.steps_size());
+    for (int i = 0; i < plan.steps_size(); ++i) {
+      EXPECT_EQ(cli.steps(i).mate(), plan.steps(i).mate());
+      EXPECT_EQ(cli.steps(i).moving_part(), plan.steps(i).moving_part());
+      EXPECT_EQ(cli.steps(i).assembled_tick(), plan.steps(i).assembled_tick());
+      EXPECT_EQ(cli.steps(i).grasp().tick(), plan.steps(i).grasp().tick());
+    }
+  }
 
   // Its key poses are the virtual hand's (what the scene applied), not the
   // tracked one's: the gross motions' ends are the virtual palm at their
