@@ -40,24 +40,15 @@ Status ProgramBuilder::Step(const v1::PlanStepRecord& step) {
   T_palm_tcp_ = g->T_palm_tcp;
   twist_axis_.reset();  // a screw's twist removal ends with its step
   mate_fix_.reset();
+  if (step.screws_size() > 0) return ThreadedStep(step, *g, spec.gripper());
 
   // Grasp A: approach point through the keys to the grasp; close.
   DEMOCAP_RETURN_IF_ERROR(Fine(step, 0, &step.approach_a(), nullptr, v1::SEGMENT_KIND_APPROACH));
   Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_CLOSE, step.moving_part(), g->width_m);
   DEMOCAP_RETURN_IF_ERROR(Hold(step));
   DEMOCAP_RETURN_IF_ERROR(Fine(step, 1, nullptr, &step.depart_a(), v1::SEGMENT_KIND_DEPART));
-  // Assemble: up to the screwing, the screwing, the rest; open.
-  const v1::ScrewOperation* screw = step.screws_size() > 0 ? &step.screws(0) : nullptr;
-  if (!screw) {
-    DEMOCAP_RETURN_IF_ERROR(Fine(step, 2, &step.approach_b(), nullptr, v1::SEGMENT_KIND_FINE));
-  } else {
-    const double t0 = screw->start_tick() * kTickS, t1 = screw->end_tick() * kTickS;
-    DEMOCAP_RETURN_IF_ERROR(
-        Fine(step, 2, &step.approach_b(), nullptr, v1::SEGMENT_KIND_FINE, -1e300, t0));
-    DEMOCAP_RETURN_IF_ERROR(Screw(step, *screw, spec.gripper()));
-    DEMOCAP_RETURN_IF_ERROR(
-        Fine(step, 2, nullptr, nullptr, v1::SEGMENT_KIND_FINE, t1 + 1e-9, 1e300));
-  }
+  // Assemble; open.
+  DEMOCAP_RETURN_IF_ERROR(Fine(step, 2, &step.approach_b(), nullptr, v1::SEGMENT_KIND_FINE));
   Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_OPEN, step.moving_part(), spec.gripper().stroke_m());
   held_[r_].clear();
   DEMOCAP_RETURN_IF_ERROR(Fine(step, 3, nullptr, &step.depart_assembly(), v1::SEGMENT_KIND_DEPART));
@@ -255,7 +246,7 @@ Result<v1::RobotProgram> CompileRobotProgram(const v1::AssemblyPlan& plan,
   };
   auto planner = GrossPlanner::Create(cell, part_meshes, gross_poses, gross);
   if (!planner.ok()) return planner.status();
-  ProgramBuilder b(cell, part_pose, options, planner->get(), &program);
+  ProgramBuilder b(cell, part_pose, part_meshes, options, planner->get(), &program);
   for (const v1::PlanStepRecord& step : plan.steps()) DEMOCAP_RETURN_IF_ERROR(b.Step(step));
   DEMOCAP_RETURN_IF_ERROR(b.Finish());
   return program;

@@ -41,7 +41,6 @@ Status ProgramBuilder::Fine(const v1::PlanStepRecord& step, int fi, const v1::Vi
     Result<Target> t = Via(*before, "approach point");
     if (!t.ok()) return t.status();
     targets.push_back(*t);
-    if (fi == 2 && step.screws_size() > 0) DEMOCAP_RETURN_IF_ERROR(BackOut(step, &targets));
   }
   for (int k = 0; k < fm.keys_size(); ++k) {
     const v1::KeyLocation& key = fm.keys(k);
@@ -118,11 +117,6 @@ Status ProgramBuilder::Fine(const v1::PlanStepRecord& step, int fi, const v1::Vi
   return Status::Ok();
 }
 
-// A threaded mate's approach point can lie with the part already in its
-// hole (the plan's approach point comes after the turning when the hand
-// turned it close to the mate). The gross move then ends short of it, on
-// the screw axis backed out by the screw's advance + 2 cm, and the fine
-// motion goes in along the axis (not collision-checked, as fine motion).
 namespace {
 
 double Smoothstep(double u) {
@@ -202,22 +196,6 @@ void ProgramBuilder::FadeMateCorrection(const v1::FineMotion& fm,
     t.T_cell_tcp = Corrected(t.T_cell_tcp, mate_fix_->dp, mate_fix_->dq, w);
     t.correction = w;
   }
-}
-
-Status ProgramBuilder::BackOut(const v1::PlanStepRecord& step, std::vector<Target>* targets) {
-  const v1::ScrewOperation& screw = step.screws(0);
-  Result<Eigen::Isometry3d> T_a = World(step.part_a(), screw.start_tick(), "screw axis");
-  if (!T_a.ok()) return T_a.status();
-  const Eigen::Vector3d axis =
-      (T_a->linear() * Eigen::Vector3d(screw.axis_x(), screw.axis_y(), screw.axis_z()))
-          .normalized();
-  Target pre = targets->front();
-  const double d = std::abs(screw.advance_m()) + 0.02;
-  pre.T_cell_tcp.translation() -= d * axis;
-  pre.what = "approach point backed out " + std::to_string(std::lround(d * 1e3)) +
-             " mm along the screw axis";
-  targets->insert(targets->begin(), pre);
-  return Status::Ok();
 }
 
 Status ProgramBuilder::Screw(const v1::PlanStepRecord& step, const v1::ScrewOperation& screw,

@@ -12,6 +12,7 @@
 #include "server/analysis/assembly_plan.h"
 #include "server/robot/compile.h"
 #include "server/robot/fine_motion.h"
+#include "server/robot/gripper.h"
 #include "server/robot/gross_scene.h"
 
 namespace democap::robot::internal {
@@ -36,10 +37,10 @@ Eigen::Isometry3d RemoveTwist(const Eigen::Isometry3d& T, const Eigen::Matrix3d&
 
 class ProgramBuilder {
  public:
-  ProgramBuilder(const WorkcellModel& cell, const PartPoseAt& part_pose,
+  ProgramBuilder(const WorkcellModel& cell, const PartPoseAt& part_pose, const PartMeshes& meshes,
                  const v1::CompileOptions& options, GrossPlanner* planner,
                  v1::RobotProgram* program)
-      : cell_(cell), part_pose_(part_pose), program_(program), planner_(planner) {
+      : cell_(cell), part_pose_(part_pose), meshes_(meshes), program_(program), planner_(planner) {
     const auto pick = [](double o, double c, double d) { return o > 0 ? o : c > 0 ? c : d; };
     fine_.cycle_s = pick(options.control_cycle_s(), cell.spec.control_cycle_s(), 0.004);
     cell_speed_ = pick(options.max_tool_speed_m_s(), cell.spec.max_tool_speed_m_s(), 0.25);
@@ -161,21 +162,37 @@ class ProgramBuilder {
               const v1::ViaPoint* after, v1::SegmentKind kind, double t_lo = -1e300,
               double t_hi = 1e300);
 
-  // A threaded mate's approach point can lie with the part already in its
-  // hole (the plan's approach point comes after the turning when the hand
-  // turned it close to the mate). The gross move then ends short of it, on
-  // the screw axis backed out by the screw's advance + 2 cm, and the fine
-  // motion goes in along the axis (not collision-checked, as fine motion).
   // The assembling motion ends at the mate's CAD pose; the departure fades
   // the correction out again (compile_fine.cc).
   Status EndAtMate(const v1::PlanStepRecord& step, const v1::FineMotion& fm,
                    std::vector<Target>* targets);
   void FadeMateCorrection(const v1::FineMotion& fm, std::vector<Target>* targets) const;
 
-  Status BackOut(const v1::PlanStepRecord& step, std::vector<Target>* targets);
-
   Status Screw(const v1::PlanStepRecord& step, const v1::ScrewOperation& screw,
                const v1::GripperSpec& gripper);
+
+  // A threaded step is the robot's own motion, not the hand's (the hand may
+  // have driven the part with a tool): a grip of the part's head, straight
+  // lines and checked gross moves between kit and entry pose, the spindle
+  // (compile_threaded.cc, docs/robot.md "Threaded steps").
+  Status ThreadedStep(const v1::PlanStepRecord& step, const GripperGrasp& g,
+                      const v1::GripperSpec& gripper);
+  struct Grip;
+  Status RunGrip(const v1::PlanStepRecord& step, const Grip& grip, const GripperGrasp& g,
+                 const v1::GripperSpec& gripper);
+  // A straight TCP path from the current pose through `way` as segment
+  // `kind` of fine motion `fi` (its keys not followed: key_samples -1).
+  Status Straight(const v1::PlanStepRecord& step, int fi, v1::SegmentKind kind,
+                  const std::vector<Eigen::Isometry3d>& way, const std::string& note);
+  // The builder's state, to undo a grip that failed half way.
+  struct Saved {
+    std::vector<size_t> q, segments, instructions;
+    std::vector<std::vector<HeldPart>> held;
+    double max_pos, max_rot, sum_pos, sum_rot;
+    int64_t n_err;
+  };
+  Saved Save() const;
+  void Restore(const Saved& s);
 
   void Accumulate(const JointTrajectory& tr) {
     max_pos_ = std::max(max_pos_, tr.max_position_error_m);
@@ -187,6 +204,7 @@ class ProgramBuilder {
 
   const WorkcellModel& cell_;
   const PartPoseAt& part_pose_;
+  const PartMeshes& meshes_;
   v1::RobotProgram* program_;
   GrossPlanner* planner_;
   std::vector<std::vector<HeldPart>> held_;  // per robot, between close and open

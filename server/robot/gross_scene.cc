@@ -208,6 +208,18 @@ Result<std::vector<Eigen::VectorXd>> GrossPlanner::Move(int r, const Eigen::Vect
   return std::move(path->samples);
 }
 
+Result<int64_t> GrossPlanner::FirstContact(int r, const std::vector<Eigen::VectorXd>& samples,
+                                           const GrossMoment& now, std::string* what) {
+  int parts = 0;
+  DEMOCAP_RETURN_IF_ERROR(SetScene(r, now, &parts));
+  for (size_t k = 0; k < samples.size(); ++k) {
+    if (worlds_[r]->IsValid(samples[k])) continue;
+    *what = worlds_[r]->Check(samples[k]).Describe();
+    return static_cast<int64_t>(k);
+  }
+  return int64_t{-1};
+}
+
 int64_t GrossPlanner::FirstRobotContact(int r, const std::vector<Eigen::VectorXd>& samples,
                                         const GrossMoment& now, std::string* what) {
   if (cell_.robots.size() < 2) return -1;

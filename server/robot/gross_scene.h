@@ -64,6 +64,12 @@ class GrossPlanner {
   int64_t FirstRobotContact(int r, const std::vector<Eigen::VectorXd>& samples,
                             const GrossMoment& now, std::string* what);
 
+  // Robot r's states (with the parts it holds) in the whole scene of `now`,
+  // as a gross move sees it: the first touching sample's index and what
+  // touches, or -1 (a threaded step's grip search, compile_threaded.cc).
+  Result<int64_t> FirstContact(int r, const std::vector<Eigen::VectorXd>& samples,
+                               const GrossMoment& now, std::string* what);
+
   int64_t moves() const { return moves_; }
   int64_t checks() const { return checks_; }
 

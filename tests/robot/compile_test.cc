@@ -130,6 +130,12 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
     if (seg.fine_motion() < 0) continue;
     ++fine_segments;
     const auto& step = plan.steps(seg.step());
+    // A threaded step is the robot's own straight lines, its keys not
+    // followed (ThreadedStepIsTheRobotsOwnMotion below).
+    if (step.screws_size() > 0) {
+      for (int64_t k : seg.key_samples()) EXPECT_EQ(k, -1);
+      continue;
+    }
     const auto& fm = step.fine(seg.fine_motion());
     auto g = GraspToGripper(step.grasp(), cell_->spec.robots(0).gripper(), step.index());
     ASSERT_TRUE(g.ok()) << g.status().ToString();
@@ -317,12 +323,98 @@ TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
         const auto [d, a] = miss(carried, world(step.mating_part(), step.screws(0).start_tick()));
         std::printf("%s: seated %.4f mm / %.4f deg off its CAD pose after the screwing\n",
                     step.mate().c_str(), d * 1e3, a * 180 / M_PI);
-        ++threaded;  // not asserted: the bolt follows the plan's keys (docs/robot-run.md)
+        EXPECT_LT(d, 1e-4) << step.mate();  // the robot's own motion (compile_threaded.cc)
+        EXPECT_LT(a, 0.1 * M_PI / 180) << step.mate();
+        ++threaded;
       }
     }
   }
   EXPECT_EQ(pinch, 3);
   EXPECT_EQ(threaded, 1);
+}
+
+// A threaded step is the robot's own motion (docs/robot.md "Threaded
+// steps"), not the demonstrator's hand (which drove the bolt with a
+// screwdriver): gross to a pre-grasp pose, straight in along the TCP's
+// approach axis, close, straight up, gross to the screw axis, straight in
+// along it until the carried bolt is at its entry pose (the stored pose at
+// the screwing's start), the spindle while the arm advances pitch × turns,
+// open, straight back out along the axis. Every straight segment's TCP
+// stays on its line (0.1 mm) with a constant orientation (0.1 deg).
+TEST_F(CompileAirplane, ThreadedStepIsTheRobotsOwnMotion) {
+  const v1::AssemblyPlan& plan = capture_->plan;
+  const auto poses = capture_->PartPoses();
+  auto program = CompileRobotProgram(plan, *cell_, poses, capture_->meshes, {});
+  ASSERT_TRUE(program.ok()) << program.status().ToString();
+  const v1::RobotTrack& track = program->robots(0);
+  const RobotKinematics& robot = cell_->robots[0];
+  const v1::PlanStepRecord& step = plan.steps(3);
+  ASSERT_EQ(step.screws_size(), 1);
+  const auto& op = step.screws(0);
+  auto Ta = poses(step.part_a(), op.start_tick());
+  ASSERT_TRUE(Ta.ok());
+  const Eigen::Vector3d axis = (cell_->T_cell_fixture.linear() * Ta->linear() *
+                                Eigen::Vector3d(op.axis_x(), op.axis_y(), op.axis_z()))
+                                   .normalized();
+  const auto tcp = [&](int64_t k) { return robot.Fk(Q(track.samples(static_cast<int>(k)))); };
+  std::vector<const v1::ProgramSegment*> segs;
+  for (const auto& seg : track.segments())
+    if (seg.step() == 3) segs.push_back(&seg);
+  std::vector<v1::SegmentKind> kinds,
+      want{v1::SEGMENT_KIND_GROSS, v1::SEGMENT_KIND_APPROACH, v1::SEGMENT_KIND_DEPART,
+           v1::SEGMENT_KIND_GROSS, v1::SEGMENT_KIND_FINE,     v1::SEGMENT_KIND_SCREW,
+           v1::SEGMENT_KIND_DEPART};
+  for (const auto* s : segs) kinds.push_back(s->kind());
+  ASSERT_EQ(kinds, want);
+  // The direction and length of a straight segment, after checking it is one.
+  const auto straight = [&](const v1::ProgramSegment& s) {
+    const Eigen::Isometry3d a = tcp(s.first_sample() - 1), b = tcp(s.last_sample());
+    const Eigen::Vector3d d = (b.translation() - a.translation()).normalized();
+    double off = 0, turn = 0;
+    for (int64_t k = s.first_sample(); k <= s.last_sample(); ++k) {
+      const Eigen::Isometry3d T = tcp(k);
+      const Eigen::Vector3d v = T.translation() - a.translation();
+      off = std::max(off, (v - v.dot(d) * d).norm());
+      turn = std::max(turn, AngleBetween(T, a));
+    }
+    EXPECT_LT(off, 1e-4) << v1::SegmentKind_Name(s.kind());
+    EXPECT_LT(turn, 0.1 * M_PI / 180) << v1::SegmentKind_Name(s.kind());
+    return std::pair{d, (b.translation() - a.translation()).norm()};
+  };
+  const Eigen::Isometry3d grasp = tcp(segs[1]->last_sample());
+  auto [d_in, l_in] = straight(*segs[1]);
+  EXPECT_GT(d_in.dot(grasp.linear().col(2)), std::cos(M_PI / 180));  // along its approach axis
+  EXPECT_NEAR(l_in, 0.05, 1e-4);
+  EXPECT_EQ(segs[1]->note().rfind("threaded step, the robot's own motion", 0), 0u);
+  auto [d_up, l_up] = straight(*segs[2]);
+  EXPECT_GT(d_up.y(), std::cos(M_PI / 180));  // straight up
+  EXPECT_NEAR(l_up, 0.05, 1e-4);
+  auto [d_ins, l_ins] = straight(*segs[4]);
+  EXPECT_GT(d_ins.dot(axis), std::cos(M_PI / 180));  // in along the screw axis
+  // The carried bolt (as the gripper closed on it) ends at its entry pose.
+  const Eigen::Isometry3d T_tcp_bolt = grasp.inverse() * cell_->T_cell_fixture *
+                                       *poses(step.moving_part(), step.approach_a().tick());
+  const Eigen::Isometry3d entry =
+      cell_->T_cell_fixture * *poses(step.moving_part(), op.start_tick());
+  const Eigen::Isometry3d carried = tcp(segs[4]->last_sample()) * T_tcp_bolt;
+  EXPECT_LT((carried.translation() - entry.translation()).norm(), 1e-4);
+  EXPECT_LT(AngleBetween(carried, entry), 0.1 * M_PI / 180);
+  auto [d_screw, l_screw] = straight(*segs[5]);
+  EXPECT_GT(d_screw.dot(axis), std::cos(M_PI / 180));
+  EXPECT_NEAR(l_screw, std::abs(op.turns()) * op.pitch_m(), 1e-4);
+  auto [d_out, l_out] = straight(*segs[6]);
+  EXPECT_GT(-d_out.dot(axis), std::cos(M_PI / 180));  // back out along the axis
+  EXPECT_NEAR(l_out, 0.05, 1e-4);
+  // The gripper closes at the grasp and opens after the screwing.
+  int64_t close = -1, open = -1;
+  for (const auto& in : track.instructions()) {
+    if (in.step() != 3) continue;
+    if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE) close = in.sample();
+    if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_OPEN) open = in.sample();
+  }
+  EXPECT_EQ(close, segs[1]->last_sample());
+  EXPECT_EQ(open, segs[5]->last_sample());
+  std::printf("bolt: %s\n", segs[1]->note().c_str());
 }
 
 TEST_F(CompileAirplane, KeyOutOfReachNamesTheStepAndKey) {

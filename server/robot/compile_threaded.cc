@@ -1,0 +1,245 @@
+// A threaded step compiled as the robot's own motion (compile_internal.h,
+// docs/robot.md "Threaded steps"). The demonstrator may have let the bolt go
+// once inserted and driven it with a hand-held tool: the plan's keys after
+// the insertion are the tool's hand, 10 cm above the head, and mapped
+// through the bolt's grasp they lift the bolt out of its hole (the whole
+// airplane's bolt MISSED by 84 mm). A robot with a spindle holds the bolt
+// throughout, so its motion is synthesized from the two poses that matter,
+// where the bolt lay before the pick (its kit pose) and its entry pose (the
+// insertion snap's, the stored pose at the screwing's first tick), and a
+// grip of its head: a checked gross move to a pre-grasp pose, a straight
+// approach along the gripper's approach axis, close, a straight lift, a
+// checked gross move to a pre-entry pose on the screw axis, a straight
+// insertion, the spindle's turns while the arm advances pitch × turns, open,
+// a straight departure back along the axis. The grip (turned about the
+// bolt's axis × tilted about the closing line) is searched: the first whose
+// poses IK reaches and FCL finds free, and whose straight lines track.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "server/robot/compile_internal.h"
+
+namespace democap::robot::internal {
+namespace {
+
+constexpr double kStandOffM = 0.05;     // pre-grasp back along the approach; lift; departure
+constexpr double kPreEntryM = 0.03;     // pre-entry out along the screw axis (the tip 1 cm clear)
+constexpr double kPadRadiusM = 0.004;   // the run's pad capsules (scene_robots.cc)
+constexpr double kCoverBelowM = 0.008;  // the pads reach this far below the head
+constexpr double kWindowM = 0.0035;     // a pad line this far past the axis still touches
+
+Eigen::Isometry3d Shifted(const Eigen::Isometry3d& T, const Eigen::Vector3d& d) {
+  Eigen::Isometry3d out = T;
+  out.translation() += d;
+  return out;
+}
+
+}  // namespace
+
+struct ProgramBuilder::Grip {
+  double phi_deg = 0, psi_deg = 0;
+  Eigen::Isometry3d T_part_tcp = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d pre, grasp, lift, pre_entry, entry, depart;  // TCP, cell frame
+  Eigen::VectorXd q_pre, q_pre_entry;
+};
+
+ProgramBuilder::Saved ProgramBuilder::Save() const {
+  Saved s;
+  for (size_t o = 0; o < q_.size(); ++o) {
+    s.q.push_back(q_[o].size());
+    s.segments.push_back(program_->robots(static_cast<int>(o)).segments_size());
+    s.instructions.push_back(program_->robots(static_cast<int>(o)).instructions_size());
+  }
+  s.held = held_;
+  s.max_pos = max_pos_;
+  s.max_rot = max_rot_;
+  s.sum_pos = sum_pos_;
+  s.sum_rot = sum_rot_;
+  s.n_err = n_err_;
+  return s;
+}
+
+void ProgramBuilder::Restore(const Saved& s) {
+  for (size_t o = 0; o < q_.size(); ++o) {
+    q_[o].resize(s.q[o]);
+    v1::RobotTrack* t = program_->mutable_robots(static_cast<int>(o));
+    t->mutable_segments()->DeleteSubrange(static_cast<int>(s.segments[o]),
+                                          t->segments_size() - static_cast<int>(s.segments[o]));
+    t->mutable_instructions()->DeleteSubrange(
+        static_cast<int>(s.instructions[o]),
+        t->instructions_size() - static_cast<int>(s.instructions[o]));
+  }
+  held_ = s.held;
+  max_pos_ = s.max_pos;
+  max_rot_ = s.max_rot;
+  sum_pos_ = s.sum_pos;
+  sum_rot_ = s.sum_rot;
+  n_err_ = s.n_err;
+  twist_axis_.reset();
+  mate_fix_.reset();
+}
+
+Status ProgramBuilder::Straight(const v1::PlanStepRecord& step, int fi, v1::SegmentKind kind,
+                                const std::vector<Eigen::Isometry3d>& way,
+                                const std::string& note) {
+  const v1::FineMotion& fm = step.fine(fi);
+  const std::string name = where_ + " " + v1::PlanStep_Name(fm.step()) + " (" + note + ")";
+  Result<JointTrajectory> tr = TrackToolPath(robot(), current(), way, fine_, name);
+  if (!tr.ok()) return tr.status();
+  DEMOCAP_RETURN_IF_ERROR(ClearOfOthers(tr->q, name));
+  Accumulate(*tr);
+  v1::ProgramSegment* s = Append(tr->q, kind, step.index(), fm.step(), note);
+  s->set_fine_motion(fi);
+  for (int k = 0; k < fm.keys_size(); ++k) s->add_key_samples(-1);
+  return Status::Ok();
+}
+
+Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const GripperGrasp& g,
+                                    const v1::GripperSpec& gripper) {
+  const v1::ScrewOperation& screw = step.screws(0);
+  const std::string& part = step.moving_part();
+  // The head: the part's mesh above its frame's y = 0 (a bolt's frame is on
+  // its axis at the head's underside, y from the tip to the head; the
+  // screw stage's convention).
+  const auto mesh = meshes_.find(part);
+  if (mesh == meshes_.end()) return InvalidArgument("part_meshes: no mesh for part " + part);
+  double top = 0;
+  for (const Eigen::Vector3d& v : mesh->second.vertices_m) {
+    if (v.y() <= 1e-9) continue;
+    top = std::max(top, v.y());
+  }
+  if (top <= 0) {
+    return FailedPrecondition(where_ + ": threaded part " + part +
+                              " has no head above its frame's y = 0 to grip");
+  }
+  Result<Eigen::Isometry3d> kit = World(part, step.approach_a().tick(), "kit pose");
+  if (!kit.ok()) return kit.status();
+  Result<Eigen::Isometry3d> entry = World(part, screw.start_tick(), "entry pose");
+  if (!entry.ok()) return entry.status();
+  Result<Eigen::Isometry3d> T_a = World(step.part_a(), screw.start_tick(), "screw axis");
+  if (!T_a.ok()) return T_a.status();
+  const Eigen::Vector3d axis =
+      (T_a->linear() * Eigen::Vector3d(screw.axis_x(), screw.axis_y(), screw.axis_z()))
+          .normalized();
+  const double advance = std::abs(screw.turns()) * screw.pitch_m();
+  // Where the fingers hold the head. The scene's snap (the capture's 1 cm
+  // sphere) moves an inserted bolt up to 1 cm along its axis towards its
+  // hole at once; the 5-tick grasp rule lets go of it unless the pads still
+  // touch it. So the pads are placed to cover the head and the shank below
+  // it by that much: the gripper tilted by psi about its closing line, a
+  // pad's edge nearest the axis crosses it from kCoverBelowM below the head's
+  // underside upwards, kPadInsetM the pad line's inset from the finger's
+  // edge (the run's pad capsules, docs/robot-run.md "The gripper").
+  const double inset = std::max(0.0, gripper.finger_width_m() / 2 - kPadRadiusM);
+  GrossMoment at_kit, at_entry;
+  at_kit.tick = step.approach_a().tick();
+  at_entry.tick = screw.start_tick();
+  for (const auto& q : q_) at_kit.q.push_back(q.back());
+  at_kit.held = held_;
+  at_entry.q = at_kit.q;
+  at_entry.held = held_;
+  std::string first_error;
+  int tried = 0, free = 0;
+  for (const double psi : {45.0, 60.0, 75.0}) {
+    for (int i = 0; i < 8; ++i) {
+      Grip grip;
+      grip.phi_deg = 45.0 * i;
+      grip.psi_deg = psi;
+      const double phi = grip.phi_deg * M_PI / 180, ps = psi * M_PI / 180;
+      const Eigen::Vector3d radial(std::cos(phi), 0, std::sin(phi));
+      const Eigen::Vector3d z = (std::cos(ps) * radial - std::sin(ps) * Eigen::Vector3d::UnitY());
+      const Eigen::Vector3d y = Eigen::Vector3d::UnitY().cross(radial).normalized();
+      const Eigen::Vector3d x = y.cross(z);
+      grip.T_part_tcp.linear().col(0) = x;
+      grip.T_part_tcp.linear().col(1) = y;
+      grip.T_part_tcp.linear().col(2) = z;
+      // The pad's fingertip end (x = -inset) at radius kWindowM past the
+      // axis, kCoverBelowM below the underside: its slanted line then runs
+      // up across the head.
+      grip.T_part_tcp.translation() =
+          -kCoverBelowM * Eigen::Vector3d::UnitY() + kWindowM * radial + inset * x;
+      grip.grasp = *kit * grip.T_part_tcp;
+      grip.pre = Shifted(grip.grasp, -kStandOffM * grip.grasp.linear().col(2));
+      grip.lift = Shifted(grip.grasp, kStandOffM * Eigen::Vector3d::UnitY());
+      grip.entry = *entry * grip.T_part_tcp;
+      grip.pre_entry = Shifted(grip.entry, -kPreEntryM * axis);
+      grip.depart = Shifted(grip.entry, (advance - kStandOffM) * axis);
+      ++tried;
+      // Reached by IK, each seeded by the one before; free in the scene of
+      // its moment (the bolt carried at the lift and pre-entry).
+      std::vector<Eigen::VectorXd> qs;
+      Eigen::VectorXd seed = current();
+      bool reached = true;
+      for (const Eigen::Isometry3d* T :
+           {&grip.pre, &grip.grasp, &grip.lift, &grip.pre_entry, &grip.entry, &grip.depart}) {
+        IkOptions io;
+        io.time_budget_s = 0.005;
+        Result<Eigen::VectorXd> q = robot().Ik(*T, seed, io);
+        if (!q.ok()) {
+          reached = false;
+          break;
+        }
+        seed = *q;
+        qs.push_back(*q);
+      }
+      if (!reached) continue;
+      std::string what;
+      Result<int64_t> k = planner_->FirstContact(r_, {qs[0], qs[1]}, at_kit, &what);
+      if (!k.ok()) return k.status();
+      if (*k >= 0) continue;
+      GrossMoment carrying = at_entry;
+      carrying.held[r_] = {{part, grip.T_part_tcp.inverse()}};
+      k = planner_->FirstContact(r_, {qs[2], qs[3]}, carrying, &what);
+      if (!k.ok()) return k.status();
+      if (*k >= 0) continue;
+      k = planner_->FirstContact(r_, {qs[4], qs[5]}, at_entry, &what);
+      if (!k.ok()) return k.status();
+      if (*k >= 0) continue;
+      ++free;
+      grip.q_pre = qs[0];
+      grip.q_pre_entry = qs[3];
+      const Saved saved = Save();
+      const Status st = RunGrip(step, grip, g, gripper);
+      if (st.ok()) return st;
+      if (first_error.empty()) first_error = st.message();
+      Restore(saved);
+    }
+  }
+  return FailedPrecondition(where_ + ": threaded step: no grip of " + part +
+                            "'s head works: " + std::to_string(tried) + " tried, " +
+                            std::to_string(free) + " reached and free at their poses" +
+                            (first_error.empty() ? std::string() : "; the first: " + first_error));
+}
+
+Status ProgramBuilder::RunGrip(const v1::PlanStepRecord& step, const Grip& grip,
+                               const GripperGrasp& g, const v1::GripperSpec& gripper) {
+  const v1::ScrewOperation& screw = step.screws(0);
+  char note[160];
+  std::snprintf(note, sizeof note,
+                "threaded step, the robot's own motion: grip turned %.0f deg "
+                "about the part's axis, tilted %.0f deg",
+                grip.phi_deg, grip.psi_deg);
+  DEMOCAP_RETURN_IF_ERROR(
+      Gross(grip.q_pre, step.index(), v1::PLAN_STEP_APPROACH_A, step.approach_a().tick()));
+  DEMOCAP_RETURN_IF_ERROR(Straight(step, 0, v1::SEGMENT_KIND_APPROACH, {grip.grasp},
+                                   std::string(note) + ": straight approach"));
+  Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_CLOSE, step.moving_part(), g.width_m);
+  held_[r_] = {{step.moving_part(), grip.T_part_tcp.inverse()}};
+  DEMOCAP_RETURN_IF_ERROR(Straight(step, 1, v1::SEGMENT_KIND_DEPART, {grip.lift}, "straight lift"));
+  DEMOCAP_RETURN_IF_ERROR(
+      Gross(grip.q_pre_entry, step.index(), v1::PLAN_STEP_APPROACH_A_TO_B, screw.start_tick()));
+  DEMOCAP_RETURN_IF_ERROR(Straight(step, 2, v1::SEGMENT_KIND_FINE, {grip.entry},
+                                   "straight insertion along the screw axis"));
+  DEMOCAP_RETURN_IF_ERROR(Screw(step, screw, gripper));
+  Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_OPEN, step.moving_part(), gripper.stroke_m());
+  held_[r_].clear();
+  twist_axis_.reset();
+  DEMOCAP_RETURN_IF_ERROR(Straight(step, 3, v1::SEGMENT_KIND_DEPART, {grip.depart},
+                                   "straight departure back along the screw axis"));
+  last_tick_ = std::max(last_tick_, step.depart_assembly().tick());
+  return Status::Ok();
+}
+
+}  // namespace democap::robot::internal
