@@ -27,7 +27,7 @@ namespace {
 constexpr double kStandOffM = 0.05;     // pre-grasp back along the approach; lift; departure
 constexpr double kPreEntryM = 0.03;     // pre-entry out along the screw axis (the tip 1 cm clear)
 constexpr double kPadRadiusM = 0.004;   // the run's pad capsules (scene_robots.cc)
-constexpr double kCoverBelowM = 0.008;  // the pads reach this far below the head
+constexpr double kCoverBelowM = 0.010;  // the pads reach this far below the head
 constexpr double kWindowM = 0.0035;     // a pad line this far past the axis still touches
 
 Eigen::Isometry3d Shifted(const Eigen::Isometry3d& T, const Eigen::Vector3d& d) {
@@ -128,10 +128,9 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
   // sphere) moves an inserted bolt up to 1 cm along its axis towards its
   // hole at once; the 5-tick grasp rule lets go of it unless the pads still
   // touch it. So the pads are placed to cover the head and the shank below
-  // it by that much: the gripper tilted by psi about its closing line, a
-  // pad's edge nearest the axis crosses it from kCoverBelowM below the head's
-  // underside upwards, kPadInsetM the pad line's inset from the finger's
-  // edge (the run's pad capsules, docs/robot-run.md "The gripper").
+  // it by that much (below, per grip). `inset`: the pad line's inset from
+  // the finger's edge (the run's pad capsules, docs/robot-run.md "The
+  // gripper").
   const double inset = std::max(0.0, gripper.finger_width_m() / 2 - kPadRadiusM);
   GrossMoment at_kit, at_entry;
   at_kit.tick = step.approach_a().tick();
@@ -155,11 +154,13 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
       grip.T_part_tcp.linear().col(0) = x;
       grip.T_part_tcp.linear().col(1) = y;
       grip.T_part_tcp.linear().col(2) = z;
-      // The pad's fingertip end (x = -inset) at radius kWindowM past the
-      // axis, kCoverBelowM below the underside: its slanted line then runs
-      // up across the head.
+      // The pad's fingertip end (x = -inset) kWindowM past the axis: its
+      // line, slanted by psi, touches the axis over `band`, centred on the
+      // stretch from kCoverBelowM below the head's underside to its top.
+      const double band = 2 * kWindowM * std::tan(ps);  // the axis length one pad line touches
+      const double bottom = 0.5 * (top - kCoverBelowM) - 0.5 * band;
       grip.T_part_tcp.translation() =
-          -kCoverBelowM * Eigen::Vector3d::UnitY() + kWindowM * radial + inset * x;
+          bottom * Eigen::Vector3d::UnitY() + kWindowM * radial + inset * x;
       grip.grasp = *kit * grip.T_part_tcp;
       grip.pre = Shifted(grip.grasp, -kStandOffM * grip.grasp.linear().col(2));
       grip.lift = Shifted(grip.grasp, kStandOffM * Eigen::Vector3d::UnitY());

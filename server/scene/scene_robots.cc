@@ -297,9 +297,13 @@ void SceneRobots::BeginTick(SceneState* state) {
   for (size_t r = 0; r < model_.robots.size(); ++r) {
     RobotState& rs = state->robots[r];
     const auto before = rs.pad_m;
-    // The fingers move only on an instruction (the controller waits then):
-    // a closed gripper holds its pads where they stopped.
-    if (rs.waiting) MoveFingers(static_cast<int>(r), state);
+    // The fingers move on an instruction (the controller waits then), and a
+    // closed gripper goes on closing on what it holds, as a force-controlled
+    // one does: a pad stays 0.3 mm off the part while the part stays, and
+    // follows it when the part moves in the grip (an inserted bolt the
+    // mate's snap moved along its axis). An open one stays open.
+    const bool closed = rs.pad_target_m < rs.pad_m[0] || rs.pad_target_m < rs.pad_m[1];
+    if (rs.waiting || closed) MoveFingers(static_cast<int>(r), state);
     if (rs.waiting) {
       const bool stopped =
           std::abs(rs.pad_m[0] - before[0]) < 1e-7 && std::abs(rs.pad_m[1] - before[1]) < 1e-7;

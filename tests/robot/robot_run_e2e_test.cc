@@ -313,12 +313,16 @@ TEST_F(RobotRunE2e, RealtimeRunIsALiveSessionViewersWatch) {
   EXPECT_GE(report.run_wall_s(), 0.9 * report.ticks() * 0.02);
 }
 
-// The whole airplane, the bolt driven by the spindle. Disabled: the bolt
-// is MISSED (84 mm on 2026-12-18): the plan's bolt motion after the
-// insertion follows the hand on the screwdriver's handle, 10 cm above the
-// head. Moving the bolt itself to its entry pose and spindling there puts
-// the gripper's body, with the hand's grip, into the cockpit, wing and upper
-// body (docs/robot-run.md "Figures"). Run with --gtest_also_run_disabled_tests.
+// The whole airplane, the bolt driven by the spindle. The threaded step is
+// the robot's own motion (docs/robot.md "Threaded steps"): picked by its
+// head, carried onto the screw axis, inserted straight, screwed home by the
+// spindle while the closed gripper follows it (docs/robot-run.md "The
+// gripper"). Disabled: it assembles every step in some captures only, with
+// the shipped mate and with a strict 2 mm / 5 deg one; in the others the
+// bolt SLIPPED at its insertion. The insertion is open-loop against the
+// capture's airplane, and the run's airplane stands 0.7-1.5 mm from it (the
+// Ø4 shank has 0.25 mm of clearance in its hole): docs/robot-run.md
+// "Figures". Run with --gtest_also_run_disabled_tests.
 TEST_F(RobotRunE2e, DISABLED_WholeAirplaneRunAssemblesEveryStep) {
   const std::string session = Capture("airplane");
   v1::RobotRunReport report;
@@ -328,6 +332,12 @@ TEST_F(RobotRunE2e, DISABLED_WholeAirplaneRunAssemblesEveryStep) {
   std::printf("whole airplane: compile %.3f s, run %.3f s, %lld ticks, tick p99 %.3f ms\n",
               report.compile_wall_s(), report.run_wall_s(), static_cast<long long>(report.ticks()),
               report.tick_p99_ms());
+  std::printf("%s", Describe(report).c_str());
+  v1::RobotRunReport strict;
+  st = Run(session, &strict, nullptr, 0.002, 5);
+  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+  std::printf("strict 2 mm / 5 deg:\n%s", Describe(strict).c_str());
+  ExpectEveryStepAssembled(strict, 4);
 }
 
 // The cassette's locks, release and top shell. Its screws are left out:
