@@ -20,6 +20,9 @@ done
 # tokens' PBKDF2 (server/rpc/auth/) and the lab CA (deploy/make-lab-ca.sh).
 # clang-14, libclang-rt-14-dev: the libFuzzer targets (tests/fuzz/, libFuzzer and
 # the sanitizer runtimes).
+# libpq-dev: the PostgreSQL backend of storage/ (issue 18; libpq itself, not
+# Debian 12's libpqxx 6.4: docs/storage.md); postgresql: the server the tests
+# start (tests/pg/) and an archive's.
 packages=(
   build-essential cmake ninja-build pkg-config git ccache
   protobuf-compiler protobuf-compiler-grpc libprotobuf-dev libgrpc++-dev
@@ -31,6 +34,7 @@ packages=(
   python3-grpcio python3-protobuf python3-numpy python3-h5py python3-pytest
   python3-matplotlib
   clang-14 libclang-rt-14-dev
+  libpq-dev postgresql
 )
 if ((browsers)); then
   packages+=(chromium firefox-esr xvfb libgl1-mesa-dri)

@@ -5,8 +5,8 @@
 #include <limits>
 
 #include "server/common/clock.h"
-#include "storage/database.h"
 #include "storage/sqlite.h"
+#include "storage/sqlite_database.h"
 #include "storage/writer.h"
 
 namespace democap::storage {
@@ -39,7 +39,7 @@ Status Rollback(sqlite3* db, Status error) {
 
 }  // namespace
 
-Status Database::AddAudit(AuditRecord r) {
+Status SqliteDatabase::AddAudit(AuditRecord r) {
   if (r.time_us == 0) r.time_us = WallNowUs();
   return writer_->RunOnWriter([&](sqlite3* db) -> Status {
     auto stmt = Prepare(db,
@@ -58,8 +58,8 @@ Status Database::AddAudit(AuditRecord r) {
   });
 }
 
-Result<std::vector<AuditRecord>> Database::ListAudit(int64_t session, int limit,
-                                                     int64_t before_id) {
+Result<std::vector<AuditRecord>> SqliteDatabase::ListAudit(int64_t session, int limit,
+                                                           int64_t before_id) {
   if (limit < 1 || limit > 10000)
     return InvalidArgument("limit: " + std::to_string(limit) + " outside [1, 10000]");
   std::vector<AuditRecord> out;
@@ -89,7 +89,7 @@ Result<std::vector<AuditRecord>> Database::ListAudit(int64_t session, int limit,
   return out;
 }
 
-Result<DeleteReport> Database::DeleteSession(int64_t id, int64_t deleted_us) {
+Result<DeleteReport> SqliteDatabase::DeleteSession(int64_t id, int64_t deleted_us) {
   DeleteReport report;
   Status st = writer_->RunOnWriter([&](sqlite3* db) -> Status {
     const std::string what = path_ + ": session " + std::to_string(id);

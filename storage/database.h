@@ -1,6 +1,6 @@
-// democap::storage: the SQLite store of assemblies, sessions and, per session, every tick's
-// frame, the hand inputs each tick applied, and the events it raised (DESIGN.md "Storage";
-// schema and guarantees in docs/storage.md).
+// democap::storage: the store (SQLite or PostgreSQL) of assemblies, sessions and, per session,
+// every tick's frame, the hand inputs each tick applied, and the events it raised (DESIGN.md
+// "Storage"; schema and guarantees in docs/storage.md).
 //
 // Records are opaque byte blobs plus the columns queries need; this module knows nothing of
 // protobuf. All writes go through one writer thread per Database ("democap-writer"), the only
@@ -23,6 +23,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "server/common/status.h"
@@ -186,26 +187,30 @@ struct WriterStats {
   int64_t records_dropped = 0;  // enqueued records that were not stored because of those
 };
 
-namespace internal {
-class Writer;
-class ReaderPool;
-}  // namespace internal
-
 // Thread-safe: every method may be called from any thread, concurrently, except that no call
-// may be in flight when the destructor starts.
+// may be in flight when the destructor starts. Two implementations: SQLite (a file path, the
+// embedded default) and PostgreSQL (a postgresql:// URL); the behaviour stated here holds for
+// both unless a comment names one (docs/storage.md, "Backends").
 class Database {
  public:
-  // Opens or creates the SQLite file at `path`: WAL, synchronous NORMAL (or FULL), foreign
-  // keys, busy timeout; runs the schema migrations still missing (each step in one
-  // transaction); marks every session still live as interrupted; starts the writer thread.
-  // Errors name the path and carry SQLite's message: kIoError for a missing directory or a
-  // file that is not a database, kFailedPrecondition for a newer schema or a filesystem without
-  // WAL support, kInvalidArgument for bad options.
+  // `path` is an SQLite file path, or a postgresql:// (postgres://) URL.
+  //
+  // SQLite: opens or creates the file: WAL, synchronous NORMAL (or FULL), foreign keys, busy
+  // timeout; runs the schema migrations still missing (each step in one transaction); marks
+  // every session still live as interrupted; starts the writer thread. Errors name the path
+  // and carry SQLite's message: kIoError for a missing directory or a file that is not a
+  // database, kFailedPrecondition for a newer schema or a filesystem without WAL support,
+  // kInvalidArgument for bad options.
+  //
+  // PostgreSQL: connects (connect_timeout 5 s unless the URL sets one), creates or migrates
+  // the schema, marks live sessions interrupted, starts the writer. kUnavailable naming host,
+  // port and libpq's cause for an unreachable server, a wrong password or a missing database;
+  // kInvalidArgument for a malformed URL. path() is the URL without its password.
   static Result<std::unique_ptr<Database>> Open(const std::string& path,
                                                 const DatabaseOptions& options = {});
 
   // Commits everything queued, stops the writer and closes the file.
-  ~Database();
+  virtual ~Database();
 
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;
@@ -218,21 +223,21 @@ class Database {
   // They wait for disk: not for tick threads.
 
   // Stores a live session with no frames; returns its id (ids grow, never reused).
-  Result<int64_t> CreateSession(const NewSession& session);
+  virtual Result<int64_t> CreateSession(const NewSession& session) = 0;
 
   // Sets status (not kLive), ended_us and stats. kNotFound for an unknown id,
   // kInvalidArgument for kLive or an out-of-range status.
-  Status FinishSession(int64_t id, SessionStatus status, int64_t ended_us,
-                       const std::string& stats);
+  virtual Status FinishSession(int64_t id, SessionStatus status, int64_t ended_us,
+                               const std::string& stats) = 0;
 
   // Inserts or replaces the assembly `name`, stamping updated_us with the current time.
-  Status UpsertAssembly(const std::string& name, const std::string& spec,
-                        const std::string& content_hash);
+  virtual Status UpsertAssembly(const std::string& name, const std::string& spec,
+                                const std::string& content_hash) = 0;
 
   // Returns once everything enqueued before the call is committed. Returns the first error of
   // an asynchronous write (Enqueue*) since the previous Flush, if any; the records concerned
   // were dropped (counted in writer_stats()).
-  Status Flush();
+  virtual Status Flush() = 0;
 
   // --- Asynchronous writes: never wait for disk; callable from tick threads. Take the record
   // and queue it for the next batch; return false (and count it) without queuing when it would
@@ -240,70 +245,74 @@ class Database {
   // and returned by the next Flush(): a record the database refuses (duplicate tick, unknown
   // session) is dropped alone and the rest of its batch commits; an I/O error or a full disk
   // rolls back and drops the whole batch.
-  bool EnqueueFrame(FrameRecord frame);
-  bool EnqueueInput(InputRecord input);
-  bool EnqueueEvent(EventRecord event);
+  virtual bool EnqueueFrame(FrameRecord frame) = 0;
+  virtual bool EnqueueInput(InputRecord input) = 0;
+  virtual bool EnqueueEvent(EventRecord event) = 0;
 
   // --- Readers: see everything committed when they start (one snapshot per call), run
   // concurrently with writing and each other. `fn` is called on the calling thread, in order,
   // with a record valid only during the call; it returns false to stop early (still OK). The
-  // snapshot lasts as long as the call, and the WAL cannot be checkpointed past it: a caller
-  // streaming to a slow client should read in tick ranges. kNotFound for an unknown session.
+  // snapshot lasts as long as the call (SQLite: the WAL cannot be checkpointed past it): a
+  // caller streaming to a slow client should read in tick ranges. kNotFound for an unknown
+  // session.
 
-  Result<SessionRecord> GetSession(int64_t id);
+  virtual Result<SessionRecord> GetSession(int64_t id) = 0;
 
   // Sessions matching `filter`, newest (highest id) first, at most filter.limit.
-  Result<std::vector<SessionRecord>> ListSessions(const SessionFilter& filter);
+  virtual Result<std::vector<SessionRecord>> ListSessions(const SessionFilter& filter) = 0;
 
-  Result<AssemblyRecord> GetAssembly(const std::string& name);  // kNotFound
+  virtual Result<AssemblyRecord> GetAssembly(const std::string& name) = 0;  // kNotFound
 
   // Frames with from_tick <= tick <= to_tick (to_tick -1: to the end), by tick.
-  Status ReadFrames(int64_t session, int64_t from_tick, int64_t to_tick,
-                    const std::function<bool(const FrameRecord&)>& fn);
+  virtual Status ReadFrames(int64_t session, int64_t from_tick, int64_t to_tick,
+                            const std::function<bool(const FrameRecord&)>& fn) = 0;
 
   // Frames with from_time_us <= time_us <= to_time_us (to_time_us -1: to the end), by time.
-  Status ReadFramesByTime(int64_t session, int64_t from_time_us, int64_t to_time_us,
-                          const std::function<bool(const FrameRecord&)>& fn);
+  virtual Status ReadFramesByTime(int64_t session, int64_t from_time_us, int64_t to_time_us,
+                                  const std::function<bool(const FrameRecord&)>& fn) = 0;
 
   // Events of the given kinds (empty: all), by tick then order of enqueueing.
-  Status ReadEvents(int64_t session, const std::vector<int32_t>& kinds,
-                    const std::function<bool(const EventRecord&)>& fn);
+  virtual Status ReadEvents(int64_t session, const std::vector<int32_t>& kinds,
+                            const std::function<bool(const EventRecord&)>& fn) = 0;
 
   // Events of every session matching `query`, in the order they were stored, at most
   // query.limit. Walks events_kind_time (kinds given) or the events' ids, never frames.
-  Status QueryEvents(const EventQuery& query, const std::function<bool(const QueriedEvent&)>& fn);
+  virtual Status QueryEvents(const EventQuery& query,
+                             const std::function<bool(const QueriedEvent&)>& fn) = 0;
 
   // Inputs with from_tick <= tick <= to_tick (to_tick -1: to the end), by tick then order of
   // enqueueing.
-  Status ReadInputs(int64_t session, int64_t from_tick, int64_t to_tick,
-                    const std::function<bool(const InputRecord&)>& fn);
+  virtual Status ReadInputs(int64_t session, int64_t from_tick, int64_t to_tick,
+                            const std::function<bool(const InputRecord&)>& fn) = 0;
 
-  // --- Audit and delete (audit.cc). Synchronous, on the writer thread.
+  // --- Audit and delete. Synchronous, on the writer thread.
 
   // Appends an audit row.
-  Status AddAudit(AuditRecord record);
+  virtual Status AddAudit(AuditRecord record) = 0;
   // Newest first: rows with id < before_id (0: from the newest), of `session`
   // (0: all), at most `limit` (1..10000).
-  Result<std::vector<AuditRecord>> ListAudit(int64_t session, int limit, int64_t before_id = 0);
-  // Removes the frames, inputs and events of a session that is not live and
-  // gives their pages back to the file system: incremental_vacuum on a
-  // database created with auto_vacuum=INCREMENTAL (every one Open creates),
-  // else a full VACUUM (older files). The session's row stays, with
-  // frame_count 0 and deleted_us set. kNotFound, kFailedPrecondition for a
-  // live or already deleted session.
-  Result<DeleteReport> DeleteSession(int64_t id, int64_t deleted_us);
+  virtual Result<std::vector<AuditRecord>> ListAudit(int64_t session, int limit,
+                                                     int64_t before_id = 0) = 0;
+  // Removes the frames, inputs and events of a session that is not live and gives their space
+  // back. SQLite: incremental_vacuum on a database created with auto_vacuum=INCREMENTAL (every
+  // one Open creates), else a full VACUUM (older files); PostgreSQL: "delete" (the space is
+  // reused; dropping a frames partition gives it back). The session's row stays, with
+  // frame_count 0 and deleted_us set. kNotFound, kFailedPrecondition for a live or already
+  // deleted session.
+  virtual Result<DeleteReport> DeleteSession(int64_t id, int64_t deleted_us) = 0;
 
-  WriterStats writer_stats() const;
+  virtual WriterStats writer_stats() const = 0;
   const std::string& path() const { return path_; }
 
- private:
-  Database(std::string path, int interrupted_on_open, std::unique_ptr<internal::Writer> writer,
-           std::unique_ptr<internal::ReaderPool> readers);
+ protected:
+  Database(std::string path, int interrupted_on_open)
+      : path_(std::move(path)), interrupted_on_open_(interrupted_on_open) {}
 
   const std::string path_;
   const int interrupted_on_open_;
-  const std::unique_ptr<internal::Writer> writer_;
-  const std::unique_ptr<internal::ReaderPool> readers_;
 };
+
+// True for a postgresql:// or postgres:// URL (Database::Open's PostgreSQL backend).
+bool IsPostgresUrl(const std::string& path);
 
 }  // namespace democap::storage

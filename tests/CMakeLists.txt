@@ -1,5 +1,5 @@
 # One folder per module under test; bench/ holds the Google Benchmark programs.
-foreach(dir common storage leap geometry scene catalog assembly analysis robot core e2e synthetic web install python bench)
+foreach(dir common pg storage leap geometry scene catalog assembly analysis robot core e2e synthetic web install python bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

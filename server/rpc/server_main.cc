@@ -30,7 +30,9 @@ int main(int argc, char** argv) {
       "democap-server token add NAME --role ROLE: make a token (see token --help).");
   flags.Add("listen", "ADDR", democap::rpc::kDefaultListen,
             "gRPC address to listen on (host:port)");
-  flags.Add("db", "PATH", "democap.db", "SQLite database file (created if missing)");
+  flags.Add("db", "PATH|URL", "democap.db",
+            "SQLite database file (created if missing), or a PostgreSQL database as "
+            "postgresql://user:password@host:port/dbname (docs/storage.md)");
   flags.Add("catalog", "DIR", "server/catalog",
             "folder of assembly folders; if the default is missing, the installed one, "
             "<binary's dir>/../share/democap/catalog ('' for none)");

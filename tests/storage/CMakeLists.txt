@@ -3,3 +3,5 @@ democap_test(storage_test
   DEPS democap_storage
   LABELS storage)
 democap_test(storage_audit_test SOURCES audit_test.cc DEPS democap_storage SQLite::SQLite3 LABELS storage)
+democap_test(storage_backend_test SOURCES backend_test.cc
+  DEPS democap_storage democap_pg_test_server LABELS storage)
