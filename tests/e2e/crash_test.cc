@@ -1,5 +1,7 @@
 // The server process killed with SIGKILL mid-session loses at most the last
-// ~100 ms batch; on restart the session is interrupted and the file intact.
+// ~100 ms batch; on restart the session is interrupted and the file intact. On both backends
+// (issue 18): an SQLite file and a PostgreSQL database of tests/pg/pg_server.h.
+#include <libpq-fe.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <sqlite3.h>
@@ -8,6 +10,8 @@
 #include <unistd.h>
 
 #include "e2e_util.h"
+#include "storage/database.h"
+#include "tests/pg/pg_server.h"
 
 namespace democap::e2e {
 namespace {
@@ -56,7 +60,27 @@ class ServerProcess {
   std::shared_ptr<grpc::Channel> channel_;
 };
 
+// PostgreSQL has no integrity_check to run: *integrity is "ok" when the query succeeds.
+std::vector<int64_t> StoredTicksPg(const std::string& url, int64_t session,
+                                   std::string* integrity) {
+  std::vector<int64_t> ticks;
+  PGconn* conn = PQconnectdb(url.c_str());
+  const std::string sql =
+      "SELECT tick FROM frames WHERE session = " + std::to_string(session) + " ORDER BY tick";
+  PGresult* r = PQexec(conn, sql.c_str());
+  if (PQresultStatus(r) == PGRES_TUPLES_OK) {
+    *integrity = "ok";
+    for (int i = 0; i < PQntuples(r); ++i) ticks.push_back(std::stoll(PQgetvalue(r, i, 0)));
+  } else {
+    *integrity = PQerrorMessage(conn);
+  }
+  PQclear(r);
+  PQfinish(conn);
+  return ticks;
+}
+
 std::vector<int64_t> StoredTicks(const std::string& db, int64_t session, std::string* integrity) {
+  if (storage::IsPostgresUrl(db)) return StoredTicksPg(db, session, integrity);
   sqlite3* h = nullptr;
   EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
   sqlite3_stmt* st = nullptr;
@@ -84,15 +108,29 @@ democap::v1::Session GetSession(const std::shared_ptr<grpc::Channel>& ch, const 
   return s;
 }
 
-class Crash : public ::testing::Test {
+// The database of the test's backend: an SQLite file or a new PostgreSQL database.
+std::string NewDb(const std::string& backend, const std::filesystem::path& dir,
+                  const std::string& name, std::string* why) {
+  if (backend == "sqlite") return (dir / (name + ".db")).string();
+  return democap::testing::NewPgDatabase(why);
+}
+
+class Crash : public ::testing::TestWithParam<const char*> {
  protected:
-  void SetUp() override { dir_ = MakeTempDir("crash"); }
+  void SetUp() override {
+    dir_ = MakeTempDir("crash");
+    std::string why;
+    db_ = NewDb(GetParam(), dir_, "democap", &why);
+    if (db_.empty() && why.starts_with("SKIP")) GTEST_SKIP() << why;
+    ASSERT_FALSE(db_.empty()) << why;
+  }
   void TearDown() override { std::filesystem::remove_all(dir_); }
   std::filesystem::path dir_;
+  std::string db_;
 };
 
-TEST_F(Crash, SigkillLosesAtMostTheLastBatch) {
-  const std::string db = (dir_ / "democap.db").string();
+TEST_P(Crash, SigkillLosesAtMostTheLastBatch) {
+  const std::string& db = db_;
   auto rec = leap::LoadLeapJson(LeapFile("pinch.json"));
   ASSERT_TRUE(rec.ok());
   ServerProcess server(db, FreePort());
@@ -147,8 +185,8 @@ TEST_F(Crash, SigkillLosesAtMostTheLastBatch) {
   EXPECT_EQ(integrity, "ok");
 }
 
-TEST_F(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
-  const std::string db = (dir_ / "democap.db").string();
+TEST_P(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
+  const std::string& db = db_;
   ServerProcess server(db, FreePort());
   ASSERT_TRUE(server.WaitReady());
   democap::v1::Session s;
@@ -177,6 +215,11 @@ TEST_F(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
   EXPECT_EQ(after.frame_count(), static_cast<int64_t>(ticks.size()));
   EXPECT_TRUE(after.has_tick_stats()) << "a clean shutdown stores the tick figures";
 }
+
+INSTANTIATE_TEST_SUITE_P(Backends, Crash, ::testing::Values("sqlite", "postgres"),
+                         [](const ::testing::TestParamInfo<const char*>& p) {
+                           return std::string(p.param);
+                         });
 
 }  // namespace
 }  // namespace democap::e2e

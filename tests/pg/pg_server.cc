@@ -128,10 +128,27 @@ bool PgServer::Start(std::string* why) {
     (void)chown(pwfile.c_str(), pw->pw_uid, pw->pw_gid);
     (void)chown(log.c_str(), pw->pw_uid, pw->pw_gid);
   }
-  if (Run({prefix + "initdb", "-D", dir_ + "/data", "-U", user_, "--pwfile=" + pwfile,
-           "--auth-host=scram-sha-256", "--auth-local=trust", "-E", "UTF8", "--no-sync"},
-          run_as_, log) != 0) {
-    *why = "FAIL: initdb failed:\n" + ReadFile(log);
+  // initdb takes seconds (its bootstrap), and ctest runs each test case in a process of its
+  // own: the cluster is made once into a template beside the temporary folders (a cache, like
+  // ccache's, keyed by server version and password) and copied (~0.2 s) for each server.
+  const std::string version = fs::path(bin_).parent_path().filename().string();
+  const std::string tmpl = fs::temp_directory_path() /
+                           ("democap_pg_template_" + version + "_" + run_as_ + "_" + password_);
+  if (!fs::exists(tmpl + "/PG_VERSION")) {
+    const std::string fresh = dir_ + "/template";
+    if (Run({prefix + "initdb", "-D", fresh, "-U", user_, "--pwfile=" + pwfile,
+             "--auth-host=scram-sha-256", "--auth-local=trust", "-E", "UTF8", "--no-sync"},
+            run_as_, log) != 0) {
+      *why = "FAIL: initdb failed:\n" + ReadFile(log);
+      return false;
+    }
+    // Atomic: a process that lost the race keeps the winner's template and drops its own.
+    std::error_code ec;
+    fs::rename(fresh, tmpl, ec);
+    fs::remove_all(fresh, ec);
+  }
+  if (Run({"cp", "-a", tmpl, dir_ + "/data"}, run_as_, log) != 0) {
+    *why = "FAIL: copy of " + tmpl + " failed:\n" + ReadFile(log);
     return false;
   }
   for (int attempt = 0; attempt < 3 && !started_; ++attempt) {
