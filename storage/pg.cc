@@ -10,8 +10,15 @@ namespace {
 // Type OIDs of pg_type (stable across versions).
 constexpr Oid kBoolOid = 16, kByteaOid = 17, kInt8Oid = 20, kInt4Oid = 23, kTextOid = 25;
 
+// libpq's messages end with a newline and may span lines ("...failed: Connection refused\n\tIs
+// the server running..."): one line, for a log or a gRPC status.
 std::string Trim(std::string s) {
   while (!s.empty() && (s.back() == '\n' || s.back() == ' ')) s.pop_back();
+  for (size_t i = 0; (i = s.find('\n', i)) != std::string::npos;) {
+    size_t end = i + 1;
+    while (end < s.size() && (s[end] == '\t' || s[end] == ' ')) ++end;
+    s.replace(i, end - i, " ");
+  }
   return s;
 }
 

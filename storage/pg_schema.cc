@@ -13,6 +13,11 @@ namespace {
 //   partitioned by range of session id, kSessionsPerPartition sessions a partition
 //   (PgEnsurePartition makes them): a session's frames sit in one partition (a read touches
 //   one index), and retention drops whole old partitions instead of deleting rows.
+// - frames has no foreign key: a per-row check is a third of the COPY's cost; sessions rows
+//   are never deleted, so the writer checks a batch's sessions once (pg_writer.cc).
+// - frames.data is STORAGE MAIN (on every partition): a 2 KB frame is past the TOAST
+//   threshold (~2 KB), and EXTENDED would move every one into the TOAST table (an insert and
+//   an index entry more per frame, a second lookup per read); MAIN keeps it in the row.
 // - sessions has a station column (issue 18 item 4: which capture station a session came
 //   from; '' for a session captured on this database's own server).
 constexpr std::string_view kPgV1 = R"sql(
@@ -47,7 +52,7 @@ CREATE TABLE sessions (
 CREATE INDEX sessions_status ON sessions (status);
 CREATE INDEX sessions_assembly ON sessions (assembly, assembly_hash);
 CREATE TABLE frames (
-  session bigint NOT NULL REFERENCES sessions (id),
+  session bigint NOT NULL,
   tick bigint NOT NULL,
   time_us bigint NOT NULL,
   data bytea NOT NULL,

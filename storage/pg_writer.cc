@@ -72,13 +72,11 @@ void Encode(PgCopyBuffer& b, const EventRecord& e) {
   b.Bytes(e.mate);
 }
 
-// COPYs `rows` into `table` (columns `columns`, `fields` of them) in a savepoint; if a row
-// fails a constraint, rolls back to it and COPYs them, numbered, into `table`_in for
-// `stage_sql`, whose result it returns in *staged. Other errors doom the transaction.
+// COPYs `rows` straight into `table` in a savepoint; on an integrity error rolls back to it
+// and returns that error.
 template <typename Record>
-Status CopyRows(PGconn* conn, const std::string& where, const std::vector<Record>& rows,
-                const std::string& table, const std::string& columns, int16_t fields,
-                const char* stage_sql, PgResult* staged, Status* refused) {
+Status CopyDirect(PGconn* conn, const std::string& where, const std::vector<Record>& rows,
+                  const std::string& table, const std::string& columns, int16_t fields) {
   PgCopyBuffer direct;
   for (const Record& r : rows) {
     direct.Row(fields);
@@ -90,8 +88,23 @@ Status CopyRows(PGconn* conn, const std::string& where, const std::vector<Record
                          "COPY " + table + " (" + columns + ") FROM STDIN (FORMAT binary)", direct);
   if (copied.ok()) return PgExecScript(conn, where, "RELEASE SAVEPOINT copy_rows");
   if (copied.code() != Code::kInvalidArgument) return copied;
-  *refused = std::move(copied);
   DEMOCAP_RETURN_IF_ERROR(PgExecScript(conn, where, "ROLLBACK TO SAVEPOINT copy_rows"));
+  return copied;
+}
+
+// COPYs `rows` into `table` (columns `columns`, `fields` of them); if a row fails a constraint
+// (or !try_direct: the caller knows one would, and set *refused), COPYs them, numbered, into
+// `table`_in for `stage_sql`, whose result it returns in *staged. Other errors doom the
+// transaction.
+template <typename Record>
+Status CopyRows(PGconn* conn, const std::string& where, const std::vector<Record>& rows,
+                const std::string& table, const std::string& columns, int16_t fields,
+                const char* stage_sql, PgResult* staged, Status* refused, bool try_direct = true) {
+  if (try_direct) {
+    Status copied = CopyDirect(conn, where, rows, table, columns, fields);
+    if (copied.ok() || copied.code() != Code::kInvalidArgument) return copied;
+    *refused = std::move(copied);
+  }
   PgCopyBuffer numbered;
   int64_t seq = 0;
   for (const Record& r : rows) {
@@ -107,6 +120,21 @@ Status CopyRows(PGconn* conn, const std::string& where, const std::vector<Record
   if (!result.ok()) return result.status();
   *staged = std::move(result).value();
   return Status::Ok();
+}
+
+// Whether every session `frames` names is in the sessions table (frames has no foreign key).
+Result<bool> AllSessionsExist(PGconn* conn, const std::string& where,
+                              const std::vector<FrameRecord>& frames) {
+  std::vector<int64_t> ids;
+  for (const FrameRecord& f : frames) {
+    if (std::find(ids.begin(), ids.end(), f.session_id) == ids.end()) ids.push_back(f.session_id);
+  }
+  std::string list;
+  for (size_t i = 0; i < ids.size(); ++i) list += (i ? "," : "") + std::to_string(ids[i]);
+  auto found = PgExec(conn, where,
+                      "SELECT count(*) FROM sessions WHERE id = ANY('{" + list + "}'::bigint[])");
+  if (!found.ok()) return found.status();
+  return PgInt64(found->get(), 0, 0) == static_cast<int64_t>(ids.size());
 }
 
 }  // namespace
@@ -300,9 +328,12 @@ Status PgWriter::WriteFrames() {
   if (frames_.empty()) return Status::Ok();
   PgResult staged;
   Status refused;
+  auto known = AllSessionsExist(conn_.get(), where_, frames_);
+  if (!known.ok()) return known.status();
+  if (!*known) refused = InvalidArgument("a frame of no such session");
   DEMOCAP_RETURN_IF_ERROR(CopyRows(conn_.get(), where_, frames_, "frames",
                                    "session, tick, time_us, data", 4, kStageFrames, &staged,
-                                   &refused));
+                                   &refused, /*try_direct=*/*known));
   if (!staged) {
     for (const FrameRecord& f : frames_) {
       auto it = std::find_if(counts_.begin(), counts_.end(),

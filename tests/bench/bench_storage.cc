@@ -14,6 +14,7 @@
 #include <sqlite3.h>
 
 #include "storage/database.h"
+#include "tests/pg/pg_server.h"
 
 namespace democap::storage {
 namespace {
@@ -81,12 +82,25 @@ int64_t EnqueueFrames(Database& db, const std::vector<int64_t>& sessions,
   return retries;
 }
 
+// A new PostgreSQL database (issue 18): on $DEMOCAP_BENCH_PG_URL's server if set (a database
+// the benchmark may fill), else on a server of tests/pg/pg_server.h (fsync off: an upper
+// bound). Aborts if there is none.
+std::string PgUrl() {
+  if (const char* url = getenv("DEMOCAP_BENCH_PG_URL"); url && *url) return url;
+  std::string why;
+  std::string url = democap::testing::NewPgDatabase(&why);
+  if (url.empty()) {
+    fprintf(stderr, "no PostgreSQL: %s\n", why.c_str());
+    abort();
+  }
+  return url;
+}
+
 // Frames/s through EnqueueFrame + Flush (one Flush per 10,000 frames: commit included), with
-// state.range(0) sessions recording at once.
-void BM_FrameIngest(benchmark::State& state) {
+// state.range(0) sessions recording at once, into `path` (a file or a postgresql:// URL).
+void FrameIngest(benchmark::State& state, const std::string& path) {
   constexpr int kFramesPerIteration = 10'000;
-  BenchDir dir;
-  auto db = OpenOrDie(dir.File("ingest.db"));
+  auto db = OpenOrDie(path);
   std::vector<int64_t> sessions;
   for (int i = 0; i < state.range(0); ++i) sessions.push_back(*db->CreateSession({.name = "b"}));
   std::vector<int64_t> next_tick(sessions.size(), 0);
@@ -107,6 +121,17 @@ void BM_FrameIngest(benchmark::State& state) {
   state.counters["queue_full_retries"] = static_cast<double>(retries);
   state.counters["write_errors"] = static_cast<double>(stats.write_errors);
 }
+void BM_FrameIngest(benchmark::State& state) {
+  BenchDir dir;
+  FrameIngest(state, dir.File("ingest.db"));
+}
+void BM_FrameIngestPg(benchmark::State& state) { FrameIngest(state, PgUrl()); }
+BENCHMARK(BM_FrameIngestPg)
+    ->Arg(1)
+    ->Arg(16)
+    ->UseRealTime()
+    ->MinTime(3.0)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_FrameIngest)
     ->Arg(1)
     ->Arg(16)
@@ -144,7 +169,7 @@ BENCHMARK(BM_EnqueueFrameCall)->Iterations(200)->Unit(benchmark::kMicrosecond);
 struct StoredSession {
   static constexpr int kFrames = 30'000;
   static constexpr int kSessions = 4;
-  StoredSession() : db(OpenOrDie(dir.File("read.db"))) {
+  explicit StoredSession(bool pg = false) : db(OpenOrDie(pg ? PgUrl() : dir.File("read.db"))) {
     std::vector<int64_t> sessions;
     for (int i = 0; i < kSessions; ++i) sessions.push_back(*db->CreateSession({.name = "r"}));
     std::vector<int64_t> next_tick(sessions.size(), 0);
@@ -162,8 +187,12 @@ StoredSession& Stored() {
   return stored;
 }
 
-void BM_ReadSession30k(benchmark::State& state) {
-  StoredSession& s = Stored();
+StoredSession& StoredPg() {
+  static StoredSession stored(/*pg=*/true);
+  return stored;
+}
+
+void ReadSession30k(benchmark::State& state, StoredSession& s) {
   int64_t frames = 0, bytes = 0;
   for (auto _ : state) {
     frames = bytes = 0;
@@ -178,6 +207,9 @@ void BM_ReadSession30k(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * frames);
   state.SetBytesProcessed(state.iterations() * bytes);
 }
+void BM_ReadSession30k(benchmark::State& state) { ReadSession30k(state, Stored()); }
+void BM_ReadSession30kPg(benchmark::State& state) { ReadSession30k(state, StoredPg()); }
+BENCHMARK(BM_ReadSession30kPg)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReadSession30k)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // frame_count/last_tick as the writer maintains them (one row read) ...

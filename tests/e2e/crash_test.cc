@@ -9,6 +9,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fstream>
+
+#include <gmock/gmock.h>
+
 #include "e2e_util.h"
 #include "storage/database.h"
 #include "tests/pg/pg_server.h"
@@ -214,6 +218,65 @@ TEST_P(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
   EXPECT_EQ(after.status(), democap::v1::SESSION_STATUS_INTERRUPTED);
   EXPECT_EQ(after.frame_count(), static_cast<int64_t>(ticks.size()));
   EXPECT_TRUE(after.has_tick_stats()) << "a clean shutdown stores the tick figures";
+}
+
+// democap-server with a bad --db URL exits 1 within seconds, saying which host and why
+// (issue 18 item 1). Returns the exit status (-1: still running after 20 s, then killed) and
+// the stderr in *err.
+int RunServerToExit(const std::string& db, const std::filesystem::path& dir, std::string* err,
+                    double* seconds) {
+  const std::string bin = std::string(DEMOCAP_BINARY_DIR) + "/server/rpc/democap-server";
+  const std::string log = (dir / "stderr.txt").string();
+  const std::string listen = "127.0.0.1:" + std::to_string(FreePort());
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = fork();
+  if (pid == 0) {
+    FILE* f = std::fopen(log.c_str(), "w");
+    if (f) dup2(fileno(f), 2);
+    execl(bin.c_str(), bin.c_str(), "--listen", listen.c_str(), "--db", db.c_str(),
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  pid_t done = 0;
+  while ((done = waitpid(pid, &status, WNOHANG)) == 0 &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // polls the child's exit
+  }
+  *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (done == 0) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    return -1;
+  }
+  std::ifstream in(log);
+  err->assign(std::istreambuf_iterator<char>(in), {});
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(ServerStart, BadPostgresUrlsExitOneNamingHostAndCause) {
+  const auto dir = MakeTempDir("badurl");
+  std::string err;
+  double s = 0;
+  EXPECT_EQ(RunServerToExit("postgresql://u:secret@127.0.0.1:1/x", dir, &err, &s), 1);
+  EXPECT_LT(s, 10);
+  EXPECT_THAT(err, ::testing::HasSubstr("127.0.0.1"));
+  EXPECT_THAT(err, ::testing::HasSubstr("Connection refused"));
+  EXPECT_THAT(err, ::testing::Not(::testing::HasSubstr("secret")));
+  std::string why;
+  auto* pg = democap::testing::PgServer::Shared(&why);
+  if (pg) {
+    const std::string url = "postgresql://" + pg->user() +
+                            ":wrong@127.0.0.1:" + std::to_string(pg->port()) + "/postgres";
+    EXPECT_EQ(RunServerToExit(url, dir, &err, &s), 1);
+    EXPECT_LT(s, 10);
+    EXPECT_THAT(err, ::testing::HasSubstr("password authentication failed"));
+    EXPECT_EQ(RunServerToExit(pg->Url("nosuchdb"), dir, &err, &s), 1);
+    EXPECT_THAT(err, ::testing::HasSubstr("\"nosuchdb\" does not exist"));
+  } else {
+    EXPECT_TRUE(why.starts_with("SKIP")) << why;
+  }
+  std::filesystem::remove_all(dir);
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, Crash, ::testing::Values("sqlite", "postgres"),
