@@ -111,10 +111,11 @@ Status PgCopy(PGconn* conn, std::string_view where, const std::string& copy_sql,
               const PgCopyBuffer& rows);
 
 // Streams the rows of `sql` one at a time (libpq single-row mode) to row(result, 0) until it
-// returns false; then cancels the rest.
+// returns false; then cancels the rest and sets *cancelled: a cancel request that arrives late
+// could cancel the connection's next query, so the caller should close the connection.
 template <typename RowFn>
 Status PgStream(PGconn* conn, std::string_view where, const std::string& sql, PgParams params,
-                RowFn&& row);
+                RowFn&& row, bool* cancelled);
 
 // Implementation detail of PgStream.
 Status PgSendStreaming(PGconn* conn, std::string_view where, const std::string& sql,
@@ -123,7 +124,7 @@ Status PgDrain(PGconn* conn, std::string_view where, bool cancel);
 
 template <typename RowFn>
 Status PgStream(PGconn* conn, std::string_view where, const std::string& sql, PgParams params,
-                RowFn&& row) {
+                RowFn&& row, bool* cancelled) {
   DEMOCAP_RETURN_IF_ERROR(PgSendStreaming(conn, where, sql, params));
   for (;;) {
     PgResult r(PQgetResult(conn));
@@ -132,6 +133,7 @@ Status PgStream(PGconn* conn, std::string_view where, const std::string& sql, Pg
     if (st == PGRES_SINGLE_TUPLE) {
       if (!row(r.get(), 0)) {
         r.reset();
+        *cancelled = true;
         return PgDrain(conn, where, /*cancel=*/true);
       }
       continue;

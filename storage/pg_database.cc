@@ -61,13 +61,15 @@ class PgDatabase::Lease {
   Lease(PgDatabase* db, internal::PgConn conn) : db_(db), conn_(std::move(conn)) {}
   Lease(Lease&&) = default;
   ~Lease() {
-    if (conn_) db_->Release(std::move(conn_));
+    if (conn_ && !discard_) db_->Release(std::move(conn_));
   }
   PGconn* get() const { return conn_.get(); }
+  bool* discard() { return &discard_; }  // true: close the connection rather than pool it
 
  private:
   PgDatabase* db_;
   internal::PgConn conn_;
+  bool discard_ = false;
 };
 
 Result<std::unique_ptr<Database>> PgDatabase::Open(const std::string& url,
@@ -142,7 +144,7 @@ Status PgDatabase::Stream(std::string_view what, const std::string& sql, PgParam
   auto conn = Acquire();
   if (!conn.ok()) return conn.status();
   return internal::PgStream(conn->get(), path() + ": " + std::string(what), sql, std::move(params),
-                            row);
+                            row, conn->discard());
 }
 
 Status PgDatabase::StreamForSession(int64_t session, std::string_view what, const std::string& sql,
