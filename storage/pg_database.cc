@@ -91,6 +91,7 @@ Result<std::unique_ptr<Database>> PgDatabase::Open(const std::string& url,
   DEMOCAP_RETURN_IF_ERROR(internal::PgMigrate(conn->get(), where));
   // Like SQLite's synchronous=NORMAL: a crash of this process loses nothing committed; a crash
   // of the PostgreSQL server (or the machine) may lose the last commits, never consistency.
+  // (PgWriter::Reconnect sets it again on a new session.)
   DEMOCAP_RETURN_IF_ERROR(internal::PgExecScript(
       conn->get(), where,
       options.synchronous_normal ? "SET synchronous_commit = off" : "SET synchronous_commit = on"));
@@ -141,10 +142,20 @@ void PgDatabase::Release(internal::PgConn conn) {
 
 Status PgDatabase::Stream(std::string_view what, const std::string& sql, PgParams params,
                           const std::function<bool(const PGresult*, int)>& row) {
-  auto conn = Acquire();
-  if (!conn.ok()) return conn.status();
-  return internal::PgStream(conn->get(), path() + ": " + std::string(what), sql, std::move(params),
-                            row, conn->discard());
+  bool any = false;
+  const auto counted = [&](const PGresult* r, int i) {
+    any = true;
+    return row(r, i);
+  };
+  for (int attempt = 0;; ++attempt) {
+    auto conn = Acquire();
+    if (!conn.ok()) return conn.status();
+    Status st = internal::PgStream(conn->get(), path() + ": " + std::string(what), sql, params,
+                                   counted, conn->discard());
+    // A pooled connection broken since its last use (a server restart) shows only now: once
+    // more on a new one, if no row was delivered yet.
+    if (st.ok() || any || attempt > 0 || PQstatus(conn->get()) == CONNECTION_OK) return st;
+  }
 }
 
 Status PgDatabase::StreamForSession(int64_t session, std::string_view what, const std::string& sql,

@@ -144,7 +144,8 @@ PgWriter::PgWriter(PgConn conn, std::string where, const DatabaseOptions& option
       where_(std::move(where)),
       max_queued_bytes_(options.max_queued_bytes),
       wake_bytes_(std::min(kWakeBytes, options.max_queued_bytes / 4)),
-      interval_(options.batch_interval_ms) {}
+      interval_(options.batch_interval_ms),
+      synchronous_normal_(options.synchronous_normal) {}
 
 std::unique_ptr<PgWriter> PgWriter::Start(PgConn conn, std::string where,
                                           const DatabaseOptions& options) {
@@ -239,7 +240,7 @@ void PgWriter::Write(std::vector<Item>& items) {
   for (Item& item : items) {
     if (SyncOp** op = std::get_if<SyncOp*>(&item)) {
       Commit();
-      if (PQstatus(conn_.get()) != CONNECTION_OK) PQreset(conn_.get());
+      Reconnect();
       Status status = (*op)->fn(conn_.get());
       if ((*op)->count_errors && !status.ok() && status.code() != Code::kNotFound &&
           status.code() != Code::kFailedPrecondition) {
@@ -289,9 +290,13 @@ void PgWriter::Commit() {
 
 Status PgWriter::WriteBatch() {
   PGconn* conn = conn_.get();
-  if (PQstatus(conn) != CONNECTION_OK) PQreset(conn);  // the server restarted, or a network cut
+  Reconnect();
   if (PQstatus(conn) != CONNECTION_OK) return PgError(conn, nullptr, where_, "reconnect");
-  DEMOCAP_RETURN_IF_ERROR(PgExecScript(conn, where_, "BEGIN"));
+  if (Status begun = PgExecScript(conn, where_, "BEGIN"); !begun.ok()) {
+    // A connection broken since the last batch shows only when used: once more on a new one.
+    Reconnect();
+    DEMOCAP_RETURN_IF_ERROR(PgExecScript(conn, where_, "BEGIN"));
+  }
   DEMOCAP_RETURN_IF_ERROR(PgExecScript(conn, where_, kStaging));
   Status frames = WriteFrames(), inputs, events;
   if (frames.ok()) inputs = WriteInputs();
@@ -322,6 +327,17 @@ Status PgWriter::WriteBatch() {
     if (!updated.ok()) return updated.status();
   }
   return PgExecScript(conn, where_, "COMMIT");
+}
+
+void PgWriter::Reconnect() {
+  // The server restarted, or the network was cut: a new session, set up as Open set it.
+  if (PQstatus(conn_.get()) == CONNECTION_OK) return;
+  PQreset(conn_.get());
+  if (PQstatus(conn_.get()) == CONNECTION_OK) {
+    (void)PgExecScript(
+        conn_.get(), where_,
+        synchronous_normal_ ? "SET synchronous_commit = off" : "SET synchronous_commit = on");
+  }
 }
 
 Status PgWriter::WriteFrames() {

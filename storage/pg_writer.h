@@ -60,7 +60,8 @@ class PgWriter {
   // Writer thread only.
   void Run();
   void Write(std::vector<Item>& items);
-  void Commit();  // writes frames_, inputs_, events_ in one transaction, then clears them
+  void Commit();     // writes frames_, inputs_, events_ in one transaction, then clears them
+  void Reconnect();  // resets a broken connection
   Status WriteBatch();
   Status WriteFrames();
   Status WriteInputs();
@@ -74,6 +75,7 @@ class PgWriter {
   const size_t max_queued_bytes_;
   const size_t wake_bytes_;
   const std::chrono::milliseconds interval_;
+  const bool synchronous_normal_;
 
   // Writer thread only: the batch being written and what it did.
   std::vector<FrameRecord> frames_;

@@ -178,6 +178,12 @@ PgServer::~PgServer() {
   if (!dir_.empty()) fs::remove_all(dir_, ec);
 }
 
+bool PgServer::Restart() {
+  const std::string prefix = bin_.empty() ? "" : bin_ + "/";
+  return Run({prefix + "pg_ctl", "-D", dir_ + "/data", "-m", "fast", "-w", "-t", "30", "restart"},
+             run_as_, dir_ + "/setup.log") == 0;
+}
+
 std::string PgServer::Url(const std::string& database) const {
   return "postgresql://" + user_ + ":" + password_ + "@127.0.0.1:" + std::to_string(port_) + "/" +
          database;

@@ -24,6 +24,9 @@ class PgServer {
   // A new, empty database; its postgresql:// URL (user, password, 127.0.0.1, port).
   std::string NewDatabase();
 
+  // Restarts the server (pg_ctl restart -m fast): every connection to it breaks.
+  bool Restart();
+
   int port() const { return port_; }
   const std::string& user() const { return user_; }
   const std::string& password() const { return password_; }

@@ -350,6 +350,30 @@ INSTANTIATE_TEST_SUITE_P(Backends, BackendTest, ::testing::Values("sqlite", "pos
                            return std::string(p.param);
                          });
 
+// PostgreSQL only: the server restarting under an open Database (every connection breaks)
+// loses nothing enqueued afterwards; the writer and the readers reconnect by themselves.
+TEST(PgRestart, WriterAndReadersReconnect) {
+  std::string why;
+  auto* server = democap::testing::PgServer::Shared(&why);
+  if (!server && why.starts_with("SKIP")) GTEST_SKIP() << why;
+  ASSERT_TRUE(server) << why;
+  auto db = Database::Open(server->NewDatabase());
+  ASSERT_TRUE(db.ok()) << db.status().ToString();
+  const int64_t id = (*db)->CreateSession({.assembly = "a"}).value();
+  for (int t = 0; t < 10; ++t) ASSERT_TRUE((*db)->EnqueueFrame({id, t, t * kTickUs, Blob(t, 100)}));
+  ASSERT_TRUE((*db)->Flush().ok());
+  ASSERT_EQ((*db)->GetSession(id)->frame_count, 10);  // a pooled reader now
+  ASSERT_TRUE(server->Restart());
+  for (int t = 10; t < 20; ++t)
+    ASSERT_TRUE((*db)->EnqueueFrame({id, t, t * kTickUs, Blob(t, 100)}));
+  Status flushed = (*db)->Flush();
+  EXPECT_TRUE(flushed.ok()) << flushed.ToString();
+  auto s = (*db)->GetSession(id);
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->frame_count, 20);
+  EXPECT_EQ((*db)->writer_stats().records_dropped, 0);
+}
+
 // --- Bad URLs (issue 18 item 1): a clear error at Open, within seconds, naming the host.
 
 class BadUrlTest : public ::testing::Test {
