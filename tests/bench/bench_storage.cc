@@ -240,6 +240,46 @@ void BM_SessionCountsComputed(benchmark::State& state) {
 }
 BENCHMARK(BM_SessionCountsComputed)->Unit(benchmark::kMicrosecond);
 
+// `session list` over an archive of 10,000 sessions (issue 18's goal: <= 50 ms), filtered by
+// status, assembly and operator as `democap session list` filters, newest 50 first.
+struct Archive10k {
+  static constexpr int kSessions = 10'000;
+  explicit Archive10k(bool pg) : db(OpenOrDie(pg ? PgUrl() : dir.File("archive.db"))) {
+    const char* assemblies[] = {"airplane", "cassette", "cube", "gearbox"};
+    const char* operators[] = {"ann", "bob", "cy"};
+    for (int i = 0; i < kSessions; ++i) {
+      const int64_t id = *db->CreateSession({.assembly = assemblies[i % 4],
+                                             .name = "s",
+                                             .operator_name = operators[i % 3],
+                                             .created_us = 1'000'000 * int64_t{i}});
+      if (i % 2 == 0 && !db->FinishSession(id, SessionStatus::kEnded, 1, "").ok()) abort();
+    }
+  }
+  BenchDir dir;
+  std::unique_ptr<Database> db;
+};
+
+void ListSessions10k(benchmark::State& state, Archive10k& a) {
+  size_t listed = 0;
+  for (auto _ : state) {
+    auto got = a.db->ListSessions(
+        {.status = SessionStatus::kEnded, .assembly = "cube", .operator_name = "bob", .limit = 50});
+    if (!got.ok()) state.SkipWithError("list failed");
+    listed = got.ok() ? got->size() : 0;
+  }
+  state.counters["listed"] = static_cast<double>(listed);
+}
+void BM_ListSessions10k(benchmark::State& state) {
+  static Archive10k archive(/*pg=*/false);
+  ListSessions10k(state, archive);
+}
+void BM_ListSessions10kPg(benchmark::State& state) {
+  static Archive10k archive(/*pg=*/true);
+  ListSessions10k(state, archive);
+}
+BENCHMARK(BM_ListSessions10kPg)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ListSessions10k)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 }  // namespace democap::storage
 
