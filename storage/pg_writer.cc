@@ -304,11 +304,17 @@ Status PgWriter::WriteBatch() {
   if (!frames.ok()) return frames;
   if (!inputs.ok()) return inputs;
   if (!events.ok()) return events;
-  for (const FrameCounts& c : counts_) {
+  if (!counts_.empty()) {
+    // One statement for every session of the batch (integers only, written as a VALUES list).
+    std::string values;
+    for (const FrameCounts& c : counts_) {
+      values += (values.empty() ? "(" : ", (") + std::to_string(c.session) + ", " +
+                std::to_string(c.frames) + ", " + std::to_string(c.last_tick) + ")";
+    }
     auto updated = PgExec(conn, where_,
-                          "UPDATE sessions SET frame_count = frame_count + $2, "
-                          "last_tick = greatest(last_tick, $3) WHERE id = $1",
-                          PgParams().Int64(c.session).Int64(c.frames).Int64(c.last_tick));
+                          "UPDATE sessions s SET frame_count = s.frame_count + v.n, "
+                          "last_tick = greatest(s.last_tick, v.m) FROM (VALUES " +
+                              values + ") AS v (id, n, m) WHERE s.id = v.id");
     if (!updated.ok()) return updated.status();
   }
   std::vector<int64_t> assembled;
