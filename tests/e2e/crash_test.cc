@@ -1,5 +1,7 @@
 // The server process killed with SIGKILL mid-session loses at most the last
-// ~100 ms batch; on restart the session is interrupted and the file intact.
+// ~100 ms batch; on restart the session is interrupted and the file intact. On both backends
+// (issue 18): an SQLite file and a PostgreSQL database of tests/pg/pg_server.h.
+#include <libpq-fe.h>
 #include <netinet/in.h>
 #include <signal.h>
 #include <sqlite3.h>
@@ -7,7 +9,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <fstream>
+
+#include <gmock/gmock.h>
+
 #include "e2e_util.h"
+#include "storage/database.h"
+#include "tests/pg/pg_server.h"
 
 namespace democap::e2e {
 namespace {
@@ -56,7 +64,27 @@ class ServerProcess {
   std::shared_ptr<grpc::Channel> channel_;
 };
 
+// PostgreSQL has no integrity_check to run: *integrity is "ok" when the query succeeds.
+std::vector<int64_t> StoredTicksPg(const std::string& url, int64_t session,
+                                   std::string* integrity) {
+  std::vector<int64_t> ticks;
+  PGconn* conn = PQconnectdb(url.c_str());
+  const std::string sql =
+      "SELECT tick FROM frames WHERE session = " + std::to_string(session) + " ORDER BY tick";
+  PGresult* r = PQexec(conn, sql.c_str());
+  if (PQresultStatus(r) == PGRES_TUPLES_OK) {
+    *integrity = "ok";
+    for (int i = 0; i < PQntuples(r); ++i) ticks.push_back(std::stoll(PQgetvalue(r, i, 0)));
+  } else {
+    *integrity = PQerrorMessage(conn);
+  }
+  PQclear(r);
+  PQfinish(conn);
+  return ticks;
+}
+
 std::vector<int64_t> StoredTicks(const std::string& db, int64_t session, std::string* integrity) {
+  if (storage::IsPostgresUrl(db)) return StoredTicksPg(db, session, integrity);
   sqlite3* h = nullptr;
   EXPECT_EQ(sqlite3_open_v2(db.c_str(), &h, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
   sqlite3_stmt* st = nullptr;
@@ -84,15 +112,29 @@ democap::v1::Session GetSession(const std::shared_ptr<grpc::Channel>& ch, const 
   return s;
 }
 
-class Crash : public ::testing::Test {
+// The database of the test's backend: an SQLite file or a new PostgreSQL database.
+std::string NewDb(const std::string& backend, const std::filesystem::path& dir,
+                  const std::string& name, std::string* why) {
+  if (backend == "sqlite") return (dir / (name + ".db")).string();
+  return democap::testing::NewPgDatabase(why);
+}
+
+class Crash : public ::testing::TestWithParam<const char*> {
  protected:
-  void SetUp() override { dir_ = MakeTempDir("crash"); }
+  void SetUp() override {
+    dir_ = MakeTempDir("crash");
+    std::string why;
+    db_ = NewDb(GetParam(), dir_, "democap", &why);
+    if (db_.empty() && why.starts_with("SKIP")) GTEST_SKIP() << why;
+    ASSERT_FALSE(db_.empty()) << why;
+  }
   void TearDown() override { std::filesystem::remove_all(dir_); }
   std::filesystem::path dir_;
+  std::string db_;
 };
 
-TEST_F(Crash, SigkillLosesAtMostTheLastBatch) {
-  const std::string db = (dir_ / "democap.db").string();
+TEST_P(Crash, SigkillLosesAtMostTheLastBatch) {
+  const std::string& db = db_;
   auto rec = leap::LoadLeapJson(LeapFile("pinch.json"));
   ASSERT_TRUE(rec.ok());
   ServerProcess server(db, FreePort());
@@ -147,8 +189,8 @@ TEST_F(Crash, SigkillLosesAtMostTheLastBatch) {
   EXPECT_EQ(integrity, "ok");
 }
 
-TEST_F(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
-  const std::string db = (dir_ / "democap.db").string();
+TEST_P(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
+  const std::string& db = db_;
   ServerProcess server(db, FreePort());
   ASSERT_TRUE(server.WaitReady());
   democap::v1::Session s;
@@ -177,6 +219,70 @@ TEST_F(Crash, SigtermStoresEveryFrameAndMarksLiveSessionsInterrupted) {
   EXPECT_EQ(after.frame_count(), static_cast<int64_t>(ticks.size()));
   EXPECT_TRUE(after.has_tick_stats()) << "a clean shutdown stores the tick figures";
 }
+
+// democap-server with a bad --db URL exits 1 within seconds, saying which host and why
+// (issue 18 item 1). Returns the exit status (-1: still running after 20 s, then killed) and
+// the stderr in *err.
+int RunServerToExit(const std::string& db, const std::filesystem::path& dir, std::string* err,
+                    double* seconds) {
+  const std::string bin = std::string(DEMOCAP_BINARY_DIR) + "/server/rpc/democap-server";
+  const std::string log = (dir / "stderr.txt").string();
+  const std::string listen = "127.0.0.1:" + std::to_string(FreePort());
+  const auto t0 = std::chrono::steady_clock::now();
+  const pid_t pid = fork();
+  if (pid == 0) {
+    FILE* f = std::fopen(log.c_str(), "w");
+    if (f) dup2(fileno(f), 2);
+    execl(bin.c_str(), bin.c_str(), "--listen", listen.c_str(), "--db", db.c_str(),
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  pid_t done = 0;
+  while ((done = waitpid(pid, &status, WNOHANG)) == 0 &&
+         std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));  // polls the child's exit
+  }
+  *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (done == 0) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    return -1;
+  }
+  std::ifstream in(log);
+  err->assign(std::istreambuf_iterator<char>(in), {});
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(ServerStart, BadPostgresUrlsExitOneNamingHostAndCause) {
+  const auto dir = MakeTempDir("badurl");
+  std::string err;
+  double s = 0;
+  EXPECT_EQ(RunServerToExit("postgresql://u:secret@127.0.0.1:1/x", dir, &err, &s), 1);
+  EXPECT_LT(s, 10);
+  EXPECT_THAT(err, ::testing::HasSubstr("127.0.0.1"));
+  EXPECT_THAT(err, ::testing::HasSubstr("Connection refused"));
+  EXPECT_THAT(err, ::testing::Not(::testing::HasSubstr("secret")));
+  std::string why;
+  auto* pg = democap::testing::PgServer::Shared(&why);
+  if (pg) {
+    const std::string url = "postgresql://" + pg->user() +
+                            ":wrong@127.0.0.1:" + std::to_string(pg->port()) + "/postgres";
+    EXPECT_EQ(RunServerToExit(url, dir, &err, &s), 1);
+    EXPECT_LT(s, 10);
+    EXPECT_THAT(err, ::testing::HasSubstr("password authentication failed"));
+    EXPECT_EQ(RunServerToExit(pg->Url("nosuchdb"), dir, &err, &s), 1);
+    EXPECT_THAT(err, ::testing::HasSubstr("\"nosuchdb\" does not exist"));
+  } else {
+    EXPECT_TRUE(why.starts_with("SKIP")) << why;
+  }
+  std::filesystem::remove_all(dir);
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, Crash, ::testing::Values("sqlite", "postgres"),
+                         [](const ::testing::TestParamInfo<const char*>& p) {
+                           return std::string(p.param);
+                         });
 
 }  // namespace
 }  // namespace democap::e2e
