@@ -2,6 +2,7 @@
 
 #include <pthread.h>
 
+#include <algorithm>
 #include <string>
 
 #include "server/common/clock.h"
@@ -22,9 +23,34 @@ TickScheduler::~TickScheduler() { Stop(); }
 void TickScheduler::Add(std::shared_ptr<Session> session) {
   {
     std::lock_guard lock(mu_);
-    heap_.push(Entry{clock_->SteadyUs(), order_++, std::move(session)});
+    const int64_t now = clock_->SteadyUs();
+    const int64_t first = now + PhaseDelayLocked(now);
+    phase_of_[session.get()] = first % kTickUs;
+    heap_.push(Entry{first, order_++, std::move(session)});
   }
   cv_.notify_all();
+}
+
+// Sessions created together (a lab starting its stations, a load client)
+// would all be due at the same instant of every tick and wait for each
+// other: the last of n on a thread starts (n - 1) ticks' work late. The new
+// session's ticks are put in the middle of the widest gap between the
+// scheduled sessions' deadlines (modulo the tick), so n sessions end up
+// kTickUs / n apart; its first tick waits at most one tick for it.
+int64_t TickScheduler::PhaseDelayLocked(int64_t now_us) const {
+  if (phase_of_.empty()) return 0;
+  std::vector<int64_t> phases;
+  phases.reserve(phase_of_.size());
+  for (const auto& [session, phase] : phase_of_) phases.push_back(phase);
+  std::sort(phases.begin(), phases.end());
+  int64_t best_start = phases.back(), best_gap = phases.front() + kTickUs - phases.back();
+  for (size_t i = 1; i < phases.size(); ++i)
+    if (phases[i] - phases[i - 1] > best_gap) {
+      best_gap = phases[i] - phases[i - 1];
+      best_start = phases[i - 1];
+    }
+  const int64_t phase = (best_start + best_gap / 2) % kTickUs;
+  return ((phase - now_us % kTickUs) % kTickUs + kTickUs) % kTickUs;
 }
 
 void TickScheduler::Stop() {
@@ -38,6 +64,7 @@ void TickScheduler::Stop() {
   threads_.clear();
   std::lock_guard lock(mu_);
   while (!heap_.empty()) heap_.pop();
+  phase_of_.clear();
 }
 
 size_t TickScheduler::scheduled() const {
@@ -69,8 +96,11 @@ void TickScheduler::Run() {
     }
     lock.lock();
     if (more) {
+      phase_of_[e.session.get()] = next % kTickUs;
       heap_.push(Entry{next, order_++, std::move(e.session)});
       cv_.notify_one();
+    } else {
+      phase_of_.erase(e.session.get());
     }
   }
 }

@@ -10,6 +10,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <queue>
@@ -30,8 +31,11 @@ class TickScheduler {
   TickScheduler(const TickScheduler&) = delete;
   TickScheduler& operator=(const TickScheduler&) = delete;
 
-  // Schedules `session`'s first tick now. The scheduler keeps it until its
-  // Tick() returns false (its final tick). Thread-safe.
+  // Schedules `session`'s first tick: now when no other session is
+  // scheduled, else within one tick, at the phase farthest from the other
+  // sessions' deadlines (so that sessions started together do not all tick
+  // at the same instant). The scheduler keeps it until its Tick() returns
+  // false (its final tick). Thread-safe.
   void Add(std::shared_ptr<Session> session);
   // Stops the workers; sessions still scheduled are not ticked again.
   void Stop();
@@ -51,9 +55,13 @@ class TickScheduler {
   Clock* const clock_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
+  int64_t PhaseDelayLocked(int64_t now_us) const;
+
   std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap_;  // guarded by mu_
-  uint64_t order_ = 0;                                                   // guarded by mu_
-  bool stop_ = false;                                                    // guarded by mu_
+  // Each scheduled session's deadline modulo the tick, also while it ticks.
+  std::map<const Session*, int64_t> phase_of_;  // guarded by mu_
+  uint64_t order_ = 0;                          // guarded by mu_
+  bool stop_ = false;                           // guarded by mu_
   std::vector<std::thread> threads_;
 };
 

@@ -131,6 +131,37 @@ TEST_F(TickTest, ATickIsLateWhenItStartsMoreThan2msAfterItsDeadline) {
   EXPECT_DOUBLE_EQ(stats.lateness_max_ms(), 2.001);
 }
 
+// Four sessions added at the same instant tick a quarter of a tick apart
+// (each in the middle of the widest gap: +0, +10, +15, +5 ms), each on time
+// by its own schedule, none before its phase.
+TEST_F(TickTest, SessionsAddedTogetherAreSpreadOverTheTick) {
+  std::vector<std::shared_ptr<Session>> s;
+  std::vector<decltype(NewSession()->Subscribe(64))> q;
+  TickScheduler scheduler(1, &clock_);
+  for (int i = 0; i < 4; ++i) {
+    s.push_back(NewSession());
+    q.push_back(s.back()->Subscribe(64));
+    scheduler.Add(s.back());
+  }
+  int64_t first_frame_at[4] = {-1, -1, -1, -1};
+  for (int64_t t :
+       {kT0, kT0 + 4'999, kT0 + 5'000, kT0 + 9'999, kT0 + 10'000, kT0 + 14'999, kT0 + 15'000}) {
+    ADVANCE_AND_SETTLE(t);
+    for (int i = 0; i < 4; ++i) {
+      const auto frames = Drain(*q[i]);
+      if (frames.empty()) continue;
+      EXPECT_EQ(first_frame_at[i], -1) << "session " << i << " ticked twice by " << t;
+      EXPECT_EQ(frames[0].tick(), 0);
+      EXPECT_EQ(frames[0].lateness_us(), 0) << "session " << i;
+      first_frame_at[i] = t;
+    }
+  }
+  EXPECT_EQ(first_frame_at[0], kT0);
+  EXPECT_EQ(first_frame_at[1], kT0 + 10'000);
+  EXPECT_EQ(first_frame_at[2], kT0 + 15'000);
+  EXPECT_EQ(first_frame_at[3], kT0 + 5'000);
+}
+
 TEST_F(TickTest, AWholeTickBehindMovesTheScheduleOnWithoutACatchUpBurstOrASkippedTick) {
   auto session = NewSession();
   auto q = session->Subscribe(64);
@@ -266,7 +297,7 @@ TEST_F(TickTest, EndingRunsOneFinalTickAndNoTickAfterIt) {
 
   for (int i = 3; i < 10; ++i) ADVANCE_AND_SETTLE(kT0 + i * 20'000);
   EXPECT_EQ(session->Stats().ticks(), 3);
-  EXPECT_EQ(witness->Stats().ticks(), 10);
+  EXPECT_EQ(witness->Stats().ticks(), 9);  // due half a tick after the session's: 10, 30 ... 170 ms
   EXPECT_EQ(session->final_status(), storage::SessionStatus::kEnded);
   // A viewer that subscribes after the end gets a closed queue at once.
   EXPECT_TRUE(session->Subscribe(4)->closed_and_empty());
