@@ -8,6 +8,7 @@
 #include <filesystem>
 
 #include "clients/cli/cli_common.h"
+#include "clients/common/grpc_client.h"
 #include "clients/web/web_bridge.h"
 #include "democap/v1/viewer.grpc.pb.h"
 
@@ -43,13 +44,39 @@ int RunWeb(const Flags& f) {
   if (host.size() > 1 && host.front() == '[' && host.back() == ']')
     host = host.substr(1, host.size() - 2);
   config.host = host.empty() ? "127.0.0.1" : host;
+  // Towards the capture server: the flags every command has (docs/security.md).
+  if (const std::string error = client::LoadSecurity(
+          f.Get("tls-ca"), f.Get("tls-cert"), f.Get("tls-key"), f.Get("token"), &config.channel);
+      !error.empty())
+    return Fail("view", error), kExitUsage;
+  // Towards the page: HTTPS/WSS and its tokens, like the server's own rule.
+  if (f.Get("web-cert").empty() != f.Get("web-key").empty())
+    return Fail("view", "--web-cert and --web-key go together"), kExitUsage;
+  if (!f.Get("web-cert").empty())
+    for (const auto& [flag, out] : {std::pair{"--web-cert", &config.tls_cert_pem},
+                                    std::pair{"--web-key", &config.tls_key_pem}})
+      if (const std::string error = client::ReadPemFile(f.Get(flag + 2), flag, out); !error.empty())
+        return Fail("view", error), kExitUsage;
+  config.tokens_file = f.Get("web-tokens");
+  if (!config.tokens_file.empty() && config.tls_cert_pem.empty())
+    return Fail("view",
+                "--web-tokens needs --web-cert and --web-key (a token sent over plain "
+                "HTTP can be read off the wire)"),
+           kExitUsage;
   const bool loopback =
       config.host == "localhost" || config.host.rfind("127.", 0) == 0 || config.host == "::1";
-  if (!loopback && !f.GetBool("insecure-remote"))
+  if (!loopback && (config.tls_cert_pem.empty() || config.tokens_file.empty()) &&
+      !f.GetBool("insecure-remote"))
     return Fail("view", "--web: '" + config.host +
-                            "' is not loopback; the viewer has no TLS or login, pass "
-                            "--insecure-remote to allow it"),
+                            "' is not loopback: serving the viewer there needs TLS and tokens "
+                            "(--web-cert, --web-key, --web-tokens; docs/web-viewer.md); pass "
+                            "--insecure-remote to let anyone on the network read every session"),
            kExitUsage;
+  if (!loopback && (config.tls_cert_pem.empty() || config.tokens_file.empty()))
+    std::fprintf(stderr,
+                 "democap view: *** --insecure-remote: serving %s without TLS or tokens; anyone "
+                 "who reaches the port may read every session ***\n",
+                 config.host.c_str());
   if (f.IsSet("web-root")) {
     config.web_root = f.Get("web-root");
   } else {
@@ -88,12 +115,16 @@ int RunWeb(const Flags& f) {
 
 int RunView(int argc, char** argv) {
   Flags f(
-      "democap view --session ID [--once] [--json] | democap view --web [ADDR] [--web-root DIR]",
+      "democap view --session ID [--once] [--json] | democap view --web [ADDR] [--web-root DIR]\n"
+      "  [--web-cert FILE --web-key FILE [--web-tokens FILE]]",
       "Subscribes to a live session and shows its state: tick, tick rate, hands tracked,\n"
       "parts, grasps and the last events, refreshed in place (one line a second when\n"
       "stdout is not a terminal). Ends when the session ends.\n"
       "With --web it serves the browser viewer instead (live and replay; docs/web-viewer.md)\n"
-      "at http://ADDR/ (default 127.0.0.1:8087) until interrupted.");
+      "at http://ADDR/ (default 127.0.0.1:8087) until interrupted; with --web-cert at\n"
+      "https://ADDR/, and with --web-tokens the page asks for a token (docs/web-viewer.md).\n"
+      "The bridge reaches the capture server with --server, --tls-ca, --tls-cert, --tls-key\n"
+      "and --token as every command does.");
   AddServerFlag(&f);
   f.Add("session", "ID", "", "live session to watch (required without --web)");
   f.Add("once", "", "", "print one state and exit");
@@ -101,7 +132,13 @@ int RunView(int argc, char** argv) {
   f.Add("web", "", "",
         "serve the web viewer at ADDR (HOST[:PORT], default 127.0.0.1:8087; port 0: any)");
   f.Add("web-root", "DIR", "", "the viewer's assets (default: found next to the binary)");
-  f.Add("insecure-remote", "", "", "allow --web off loopback (no TLS, no login)");
+  f.Add("web-cert", "FILE", "",
+        "serve the web viewer over HTTPS/WSS with this PEM certificate (chain); needs --web-key");
+  f.Add("web-key", "FILE", "", "the PEM private key of --web-cert");
+  f.Add("web-tokens", "FILE", "",
+        "the server's tokens file: the page must present a token of role viewer, operator or "
+        "admin (needs --web-cert)");
+  f.Add("insecure-remote", "", "", "allow --web off loopback without TLS and tokens");
   if (int rc = ParseOrExit("view", &f, argc, argv, 2); rc >= 0) return rc;
   if (f.GetBool("web")) return RunWeb(f);
   if (!f.positionals().empty())

@@ -26,9 +26,7 @@ std::shared_ptr<grpc::Channel> OpenChannel(const std::string& address,
   return grpc::CreateCustomChannel(address, creds, args);
 }
 
-namespace {
-
-std::string ReadFile(const std::string& path, const char* flag, std::string* out) {
+std::string ReadPemFile(const std::string& path, const char* flag, std::string* out) {
   std::ifstream in(path);
   if (!in) return std::string(flag) + " " + path + ": cannot be read";
   std::stringstream text;
@@ -38,8 +36,6 @@ std::string ReadFile(const std::string& path, const char* flag, std::string* out
     return std::string(flag) + " " + path + ": not a PEM file";
   return "";
 }
-
-}  // namespace
 
 std::string LoadSecurity(const std::string& ca_path, const std::string& cert_path,
                          const std::string& key_path, const std::string& token,
@@ -51,11 +47,11 @@ std::string LoadSecurity(const std::string& ca_path, const std::string& cert_pat
   if (ca_path.empty() && !token.empty())
     return "--token needs TLS (--tls-ca): a token sent in plaintext can be read off the wire";
   std::string error;
-  if (!ca_path.empty() && !(error = ReadFile(ca_path, "--tls-ca", &options->tls_ca_pem)).empty())
+  if (!ca_path.empty() && !(error = ReadPemFile(ca_path, "--tls-ca", &options->tls_ca_pem)).empty())
     return error;
   if (!cert_path.empty() &&
-      (!(error = ReadFile(cert_path, "--tls-cert", &options->tls_cert_pem)).empty() ||
-       !(error = ReadFile(key_path, "--tls-key", &options->tls_key_pem)).empty()))
+      (!(error = ReadPemFile(cert_path, "--tls-cert", &options->tls_cert_pem)).empty() ||
+       !(error = ReadPemFile(key_path, "--tls-key", &options->tls_key_pem)).empty()))
     return error;
   options->token = token;
   return "";

@@ -36,6 +36,10 @@ std::string LoadSecurity(const std::string& ca_path, const std::string& cert_pat
                          const std::string& key_path, const std::string& token,
                          ChannelOptions* options);
 
+// Reads a PEM file for `flag` into `out`: "" on success, else the error
+// naming the flag and file (unreadable, or no PEM block in it).
+std::string ReadPemFile(const std::string& path, const char* flag, std::string* out);
+
 // A channel to `address` (host:port): plaintext, or TLS with the token as
 // call credentials. Connects lazily: a server that is down (or a TLS
 // handshake that fails) shows as UNAVAILABLE on the first call, not here.

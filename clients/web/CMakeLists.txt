@@ -1,7 +1,7 @@
 # The web viewer: the bridge library (`democap view --web`) and the page.
 democap_library(democap_web
-  SOURCES frame_json.cc bridge_api.cc robot_api.cc robot_timeline.cc live_socket.cc web_bridge.cc
-  DEPS democap_proto democap_common democap_proto_json democap_client_common gRPC::grpc++ Boost::headers nlohmann_json::nlohmann_json Threads::Threads)
+  SOURCES frame_json.cc bridge_api.cc robot_api.cc robot_timeline.cc live_socket.cc page_auth.cc web_bridge.cc
+  DEPS democap_auth_tokens OpenSSL::SSL democap_proto democap_common democap_proto_json democap_client_common gRPC::grpc++ Boost::headers nlohmann_json::nlohmann_json Threads::Threads)
 
 # The page's npm packages, pinned by package-lock.json: three.js (served to
 # the page) and playwright-core (drives chromium in tests/web). Installed

@@ -301,9 +301,10 @@ Reply Backend::Frames(const Params& params) {
                         {"frames", std::move(frames)}});
 }
 
-Backend::Backend(const std::string& address) : address_(address) {
+Backend::Backend(const std::string& address, client::ChannelOptions options) : address_(address) {
   // The page should see the capture server return within about a second.
-  channel_ = client::OpenChannel(address, {.quick_reconnect = true});
+  options.quick_reconnect = true;
+  channel_ = client::OpenChannel(address, options);
   sessions_ = democap::v1::SessionService::NewStub(channel_);
   archive_ = democap::v1::ArchiveService::NewStub(channel_);
   viewer_ = democap::v1::ViewerService::NewStub(channel_);

@@ -14,6 +14,7 @@
 #include <string>
 #include <string_view>
 
+#include "clients/common/grpc_client.h"
 #include "democap/v1/archive.grpc.pb.h"
 #include "democap/v1/robot_program.grpc.pb.h"
 #include "democap/v1/session.grpc.pb.h"
@@ -52,7 +53,8 @@ std::chrono::system_clock::time_point Deadline(std::chrono::milliseconds ms);
 // The gRPC side: stubs over one channel (thread-safe; every call blocks).
 class Backend {
  public:
-  explicit Backend(const std::string& address);
+  // `options`: TLS and token towards the capture server (the CLI's flags).
+  Backend(const std::string& address, client::ChannelOptions options);
   const std::string& address() const { return address_; }
   democap::v1::SessionService::Stub& sessions() { return *sessions_; }
   democap::v1::ArchiveService::Stub& archive() { return *archive_; }

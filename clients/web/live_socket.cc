@@ -22,10 +22,11 @@ constexpr int kPreconditionRetries = 30;  // of 100 ms each
 
 }  // namespace
 
-LiveSocket::LiveSocket(Tcp::socket socket, Request upgrade, std::string session, int decimation,
-                       Backend* backend)
-    : ws_(std::move(socket)),
+LiveSocket::LiveSocket(std::unique_ptr<WsChannel> ws, Request upgrade, std::string subprotocol,
+                       std::string session, int decimation, Backend* backend)
+    : ws_(std::move(ws)),
       upgrade_(std::move(upgrade)),
+      subprotocol_(std::move(subprotocol)),
       session_(std::move(session)),
       decimation_(decimation),
       backend_(backend) {}
@@ -38,7 +39,7 @@ void LiveSocket::Stop() {
 }
 
 void LiveSocket::ReadLoop() {
-  ws_.async_read(in_, [self = shared_from_this()](beast::error_code ec, size_t n) {
+  ws_->Read(in_, [self = shared_from_this()](beast::error_code ec, size_t n) {
     if (ec) {
       self->open_ = false;
       self->Stop();
@@ -50,10 +51,9 @@ void LiveSocket::ReadLoop() {
 }
 
 void LiveSocket::Send(const json& msg, bool droppable) {
-  net::post(ws_.get_executor(),
-            [self = shared_from_this(), text = msg.dump(), droppable]() mutable {
-              self->Enqueue(std::move(text), droppable);
-            });
+  net::post(ws_->executor(), [self = shared_from_this(), text = msg.dump(), droppable]() mutable {
+    self->Enqueue(std::move(text), droppable);
+  });
 }
 
 void LiveSocket::Enqueue(std::string text, bool droppable) {
@@ -77,22 +77,21 @@ void LiveSocket::Enqueue(std::string text, bool droppable) {
 
 void LiveSocket::WriteNext() {
   writing_ = true;
-  ws_.text(true);
-  ws_.async_write(net::buffer(out_.front().text),
-                  [self = shared_from_this()](beast::error_code ec, size_t) {
-                    self->out_.pop_front();
-                    if (ec) {
-                      self->open_ = false;
-                      self->out_.clear();
-                      self->writing_ = false;
-                      self->Stop();
-                      return;
-                    }
-                    if (self->out_.empty())
-                      self->writing_ = false;
-                    else
-                      self->WriteNext();
-                  });
+  ws_->WriteText(net::buffer(out_.front().text),
+                 [self = shared_from_this()](beast::error_code ec, size_t) {
+                   self->out_.pop_front();
+                   if (ec) {
+                     self->open_ = false;
+                     self->out_.clear();
+                     self->writing_ = false;
+                     self->Stop();
+                     return;
+                   }
+                   if (self->out_.empty())
+                     self->writing_ = false;
+                   else
+                     self->WriteNext();
+                 });
 }
 
 bool LiveSocket::Stopped() {

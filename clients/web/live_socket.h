@@ -21,6 +21,7 @@
 #include <string>
 
 #include "clients/web/bridge_api.h"
+#include "clients/web/ws_channel.h"
 
 namespace democap::web::internal {
 
@@ -33,20 +34,21 @@ class LiveSocket : public std::enable_shared_from_this<LiveSocket> {
 
   // `session`: an id or "latest" (the newest live session, followed from
   // one to the next); every `decimation`-th tick is relayed.
-  LiveSocket(Tcp::socket socket, Request upgrade, std::string session, int decimation,
-             Backend* backend);
+  // `ws`: the upgraded connection (plain or TLS); `subprotocol`: the one
+  // to answer with ("" none).
+  LiveSocket(std::unique_ptr<WsChannel> ws, Request upgrade, std::string subprotocol,
+             std::string session, int decimation, Backend* backend);
 
   // io thread: completes the handshake, then `on_open(self)` spawns Run().
   template <typename OnOpen>
   void Accept(OnOpen on_open) {
-    namespace beast = boost::beast;
-    ws_.set_option(beast::websocket::stream_base::timeout::suggested(beast::role_type::server));
-    ws_.async_accept(upgrade_, [self = shared_from_this(), on_open](beast::error_code ec) {
-      if (ec) return;
-      self->open_ = true;
-      on_open(self);
-      self->ReadLoop();
-    });
+    ws_->Accept(upgrade_, subprotocol_,
+                [self = shared_from_this(), on_open](boost::beast::error_code ec) {
+                  if (ec) return;
+                  self->open_ = true;
+                  on_open(self);
+                  self->ReadLoop();
+                });
   }
 
   // Any thread: ends Run() soon (cancels its gRPC call).
@@ -76,8 +78,9 @@ class LiveSocket : public std::enable_shared_from_this<LiveSocket> {
   void SendError(const std::string& param, const grpc::Status& st);
 
   // io thread only.
-  boost::beast::websocket::stream<boost::beast::tcp_stream> ws_;
+  std::unique_ptr<WsChannel> ws_;
   Request upgrade_;
+  const std::string subprotocol_;
   boost::beast::flat_buffer in_;
   std::deque<Outgoing> out_;
   bool writing_ = false;

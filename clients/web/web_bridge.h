@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "clients/common/grpc_client.h"
 #include "server/common/status.h"
 
 namespace democap::web {
@@ -25,12 +26,22 @@ struct WebBridgeConfig {
   int port = kDefaultPort;         // 0: any free port (see WebBridge::port())
   std::string web_root;            // folder holding index.html and vendor/three/
   std::string capture_server;      // democap-server address, host:port
+  // Towards the capture server: TLS and token (`democap --tls-ca ... --token`).
+  client::ChannelOptions channel;
+  // Serve HTTPS and WSS with this PEM certificate chain and key (both or
+  // neither; `--web-cert`, `--web-key`). Empty: HTTP and WS.
+  std::string tls_cert_pem, tls_key_pem;
+  // A tokens file (server/rpc/auth/tokens.h): when set, every /api/ request
+  // and /api/live needs a token of role viewer, operator or admin
+  // (`--web-tokens`; page_auth.h says how the page presents it).
+  std::string tokens_file;
 };
 
 class WebBridge {
  public:
-  // Binds and starts serving. INVALID_ARGUMENT for a bad host or a web_root
-  // without index.html; UNAVAILABLE when the address cannot be bound. The
+  // Binds and starts serving. INVALID_ARGUMENT for a bad host, a web_root
+  // without index.html, a certificate or key OpenSSL refuses, or a tokens
+  // file that does not load; UNAVAILABLE when the address cannot be bound. The
   // capture server need not be up: the page is told and the bridge retries.
   static Result<std::unique_ptr<WebBridge>> Start(const WebBridgeConfig& config);
   ~WebBridge();  // Stop()
