@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "clients/web/bridge_api.h"
+#include "clients/web/page_auth.h"
 
 namespace democap::web::internal {
 namespace {
@@ -68,6 +69,51 @@ TEST(ParseInt, WholeStringOnly) {
   EXPECT_FALSE(ParseInt("12a"));
   EXPECT_FALSE(ParseInt(" 1"));
   EXPECT_FALSE(ParseInt("99999999999999999999"));
+}
+
+TEST(PageToken, FromTheAuthorizationHeaderAndTheWebSocketSubprotocols) {
+  EXPECT_EQ(TokenFromAuthorization("Bearer view.abc"), "view.abc");
+  EXPECT_EQ(TokenFromAuthorization("  bearer   view.abc "), "view.abc");
+  EXPECT_EQ(TokenFromAuthorization("Basic dmlldzphYmM="), "");
+  EXPECT_EQ(TokenFromAuthorization("Bearer "), "");
+  bool v1 = false;
+  EXPECT_EQ(TokenFromSubprotocols("democap.v1, democap.bearer.view.abc", &v1), "view.abc");
+  EXPECT_TRUE(v1);
+  EXPECT_EQ(TokenFromSubprotocols("chat", &v1), "");
+  EXPECT_FALSE(v1);
+  EXPECT_EQ(TokenFromSubprotocols("democap.bearer.", &v1), "");
+}
+
+TEST(PageAuth, ViewerOperatorAdminPassTrackerIs403OthersAre401) {
+  std::vector<rpc::auth::TokenEntry> entries;
+  std::vector<std::string> secrets;
+  for (auto [name, role] :
+       {std::pair{"v", rpc::auth::Role::kViewer}, std::pair{"t", rpc::auth::Role::kTracker},
+        std::pair{"a", rpc::auth::Role::kAdmin}}) {
+    rpc::auth::TokenEntry e;
+    e.name = name;
+    e.role = role;
+    auto token = rpc::auth::MintToken(&e, 1000);  // few rounds: a test
+    ASSERT_TRUE(token.ok());
+    secrets.push_back(*token);
+    entries.push_back(e);
+  }
+  PageAuth auth(entries);
+  EXPECT_FALSE(auth.Check(secrets[0]).has_value());
+  EXPECT_FALSE(auth.Check(secrets[0]).has_value());  // the cached answer
+  EXPECT_FALSE(auth.Check(secrets[2]).has_value());
+  auto tracker = auth.Check(secrets[1]);
+  ASSERT_TRUE(tracker);
+  EXPECT_EQ(tracker->status, 403);
+  EXPECT_NE(tracker->body.find("needs role viewer"), std::string::npos) << tracker->body;
+  for (const std::string& bad :
+       {std::string(""), std::string("v.0000"), std::string("nobody.1"), std::string("nodot")}) {
+    auto r = auth.Check(bad);
+    ASSERT_TRUE(r) << bad;
+    EXPECT_EQ(r->status, 401) << bad;
+    EXPECT_NE(r->body.find("\"param\":\"token\""), std::string::npos) << r->body;
+  }
+  EXPECT_FALSE(PageAuth().Check("").has_value());  // no tokens file: open
 }
 
 }  // namespace

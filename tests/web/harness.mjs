@@ -82,17 +82,18 @@ class Proc {
   }
 }
 
-export async function startServer(dir, port) {
+// `extra`: more flags (e.g. --tls-cert, --tokens for tls.test.mjs).
+export async function startServer(dir, port, extra = []) {
   const p = new Proc(SERVER, ['--listen', `127.0.0.1:${port}`, '--db', path.join(dir, 'democap.db'),
     '--catalog', path.join(SRC, 'server/catalog'), '--workcells', path.join(SRC, 'server/workcells'),
-    '--log-level', 'warn'], 'democap-server');
+    '--log-level', 'warn', ...extra], 'democap-server');
   await until(`democap-server on port ${port}`, () => portOpen(port), 15000);
   return p;
 }
 
-export async function startBridge(serverPort, webPort) {
-  const p = new Proc(DEMOCAP, ['view', '--web', `127.0.0.1:${webPort}`, '--server', `127.0.0.1:${serverPort}`],
-    'democap view --web');
+export async function startBridge(serverPort, webPort, extra = []) {
+  const p = new Proc(DEMOCAP, ['view', '--web', `127.0.0.1:${webPort}`, '--server', `127.0.0.1:${serverPort}`,
+    ...extra], 'democap view --web');
   await until('the web viewer bridge', () => p.out.includes('web viewer at'), 15000);
   return p;
 }
@@ -150,15 +151,21 @@ export async function probe(serverPort, ...args) {
   return stdout.trim().split('\n').filter(Boolean).map((l) => JSON.parse(l));
 }
 
-export async function launchBrowser() {
+export async function launchBrowser(extraArgs = []) {
   const require = createRequire(path.join(NODE_MODULES, 'noop.js'));
   const { chromium } = require('playwright-core');
   return chromium.launch({
     executablePath: CHROMIUM,
     headless: true,
     // Root in CI has no user namespace sandbox; WebGL through SwiftShader.
-    args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+    args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', ...extraArgs],
   });
+}
+
+// A command of the server binary or the CLI; resolves to its stdout.
+export async function run(which, args) {
+  const { stdout } = await execFileP(which === 'server' ? SERVER : DEMOCAP, args, { maxBuffer: 16 << 20 });
+  return stdout;
 }
 
 // Debian's firefox-esr through WebDriver BiDi (puppeteer-core; playwright-core

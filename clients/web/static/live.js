@@ -5,6 +5,7 @@
 // orientations by slerp, robot joints linearly), so motion is smooth at any
 // display rate.
 import * as THREE from 'three';
+import { subprotocols } from './auth.js';
 
 const DISPLAY_DELAY_MS = 40;
 const BUFFER = 16;
@@ -69,7 +70,7 @@ export class LiveClient {
     if (this.closed) return;
     const proto = location.protocol === 'https:' ? 'wss:' : 'ws:';
     const url = `${proto}//${location.host}/api/live?session=${encodeURIComponent(this.session)}&decimation=${this.decimation}`;
-    const ws = new WebSocket(url);
+    const ws = new WebSocket(url, subprotocols());
     this.ws = ws;
     ws.onopen = () => {
       this.bridgeUp = true;

@@ -9,6 +9,7 @@ import { SceneView } from './scene.js';
 import { LiveClient } from './live.js';
 import { Replay } from './replay.js';
 import { getJson } from './api.js';
+import { AuthError, setToken, token } from './auth.js';
 import { RobotPreview } from './robot_preview.js';
 
 const $ = (id) => document.getElementById(id);
@@ -349,5 +350,30 @@ window.democapViewer = {
   seek: (n) => (replay ? replay.seek(n) : Promise.reject(new Error('not in replay mode'))),
 };
 
-if (params.get('mode') === 'replay') startReplay(params.get('session'), Number(params.get('tick') || 0));
-else startLive(params.get('session') || 'latest');
+// A bridge with --web-tokens refuses every /api/ request without a token:
+// ask for one (kept for this tab, auth.js) and say why before anything else.
+function askToken(reason) {
+  const form = $('login');
+  form.hidden = false;
+  $('login-reason').textContent = (token() ? 'The token was refused: ' : 'This viewer needs a token: ') + reason;
+  showError(reason);
+  $('token').focus();
+}
+$('login').addEventListener('submit', (e) => {
+  e.preventDefault();
+  setToken($('token').value);
+  location.reload();
+});
+window.democapViewer.login = () => ({ asked: !$('login').hidden, reason: $('login-reason').textContent });
+
+async function start() {
+  try {
+    await getJson('/api/config');
+  } catch (e) {
+    // Other failures (bridge or capture server away) are shown by the modes.
+    if (e instanceof AuthError) return askToken(e.message);
+  }
+  if (params.get('mode') === 'replay') startReplay(params.get('session'), Number(params.get('tick') || 0));
+  else startLive(params.get('session') || 'latest');
+}
+start();
