@@ -12,6 +12,9 @@ namespace democap::rpc {
 grpc::Status ArchiveServiceImpl::GetFrameArrays(
     grpc::ServerContext* ctx, const democap::v1::GetFrameArraysRequest* req,
     grpc::ServerWriter<democap::v1::FrameArrays>* writer) {
+  grpc::Status refusal;
+  auto slot = limits_->ArchiveRead(&refusal);
+  if (!slot) return refusal;
   auto session = m_->Get(req->session_id());
   if (!session.ok()) return ToGrpc(session.status());
   if (req->from_tick() < 0 || req->to_tick() < 0)

@@ -153,6 +153,9 @@ Status WriteDataset(core::SessionManager* m, grpc::ServerContext* ctx,
 grpc::Status ArchiveServiceImpl::ExportHdf5(grpc::ServerContext* ctx,
                                             const democap::v1::ExportHdf5Request* req,
                                             grpc::ServerWriter<democap::v1::Hdf5Chunk>* out) {
+  grpc::Status refusal;
+  auto slot = limits_->ArchiveRead(&refusal);
+  if (!slot) return refusal;
   auto options = CheckOptions(*req);
   if (!options.ok()) return ToGrpc(options.status());
   auto sessions = CheckSessions(m_, *req);

@@ -24,6 +24,9 @@ Result<democap::v1::Session> StoredSession(core::SessionManager* m, const std::s
 grpc::Status ArchiveServiceImpl::GetFrames(grpc::ServerContext* ctx,
                                            const democap::v1::GetFramesRequest* req,
                                            grpc::ServerWriter<democap::v1::Frame>* writer) {
+  grpc::Status refusal;
+  auto slot = limits_->ArchiveRead(&refusal);
+  if (!slot) return refusal;
   auto session = StoredSession(m_, req->session_id());
   if (!session.ok()) return ToGrpc(session.status());
   const int64_t sid = std::stoll(session->id());
@@ -80,6 +83,9 @@ grpc::Status ArchiveServiceImpl::GetEvents(grpc::ServerContext*,
 grpc::Status ArchiveServiceImpl::ExportCsv(grpc::ServerContext* ctx,
                                            const democap::v1::ExportCsvRequest* req,
                                            grpc::ServerWriter<democap::v1::CsvChunk>* writer) {
+  grpc::Status refusal;
+  auto slot = limits_->ArchiveRead(&refusal);
+  if (!slot) return refusal;
   auto session = StoredSession(m_, req->session_id());
   if (!session.ok()) return ToGrpc(session.status());
   std::vector<std::string> parts;

@@ -125,8 +125,15 @@ grpc::Status ToGrpc(const Status& status) {
 }
 
 struct CaptureServer::Services {
-  Services(core::SessionManager* m, const robot::WorkcellCatalog* cells)
-      : session(m), tracker(m), viewer(m), archive(m), workcell(m, cells), audit(m) {}
+  Services(core::SessionManager* m, const robot::WorkcellCatalog* cells, CallLimitsConfig caps)
+      : limits(caps),
+        session(m),
+        tracker(m, &limits),
+        viewer(m, &limits),
+        archive(m, &limits),
+        workcell(m, cells),
+        audit(m) {}
+  CallLimits limits;
   SessionServiceImpl session;
   TrackerServiceImpl tracker;
   ViewerServiceImpl viewer;
@@ -162,7 +169,7 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   session.tick_threads = config.tick_threads;
   s->manager_ = std::make_unique<core::SessionManager>(s->db_.get(), s->catalog_.get(),
                                                        s->scheduler_.get(), session, config.clock);
-  s->services_ = std::make_unique<Services>(s->manager_.get(), s->workcells_.get());
+  s->services_ = std::make_unique<Services>(s->manager_.get(), s->workcells_.get(), config.limits);
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();

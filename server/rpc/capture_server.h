@@ -13,6 +13,7 @@
 #include "server/core/catalog.h"
 #include "server/core/session_manager.h"
 #include "server/core/tick_scheduler.h"
+#include "server/rpc/call_limits.h"
 #include "storage/database.h"
 
 namespace democap::robot {
@@ -44,6 +45,7 @@ struct ServerConfig {
   bool health = true;
   enum class Reflection { kAuto, kOn, kOff } reflection = Reflection::kAuto;
   core::SessionOptions session;
+  CallLimitsConfig limits;  // viewers, streams, archive reads (call_limits.h)
   storage::DatabaseOptions storage;
   // Time of the ticks, timeouts and stored times; must outlive the server.
   Clock* clock = Clock::Real();

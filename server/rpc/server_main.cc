@@ -45,6 +45,13 @@ int main(int argc, char** argv) {
   flags.Add("tick-budget", "FRACTION", "0.8",
             "share of --tick-threads x 20 ms the live sessions' ticks may use; a session that "
             "would pass it is refused (RESOURCE_EXHAUSTED)");
+  flags.Add("max-viewers-per-session", "N", "32",
+            "Subscribe calls at once per live session (0: no cap); past it RESOURCE_EXHAUSTED");
+  flags.Add("max-streams-per-peer", "N", "256",
+            "StreamHands calls at once per token, or per client address without tokens (0: no "
+            "cap)");
+  flags.Add("max-archive-reads", "N", "4",
+            "GetFrames, GetFrameArrays, ExportCsv and ExportHdf5 calls at once (0: no cap)");
   flags.Add("tls-cert", "FILE", "", "PEM certificate (chain) of the server: serve TLS");
   flags.Add("tls-key", "FILE", "", "PEM private key of --tls-cert");
   flags.Add("tls-client-ca", "FILE", "",
@@ -165,6 +172,17 @@ int main(int argc, char** argv) {
                  *max_sessions < 0 || *max_sessions > 100000 ? "--max-sessions: must be 0..100000"
                                                              : "--tick-budget: must be in (0, 1]");
     return 2;
+  }
+  for (auto [flag, out] :
+       {std::pair{"max-viewers-per-session", &config.limits.max_viewers_per_session},
+        std::pair{"max-streams-per-peer", &config.limits.max_streams_per_peer},
+        std::pair{"max-archive-reads", &config.limits.max_archive_reads}}) {
+    auto v = flags.GetInt(flag);
+    if (!v.ok() || *v < 0 || *v > 100000) {
+      std::fprintf(stderr, "democap-server: --%s: must be an integer in 0..100000\n", flag);
+      return 2;
+    }
+    *out = static_cast<int>(*v);
   }
   config.session.max_sessions = static_cast<int>(*max_sessions);
   config.session.tick_budget_fraction = *budget;

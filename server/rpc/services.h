@@ -11,6 +11,7 @@
 #include "democap/v1/viewer.grpc.pb.h"
 #include "server/core/session_manager.h"
 #include "server/robot/workcell_loader.h"
+#include "server/rpc/call_limits.h"
 
 namespace democap::rpc {
 
@@ -41,28 +42,30 @@ class SessionServiceImpl final : public democap::v1::SessionService::Service {
 
 class TrackerServiceImpl final : public democap::v1::TrackerService::Service {
  public:
-  explicit TrackerServiceImpl(core::SessionManager* m) : m_(m) {}
+  TrackerServiceImpl(core::SessionManager* m, CallLimits* limits) : m_(m), limits_(limits) {}
   grpc::Status StreamHands(
       grpc::ServerContext*,
       grpc::ServerReaderWriter<democap::v1::HandAck, democap::v1::HandFrame>*) override;
 
  private:
   core::SessionManager* m_;
+  CallLimits* limits_;  // call_limits.h
 };
 
 class ViewerServiceImpl final : public democap::v1::ViewerService::Service {
  public:
-  explicit ViewerServiceImpl(core::SessionManager* m) : m_(m) {}
+  ViewerServiceImpl(core::SessionManager* m, CallLimits* limits) : m_(m), limits_(limits) {}
   grpc::Status Subscribe(grpc::ServerContext*, const democap::v1::SubscribeRequest*,
                          grpc::ServerWriter<democap::v1::SceneUpdate>*) override;
 
  private:
   core::SessionManager* m_;
+  CallLimits* limits_;  // call_limits.h
 };
 
 class ArchiveServiceImpl final : public democap::v1::ArchiveService::Service {
  public:
-  explicit ArchiveServiceImpl(core::SessionManager* m) : m_(m) {}
+  ArchiveServiceImpl(core::SessionManager* m, CallLimits* limits) : m_(m), limits_(limits) {}
   grpc::Status GetFrames(grpc::ServerContext*, const democap::v1::GetFramesRequest*,
                          grpc::ServerWriter<democap::v1::Frame>*) override;
   grpc::Status GetEvents(grpc::ServerContext*, const democap::v1::GetEventsRequest*,
@@ -86,6 +89,7 @@ class ArchiveServiceImpl final : public democap::v1::ArchiveService::Service {
 
  private:
   core::SessionManager* m_;
+  CallLimits* limits_;  // call_limits.h
 };
 
 // Workcells and robot programs (workcell_service.cc). `cells` is filled

@@ -28,6 +28,9 @@ grpc::Status TrackerServiceImpl::StreamHands(
   if (auto scope = auth::CheckSessionScope(*ctx, session_id); !scope.ok()) return scope;
   auto session = m_->FindLive(session_id);
   if (!session.ok()) return ToGrpc(session.status());
+  grpc::Status refusal;
+  auto slot = limits_->Stream(*ctx, &refusal);
+  if (!slot) return refusal;
   auto acks = std::make_shared<core::AckQueue>();
   auto stream_id = (*session)->AttachTracker(acks, ctx->peer());
   if (!stream_id.ok()) return ToGrpc(stream_id.status());

@@ -22,6 +22,9 @@ grpc::Status ViewerServiceImpl::Subscribe(grpc::ServerContext* ctx,
                                        "; stored frames are served by ArchiveService.GetFrames"));
     return ToGrpc(session.status());
   }
+  grpc::Status refusal;
+  auto slot = limits_->Viewer(req->session_id(), &refusal);
+  if (!slot) return refusal;
   const int decimation = req->decimation() <= 1 ? 1 : req->decimation();
   auto queue = (*session)->Subscribe(req->queue_size() == 0 ? 16 : req->queue_size());
   int64_t dropped_total = 0, dropped_since = 0;

@@ -3,6 +3,7 @@ democap_test(capture_path_test SOURCES capture_path_test.cc DEPS ${e2e_deps} LAB
 democap_test(bad_input_test SOURCES bad_input_test.cc DEPS ${e2e_deps} LABELS e2e)
 democap_test(input_limits_test SOURCES input_limits_test.cc DEPS ${e2e_deps} LABELS e2e)
 democap_test(admission_test SOURCES admission_test.cc DEPS ${e2e_deps} LABELS e2e)
+democap_test(call_limits_test SOURCES call_limits_test.cc DEPS ${e2e_deps} LABELS e2e)
 democap_test(crash_test SOURCES crash_test.cc DEPS ${e2e_deps} LABELS e2e)
 add_dependencies(crash_test democap-server)
 democap_test(scene_e2e_test SOURCES scene_e2e_test.cc DEPS ${e2e_deps} LABELS e2e)
