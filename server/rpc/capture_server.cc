@@ -3,6 +3,8 @@
 #include <grpcpp/ext/health_check_service_server_builder_option.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <malloc.h>
+#include <pthread.h>
 #include <spdlog/spdlog.h>
 
 #include <fstream>
@@ -195,7 +197,34 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   if (auto* health = s->server_->GetHealthCheckService()) health->SetServingStatus(true);
   SPDLOG_INFO("democap-server listening on {} (database {}, {} tick threads)", s->address(),
               config.db_path, config.tick_threads);
+  s->trimmer_ = std::thread([p = s.get()] { p->TrimLoop(); });
   return s;
+}
+
+// glibc keeps what the sessions' threads freed in its arenas (one per
+// thread, up to 8 per core) instead of giving it back: 200 hands-only
+// sessions left ~270 MB resident after they ended (docs/security.md
+// "Memory"). When the live sessions fall, malloc_trim(0) returns the free
+// pages of every arena. Checked once a second, on this thread: never on a
+// tick, and not on each EndSession of a burst.
+void CaptureServer::TrimLoop() {
+  pthread_setname_np(pthread_self(), "democap-trim");
+  int64_t last_live = 0;
+  std::unique_lock lock(trim_mu_);
+  while (!trim_cv_.wait_for(lock, std::chrono::seconds(1), [this] { return trim_stop_; })) {
+    lock.unlock();
+    const int64_t live = manager_->Capacity().live_sessions();
+    if (live < last_live) {
+      const auto t0 = std::chrono::steady_clock::now();
+      malloc_trim(0);
+      SPDLOG_INFO("live sessions {} -> {}: malloc_trim in {} us", last_live, live,
+                  std::chrono::duration_cast<std::chrono::microseconds>(
+                      std::chrono::steady_clock::now() - t0)
+                      .count());
+    }
+    last_live = live;
+    lock.lock();
+  }
 }
 
 std::string CaptureServer::address() const {
@@ -207,6 +236,12 @@ void CaptureServer::Shutdown() {
   std::lock_guard lock(shutdown_mu_);
   if (shut_down_) return;
   shut_down_ = true;
+  {
+    std::lock_guard trim_lock(trim_mu_);
+    trim_stop_ = true;
+  }
+  trim_cv_.notify_all();
+  if (trimmer_.joinable()) trimmer_.join();
   if (auto* health = server_->GetHealthCheckService()) health->SetServingStatus(false);
   manager_->Shutdown();
   server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));

@@ -3,8 +3,11 @@
 // this, so tests exercise the real server on loopback.
 #pragma once
 
+#include <condition_variable>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 
 #include <grpcpp/grpcpp.h>
 
@@ -86,6 +89,12 @@ class CaptureServer {
   int port_ = 0;
   std::mutex shutdown_mu_;
   bool shut_down_ = false;  // guarded by shutdown_mu_
+  // Gives freed heap back to the system when sessions end (TrimLoop).
+  void TrimLoop();
+  std::thread trimmer_;
+  std::mutex trim_mu_;
+  std::condition_variable trim_cv_;
+  bool trim_stop_ = false;  // guarded by trim_mu_
 };
 
 }  // namespace democap::rpc
