@@ -70,7 +70,8 @@ Result<std::string> ReadPem(const std::string& path, const char* flag) {
 // The listening port's credentials: plaintext, or TLS (mutual with a client
 // CA) carrying the token authorizer. Refuses what would expose the server:
 // tokens without TLS, off loopback without both unless insecure_remote.
-Result<std::shared_ptr<grpc::ServerCredentials>> MakeCredentials(const ServerConfig& config) {
+Result<std::shared_ptr<grpc::ServerCredentials>> MakeCredentials(
+    const ServerConfig& config, std::shared_ptr<auth::TokenAuthorizer>* authorizer) {
   const bool tls = !config.tls_cert.empty() || !config.tls_key.empty();
   if (tls && (config.tls_cert.empty() || config.tls_key.empty()))
     return InvalidArgument("--tls-cert and --tls-key: give both or neither");
@@ -114,7 +115,8 @@ Result<std::shared_ptr<grpc::ServerCredentials>> MakeCredentials(const ServerCon
       return InvalidArgument("--tokens " + config.tokens_file +
                              ": no tokens (democap-server token add NAME --role R)");
     SPDLOG_INFO("tokens: {} from {}", tokens->size(), config.tokens_file);
-    creds->SetAuthMetadataProcessor(std::make_shared<auth::TokenAuthorizer>(std::move(*tokens)));
+    *authorizer = std::make_shared<auth::TokenAuthorizer>(std::move(*tokens));
+    creds->SetAuthMetadataProcessor(*authorizer);
   }
   return creds;
 }
@@ -145,9 +147,11 @@ struct CaptureServer::Services {
 };
 
 Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& config) {
-  auto credentials = MakeCredentials(config);
+  std::shared_ptr<auth::TokenAuthorizer> authorizer;
+  auto credentials = MakeCredentials(config, &authorizer);
   if (!credentials.ok()) return credentials.status();
   std::unique_ptr<CaptureServer> s(new CaptureServer());
+  s->authorizer_ = std::move(authorizer);
   s->config_ = config;
   auto db = storage::Database::Open(config.db_path, config.storage);
   if (!db.ok()) return db.status();
@@ -251,6 +255,17 @@ void CaptureServer::Shutdown() {
 }
 
 void CaptureServer::Wait() { server_->Wait(); }
+
+Status CaptureServer::ReloadTokens() {
+  if (!authorizer_) return FailedPrecondition("no --tokens file: nothing to reload");
+  auto tokens = auth::LoadTokens(config_.tokens_file);
+  if (!tokens.ok()) return tokens.status();
+  if (tokens->empty())
+    return InvalidArgument("--tokens " + config_.tokens_file + ": no tokens; the old ones stay");
+  SPDLOG_INFO("tokens reloaded: {} from {}", tokens->size(), config_.tokens_file);
+  authorizer_->Replace(std::move(tokens).value());
+  return Status::Ok();
+}
 
 CaptureServer::~CaptureServer() {
   if (server_) Shutdown();

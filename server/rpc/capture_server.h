@@ -22,6 +22,9 @@
 namespace democap::robot {
 class WorkcellCatalog;
 }
+namespace democap::rpc::auth {
+class TokenAuthorizer;
+}
 
 namespace democap::rpc {
 
@@ -71,6 +74,10 @@ class CaptureServer {
   // Idempotent; any thread.
   void Shutdown();
   void Wait();
+  // Reads the tokens file again (SIGHUP): calls checked after it see only
+  // its tokens. On an error (unreadable file, bad line, no tokens) the old
+  // tokens stay. FAILED_PRECONDITION without --tokens.
+  Status ReloadTokens();
   core::SessionManager& sessions() { return *manager_; }
   storage::Database& db() { return *db_; }
 
@@ -85,6 +92,7 @@ class CaptureServer {
   std::unique_ptr<core::TickScheduler> scheduler_;
   std::unique_ptr<core::SessionManager> manager_;
   std::unique_ptr<Services> services_;
+  std::shared_ptr<auth::TokenAuthorizer> authorizer_;  // with --tokens
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
   std::mutex shutdown_mu_;

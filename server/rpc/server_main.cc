@@ -187,11 +187,13 @@ int main(int argc, char** argv) {
   config.session.max_sessions = static_cast<int>(*max_sessions);
   config.session.tick_budget_fraction = *budget;
 
-  // Signals go to one thread that shuts the server down cleanly.
+  // Signals go to one thread: SIGINT/SIGTERM shut the server down cleanly,
+  // SIGHUP reads the tokens file again (docs/security.md).
   sigset_t set;
   sigemptyset(&set);
   sigaddset(&set, SIGINT);
   sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
 
   auto server = democap::rpc::CaptureServer::Start(config);
@@ -201,7 +203,9 @@ int main(int argc, char** argv) {
   }
   std::thread signals([&] {
     int sig = 0;
-    sigwait(&set, &sig);
+    while (sigwait(&set, &sig) == 0 && sig == SIGHUP)
+      if (auto st = (*server)->ReloadTokens(); !st.ok())
+        SPDLOG_ERROR("SIGHUP: tokens not reloaded: {}", st.message());
     SPDLOG_INFO("signal {}: shutting down", sig);
     (*server)->Shutdown();
   });

@@ -302,6 +302,36 @@ TEST_F(Security, MutualTlsNeedsTheClientCertificate) {
   EXPECT_TRUE(st.ok()) << client::DescribeStatus(st);
 }
 
+// What SIGHUP does in democap-server (ReloadTokens): a token added to the
+// file works after the reload, one removed from it is refused although it
+// was verified (cached) before, and a broken file keeps the tokens in force.
+TEST_F(Security, ReloadingTheTokensFileTakesEffectOnTheNextCall) {
+  Start(Config());
+  auto view = Channel(tokens_["view"]);
+  ASSERT_TRUE(List(view).ok());
+  Mint("late", auth::Role::kViewer);
+  auto late = Channel(tokens_["late"]);
+  EXPECT_EQ(List(late).error_code(), StatusCode::UNAUTHENTICATED);
+  ASSERT_TRUE(server_->ReloadTokens().ok());
+  EXPECT_TRUE(List(late).ok());
+  {
+    std::ifstream in(tokens_file_);
+    std::string line, kept;
+    while (std::getline(in, line))
+      if (line.rfind("view ", 0) != 0) kept += line + "\n";
+    in.close();
+    std::ofstream(tokens_file_, std::ios::trunc) << kept;
+  }
+  ASSERT_TRUE(server_->ReloadTokens().ok());
+  EXPECT_EQ(List(view).error_code(), StatusCode::UNAUTHENTICATED);
+  EXPECT_TRUE(List(late).ok());
+  std::ofstream(tokens_file_, std::ios::app) << "broken line\n";
+  const Status bad = server_->ReloadTokens();
+  EXPECT_FALSE(bad.ok());
+  EXPECT_NE(bad.message().find(tokens_file_), std::string::npos) << bad.message();
+  EXPECT_TRUE(List(late).ok());  // the old tokens stay
+}
+
 TEST_F(Security, HealthIsOpenWithoutAToken) {
   Start(Config());
   // grpc.health.v1.HealthCheckRequest{} serializes to no bytes.

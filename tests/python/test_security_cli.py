@@ -3,8 +3,10 @@ from deploy/make-lab-ca.sh, tokens from `democap-server token add`, and the
 `democap` CLI and Python client with --tls-ca/--token (and the env vars)."""
 import os
 import re
+import signal
 import subprocess
 import threading
+import time
 
 import grpc
 import pytest
@@ -48,7 +50,8 @@ def secure(tmp_path_factory):
             break
     assert addr, "democap-server exited before listening"
     threading.Thread(target=lambda: [None for _ in proc.stdout], daemon=True).start()
-    yield {"addr": addr, "ca": str(d / "tls/ca.pem"), "tokens": t, "dir": d}
+    yield {"addr": addr, "ca": str(d / "tls/ca.pem"), "tokens": t, "dir": d, "proc": proc,
+           "tokens_file": tokens}
     proc.terminate()
     assert proc.wait(timeout=30) == 0
 
@@ -96,3 +99,19 @@ def test_python_client_with_token(secure):
     assert e.value.code() == grpc.StatusCode.UNAUTHENTICATED
     with pytest.raises(ValueError):
         democap.Client(secure["addr"], token="x.y", tls_ca=None)
+
+
+def test_sighup_reloads_the_tokens_file(secure):
+    """SIGHUP: a token added to the file is accepted without a restart."""
+    late = token_add(secure["tokens_file"], "late1", "viewer")
+    r = cli(secure, "session", "list", token=late)
+    assert r.returncode == 1 and "UNAUTHENTICATED" in r.stderr, r.stderr
+    secure["proc"].send_signal(signal.SIGHUP)
+    # The reload is asynchronous: poll the observable answer, bounded.
+    deadline = time.monotonic() + 10
+    while True:
+        r = cli(secure, "session", "list", token=late)
+        if r.returncode == 0 or time.monotonic() > deadline:
+            break
+    assert r.returncode == 0, r.stderr
+    assert secure["proc"].poll() is None, "SIGHUP must not stop the server"

@@ -88,24 +88,40 @@ std::string NeedName(Need need) {
   return "?";
 }
 
-const TokenEntry* TokenAuthorizer::Verify(std::string_view token) {
+void TokenAuthorizer::Replace(std::vector<TokenEntry> tokens) {
+  auto fresh = std::make_shared<const std::vector<TokenEntry>>(std::move(tokens));
+  std::lock_guard lock(mu_);
+  tokens_ = std::move(fresh);
+  ++generation_;
+  verified_.clear();
+}
+
+std::optional<TokenEntry> TokenAuthorizer::Verify(std::string_view token) {
   const std::string key = Sha256(token);
+  std::shared_ptr<const std::vector<TokenEntry>> tokens;
+  uint64_t generation = 0;
   {
     std::lock_guard lock(mu_);
     if (auto it = verified_.find(key); it != verified_.end()) return it->second;
+    tokens = tokens_;
+    generation = generation_;
   }
   const size_t dot = token.find('.');
-  if (dot == std::string_view::npos) return nullptr;
+  if (dot == std::string_view::npos) return std::nullopt;
   const std::string_view name = token.substr(0, dot), secret = token.substr(dot + 1);
-  for (const auto& e : tokens_) {
+  for (const auto& e : *tokens) {
     if (e.name != name) continue;
-    if (!VerifySecret(e, secret)) return nullptr;
+    if (!VerifySecret(e, secret)) return std::nullopt;
     std::lock_guard lock(mu_);
-    if (verified_.size() >= 4096) verified_.clear();  // bounded: a cache, not a store
-    verified_.emplace(key, &e);
-    return &e;
+    // Not cached when the tokens were replaced meanwhile (a removed token
+    // must not stay valid); this call still used the list it started with.
+    if (generation == generation_) {
+      if (verified_.size() >= 4096) verified_.clear();  // bounded: a cache, not a store
+      verified_.emplace(key, e);
+    }
+    return e;
   }
-  return nullptr;
+  return std::nullopt;
 }
 
 grpc::Status TokenAuthorizer::Check(std::string_view method, std::string_view token,
@@ -117,8 +133,8 @@ grpc::Status TokenAuthorizer::Check(std::string_view method, std::string_view to
     return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
                         m + ": no token (send metadata 'authorization: Bearer NAME.SECRET'; "
                             "democap --token or $DEMOCAP_TOKEN)");
-  const TokenEntry* e = Verify(token);
-  if (e == nullptr) {
+  const std::optional<TokenEntry> e = Verify(token);
+  if (!e) {
     const std::string_view name = token.substr(0, std::min(token.find('.'), token.size()));
     return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
                         m + ": token " + QuoteInput(name) + " is unknown or its secret is wrong");

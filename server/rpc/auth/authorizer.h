@@ -14,7 +14,9 @@
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/security/auth_metadata_processor.h>
 
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <unordered_map>
@@ -43,7 +45,11 @@ std::string NeedName(Need need);
 
 class TokenAuthorizer final : public grpc::AuthMetadataProcessor {
  public:
-  explicit TokenAuthorizer(std::vector<TokenEntry> tokens) : tokens_(std::move(tokens)) {}
+  explicit TokenAuthorizer(std::vector<TokenEntry> tokens)
+      : tokens_(std::make_shared<const std::vector<TokenEntry>>(std::move(tokens))) {}
+  // Replaces the tokens (the server's SIGHUP): every call checked after it
+  // sees only these; the cache of verified tokens is emptied.
+  void Replace(std::vector<TokenEntry> tokens);
   // Runs on gRPC's auth thread pool: PBKDF2 of a new token takes ~0.1 s, a
   // token seen before is found by its SHA-256 in a cache.
   bool IsBlocking() const override { return true; }
@@ -55,11 +61,12 @@ class TokenAuthorizer final : public grpc::AuthMetadataProcessor {
   grpc::Status Check(std::string_view method, std::string_view token, grpc::AuthContext* context);
 
  private:
-  const TokenEntry* Verify(std::string_view token);
+  std::optional<TokenEntry> Verify(std::string_view token);
 
-  const std::vector<TokenEntry> tokens_;
   std::mutex mu_;
-  std::unordered_map<std::string, const TokenEntry*> verified_;  // guarded by mu_; SHA-256 key
+  std::shared_ptr<const std::vector<TokenEntry>> tokens_;  // guarded by mu_
+  uint64_t generation_ = 0;                                // guarded by mu_; ++ on Replace
+  std::unordered_map<std::string, TokenEntry> verified_;   // guarded by mu_; SHA-256 key
 };
 
 // AuthContext properties the authorizer sets.
