@@ -53,8 +53,9 @@ std::chrono::system_clock::time_point Deadline(std::chrono::milliseconds ms);
 // The gRPC side: stubs over one channel (thread-safe; every call blocks).
 class Backend {
  public:
-  // `options`: TLS and token towards the capture server (the CLI's flags).
-  Backend(const std::string& address, client::ChannelOptions options);
+  // `options`: TLS and token towards the capture server (the CLI's flags;
+  // none: plaintext, as the fuzz target uses it).
+  explicit Backend(const std::string& address, client::ChannelOptions options = {});
   const std::string& address() const { return address_; }
   democap::v1::SessionService::Stub& sessions() { return *sessions_; }
   democap::v1::ArchiveService::Stub& archive() { return *archive_; }
