@@ -3,6 +3,8 @@
 #include <grpcpp/ext/health_check_service_server_builder_option.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <malloc.h>
+#include <pthread.h>
 #include <spdlog/spdlog.h>
 
 #include <fstream>
@@ -68,7 +70,8 @@ Result<std::string> ReadPem(const std::string& path, const char* flag) {
 // The listening port's credentials: plaintext, or TLS (mutual with a client
 // CA) carrying the token authorizer. Refuses what would expose the server:
 // tokens without TLS, off loopback without both unless insecure_remote.
-Result<std::shared_ptr<grpc::ServerCredentials>> MakeCredentials(const ServerConfig& config) {
+Result<std::shared_ptr<grpc::ServerCredentials>> MakeCredentials(
+    const ServerConfig& config, std::shared_ptr<auth::TokenAuthorizer>* authorizer) {
   const bool tls = !config.tls_cert.empty() || !config.tls_key.empty();
   if (tls && (config.tls_cert.empty() || config.tls_key.empty()))
     return InvalidArgument("--tls-cert and --tls-key: give both or neither");
@@ -112,7 +115,8 @@ Result<std::shared_ptr<grpc::ServerCredentials>> MakeCredentials(const ServerCon
       return InvalidArgument("--tokens " + config.tokens_file +
                              ": no tokens (democap-server token add NAME --role R)");
     SPDLOG_INFO("tokens: {} from {}", tokens->size(), config.tokens_file);
-    creds->SetAuthMetadataProcessor(std::make_shared<auth::TokenAuthorizer>(std::move(*tokens)));
+    *authorizer = std::make_shared<auth::TokenAuthorizer>(std::move(*tokens));
+    creds->SetAuthMetadataProcessor(*authorizer);
   }
   return creds;
 }
@@ -125,8 +129,15 @@ grpc::Status ToGrpc(const Status& status) {
 }
 
 struct CaptureServer::Services {
-  Services(core::SessionManager* m, const robot::WorkcellCatalog* cells)
-      : session(m), tracker(m), viewer(m), archive(m), workcell(m, cells), audit(m) {}
+  Services(core::SessionManager* m, const robot::WorkcellCatalog* cells, CallLimitsConfig caps)
+      : limits(caps),
+        session(m),
+        tracker(m, &limits),
+        viewer(m, &limits),
+        archive(m, &limits),
+        workcell(m, cells),
+        audit(m) {}
+  CallLimits limits;
   SessionServiceImpl session;
   TrackerServiceImpl tracker;
   ViewerServiceImpl viewer;
@@ -136,9 +147,11 @@ struct CaptureServer::Services {
 };
 
 Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& config) {
-  auto credentials = MakeCredentials(config);
+  std::shared_ptr<auth::TokenAuthorizer> authorizer;
+  auto credentials = MakeCredentials(config, &authorizer);
   if (!credentials.ok()) return credentials.status();
   std::unique_ptr<CaptureServer> s(new CaptureServer());
+  s->authorizer_ = std::move(authorizer);
   s->config_ = config;
   auto db = storage::Database::Open(config.db_path, config.storage);
   if (!db.ok()) return db.status();
@@ -162,7 +175,7 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   session.tick_threads = config.tick_threads;
   s->manager_ = std::make_unique<core::SessionManager>(s->db_.get(), s->catalog_.get(),
                                                        s->scheduler_.get(), session, config.clock);
-  s->services_ = std::make_unique<Services>(s->manager_.get(), s->workcells_.get());
+  s->services_ = std::make_unique<Services>(s->manager_.get(), s->workcells_.get(), config.limits);
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -188,7 +201,34 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   if (auto* health = s->server_->GetHealthCheckService()) health->SetServingStatus(true);
   SPDLOG_INFO("democap-server listening on {} (database {}, {} tick threads)", s->address(),
               config.db_path, config.tick_threads);
+  s->trimmer_ = std::thread([p = s.get()] { p->TrimLoop(); });
   return s;
+}
+
+// glibc keeps what the sessions' threads freed in its arenas (one per
+// thread, up to 8 per core) instead of giving it back: 200 hands-only
+// sessions left ~270 MB resident after they ended (docs/security.md
+// "Memory"). When the live sessions fall, malloc_trim(0) returns the free
+// pages of every arena. Checked once a second, on this thread: never on a
+// tick, and not on each EndSession of a burst.
+void CaptureServer::TrimLoop() {
+  pthread_setname_np(pthread_self(), "democap-trim");
+  int64_t last_live = 0;
+  std::unique_lock lock(trim_mu_);
+  while (!trim_cv_.wait_for(lock, std::chrono::seconds(1), [this] { return trim_stop_; })) {
+    lock.unlock();
+    const int64_t live = manager_->Capacity().live_sessions();
+    if (live < last_live) {
+      const auto t0 = std::chrono::steady_clock::now();
+      malloc_trim(0);
+      SPDLOG_INFO("live sessions {} -> {}: malloc_trim in {} us", last_live, live,
+                  std::chrono::duration_cast<std::chrono::microseconds>(
+                      std::chrono::steady_clock::now() - t0)
+                      .count());
+    }
+    last_live = live;
+    lock.lock();
+  }
 }
 
 std::string CaptureServer::address() const {
@@ -200,6 +240,12 @@ void CaptureServer::Shutdown() {
   std::lock_guard lock(shutdown_mu_);
   if (shut_down_) return;
   shut_down_ = true;
+  {
+    std::lock_guard trim_lock(trim_mu_);
+    trim_stop_ = true;
+  }
+  trim_cv_.notify_all();
+  if (trimmer_.joinable()) trimmer_.join();
   if (auto* health = server_->GetHealthCheckService()) health->SetServingStatus(false);
   manager_->Shutdown();
   server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
@@ -209,6 +255,17 @@ void CaptureServer::Shutdown() {
 }
 
 void CaptureServer::Wait() { server_->Wait(); }
+
+Status CaptureServer::ReloadTokens() {
+  if (!authorizer_) return FailedPrecondition("no --tokens file: nothing to reload");
+  auto tokens = auth::LoadTokens(config_.tokens_file);
+  if (!tokens.ok()) return tokens.status();
+  if (tokens->empty())
+    return InvalidArgument("--tokens " + config_.tokens_file + ": no tokens; the old ones stay");
+  SPDLOG_INFO("tokens reloaded: {} from {}", tokens->size(), config_.tokens_file);
+  authorizer_->Replace(std::move(tokens).value());
+  return Status::Ok();
+}
 
 CaptureServer::~CaptureServer() {
   if (server_) Shutdown();

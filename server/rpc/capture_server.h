@@ -3,8 +3,11 @@
 // this, so tests exercise the real server on loopback.
 #pragma once
 
+#include <condition_variable>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 
 #include <grpcpp/grpcpp.h>
 
@@ -13,10 +16,14 @@
 #include "server/core/catalog.h"
 #include "server/core/session_manager.h"
 #include "server/core/tick_scheduler.h"
+#include "server/rpc/call_limits.h"
 #include "storage/database.h"
 
 namespace democap::robot {
 class WorkcellCatalog;
+}
+namespace democap::rpc::auth {
+class TokenAuthorizer;
 }
 
 namespace democap::rpc {
@@ -44,6 +51,7 @@ struct ServerConfig {
   bool health = true;
   enum class Reflection { kAuto, kOn, kOff } reflection = Reflection::kAuto;
   core::SessionOptions session;
+  CallLimitsConfig limits;  // viewers, streams, archive reads (call_limits.h)
   storage::DatabaseOptions storage;
   // Time of the ticks, timeouts and stored times; must outlive the server.
   Clock* clock = Clock::Real();
@@ -66,6 +74,10 @@ class CaptureServer {
   // Idempotent; any thread.
   void Shutdown();
   void Wait();
+  // Reads the tokens file again (SIGHUP): calls checked after it see only
+  // its tokens. On an error (unreadable file, bad line, no tokens) the old
+  // tokens stay. FAILED_PRECONDITION without --tokens.
+  Status ReloadTokens();
   core::SessionManager& sessions() { return *manager_; }
   storage::Database& db() { return *db_; }
 
@@ -80,10 +92,17 @@ class CaptureServer {
   std::unique_ptr<core::TickScheduler> scheduler_;
   std::unique_ptr<core::SessionManager> manager_;
   std::unique_ptr<Services> services_;
+  std::shared_ptr<auth::TokenAuthorizer> authorizer_;  // with --tokens
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
   std::mutex shutdown_mu_;
   bool shut_down_ = false;  // guarded by shutdown_mu_
+  // Gives freed heap back to the system when sessions end (TrimLoop).
+  void TrimLoop();
+  std::thread trimmer_;
+  std::mutex trim_mu_;
+  std::condition_variable trim_cv_;
+  bool trim_stop_ = false;  // guarded by trim_mu_
 };
 
 }  // namespace democap::rpc
