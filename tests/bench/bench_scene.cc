@@ -22,6 +22,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include "server/scene/assembly_loader.h"
@@ -291,6 +293,81 @@ void BM_AirplaneAssemblyTick(benchmark::State& state) {
 BENCHMARK(BM_AirplaneAssemblyTick)
     ->UseManualTime()
     ->Iterations(Ticks())
+    ->Unit(benchmark::kMicrosecond);
+
+// Cost as the scene grows (issue 17 item 3): a generated kit of N 4 cm
+// cubes in a grid 8 cm apart, dropped from 5 mm above the table, no hands.
+// Second argument 0: each iteration is one tick of the first 100 of a fresh
+// scene (the kit settles and stays awake: Bullet puts a body to sleep after
+// 2 s at rest), the all-awake cost; 1: ticks 150-249, the kit asleep, as
+// parts left lying are in a capture. A twin scene steps the bare Bullet
+// world (StepWorldOnly) on the same ticks, the ratio's denominator.
+std::shared_ptr<PhysicsAssemblyModel> KitModel(int parts) {
+  democap::v1::AssemblySpec spec;
+  spec.set_name("kit");
+  auto* c = spec.add_classes();
+  c->set_name("cube");
+  c->set_mesh("box:0.02,0.02,0.02");
+  const int columns = 8;
+  for (int i = 0; i < parts; ++i) {
+    auto* in = spec.add_instances();
+    in->set_name("cube" + std::to_string(i));
+    in->set_part_class("cube");
+    auto* p = in->mutable_initial_pose()->mutable_position_m();
+    p->set_x(-0.28 + 0.08 * (i % columns));
+    p->set_y(0.025);
+    p->set_z(-0.20 + 0.08 * (i / columns));
+  }
+  static auto cache = std::make_shared<geometry::PointColliderCache>();
+  auto m = BuildAssemblyModel(spec, ".", "kit", cache);
+  if (!m.ok()) {
+    std::fprintf(stderr, "%s\n", m.status().ToString().c_str());
+    std::abort();
+  }
+  return *m;
+}
+
+void BM_KitTick(benchmark::State& state) {
+  const auto model = KitModel(static_cast<int>(state.range(0)));
+  std::vector<double> tick_cpu, bare_cpu;
+  std::unique_ptr<PhysicsScene> scene, twin;
+  int64_t t = 0;
+  for (auto _ : state) {
+    if (t % 100 == 0) {
+      scene = std::make_unique<PhysicsScene>(*model);
+      twin = std::make_unique<PhysicsScene>(*model);
+      for (int k = 0; state.range(1) == 1 && k < 150; ++k) {
+        democap::v1::Frame settle;
+        scene->Step({}, &settle);
+        twin->StepWorldOnly();
+      }
+    }
+    democap::v1::Frame f;
+    f.set_tick(t++);
+    double c0 = ThreadCpuSeconds();
+    const auto w0 = std::chrono::steady_clock::now();
+    TimedStep(*scene, {}, &f);
+    const auto w1 = std::chrono::steady_clock::now();
+    tick_cpu.push_back(ThreadCpuSeconds() - c0);
+    state.SetIterationTime(std::chrono::duration<double>(w1 - w0).count());
+    c0 = ThreadCpuSeconds();
+    twin->StepWorldOnly();
+    bare_cpu.push_back(ThreadCpuSeconds() - c0);
+    benchmark::DoNotOptimize(f);
+  }
+  double tick_sum = 0, bare_sum = 0;
+  for (double v : tick_cpu) tick_sum += v;
+  for (double v : bare_cpu) bare_sum += v;
+  state.counters["parts"] = static_cast<double>(state.range(0));
+  state.counters["asleep"] = static_cast<double>(state.range(1));
+  state.counters["bare_over_tick"] = bare_sum / tick_sum;
+  Report(state, std::move(tick_cpu), "tick_cpu_");
+  Report(state, std::move(bare_cpu), "bare_cpu_");
+}
+BENCHMARK(BM_KitTick)
+    ->ArgsProduct({{6, 12, 24, 48}, {0, 1}})
+    ->UseManualTime()
+    ->Iterations(1000)
     ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
