@@ -16,7 +16,10 @@ if(DEMOCAP_FUZZ)
   # Coverage feedback for libFuzzer in every library the targets reach; the
   # targets themselves link with -fsanitize=fuzzer (tests/fuzz/CMakeLists.txt).
   add_compile_options(-fsanitize=fuzzer-no-link)
-  # The warning list is g++'s (-Wshadow=local); clang does not know all of it.
+endif()
+# The warning list is g++'s (-Wshadow=local); clang (the fuzz and TSan
+# folders) does not know all of it.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   add_compile_options(-Wno-unknown-warning-option)
 endif()
 
