@@ -49,7 +49,7 @@ class PageAuth {
   const rpc::auth::TokenEntry* Verify(std::string_view token);
 
   bool enabled_ = false;
-  const std::vector<rpc::auth::TokenEntry> tokens_;
+  const std::vector<rpc::auth::TokenEntry> tokens_{};
   std::mutex mu_;
   std::unordered_map<std::string, const rpc::auth::TokenEntry*> verified_;  // SHA-256 key
 };
