@@ -13,7 +13,7 @@ bash deploy/install-deps.sh --no-browsers
 bash deploy/build.sh democap-server democap
 bin=build
 # The hand source: the synthetic demonstrator assembling the airplane, or e.g.
-# DEMOCAP_SOURCE=leap-json:../shared/data/leap/confidence2.json a real Leap
+# DEMOCAP_SOURCE=leap-json:tests/data/leap/confidence2.json a real Leap
 # Motion recording (hands only: it assembles nothing).
 source=${DEMOCAP_SOURCE:-synthetic:airplane}
 

@@ -4,7 +4,7 @@
 // democap.v1.HandFrame in the democap hand model (metres, unit quaternions
 // w,x,y,z, Leap bone bases). docs/leap.md describes every conversion rule, the
 // metacarpal reconstruction and its numbers, and what the real recordings in
-// shared/data/leap/ contain.
+// tests/data/leap/ contain.
 //
 // All functions are pure (no globals) and may be called from any thread.
 // Expected failures come back as a Status whose message names the input, the

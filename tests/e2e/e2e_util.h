@@ -25,7 +25,7 @@
 namespace democap::e2e {
 
 inline std::string LeapFile(const std::string& name) {
-  return std::string(DEMOCAP_SOURCE_DIR) + "/../shared/data/leap/" + name;
+  return std::string(DEMOCAP_SOURCE_DIR) + "/tests/data/leap/" + name;
 }
 
 inline std::filesystem::path MakeTempDir(const std::string& tag) {

@@ -1,5 +1,5 @@
 // Tests of the Leap JSON reader: facts about the five real recordings in
-// shared/data/leap/ (README table, skeleton model, conventions of hand.proto)
+// tests/data/leap/ (README table, skeleton model, conventions of hand.proto)
 // and error messages for small hand-made inputs.
 #include "clients/leap/leap_json.h"
 
@@ -26,7 +26,7 @@ using ::testing::AllOf;
 using ::testing::HasSubstr;
 
 std::string DataPath(const std::string& file) {
-  return std::string(DEMOCAP_SOURCE_DIR) + "/../shared/data/leap/" + file;
+  return std::string(DEMOCAP_SOURCE_DIR) + "/tests/data/leap/" + file;
 }
 
 Vector3d V(const democap::v1::Vec3& v) { return {v.x(), v.y(), v.z()}; }

@@ -1,4 +1,4 @@
-// A real Leap Motion recording (shared/data/leap/pinch.json: one right hand
+// A real Leap Motion recording (tests/data/leap/pinch.json: one right hand
 // pinching thumb and index together in the air, 2.7 s at ~114 fps) streamed
 // tick by tick over a part placed where the two fingertips meet, as a session
 // would apply it (one sample per 20 ms tick, the latest at or before the
@@ -57,7 +57,7 @@ double CapsuleToBox(const Hand& h, int digit, const Eigen::Isometry3d& T_world_b
 }
 
 TEST(SceneLeapReplay, PinchRecordingOverAPlateRunsCleanlyWithStableContacts) {
-  auto rec = leap::LoadLeapJson(DEMOCAP_SOURCE_DIR "/../shared/data/leap/pinch.json");
+  auto rec = leap::LoadLeapJson(DEMOCAP_SOURCE_DIR "/tests/data/leap/pinch.json");
   ASSERT_TRUE(rec.ok()) << rec.status().ToString();
   ASSERT_GT(rec->frames.size(), 300u);
 
