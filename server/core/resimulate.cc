@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "server/common/clock.h"
+#include "server/core/stored_tick.h"
 
 namespace democap::core {
 namespace {
@@ -96,38 +97,14 @@ Result<democap::v1::ResimulateResponse> Resimulate(SessionManager& m,
     }
     // A frame with a hand mapping recorded the tracked hands and the mapping
     // in effect: the scene maps them again (core/hand_mapping.h).
-    if (frame.has_hand_mapping()) {
-      std::string mapping = frame.hand_mapping().SerializeAsString();
-      if (mapping != mapping_applied) scene->SetHandMapping(frame.hand_mapping());
+    StoredTickInput in = TakeStoredTickInput(&frame);
+    if (in.mapping) {
+      std::string mapping = in.mapping->SerializeAsString();
+      if (mapping != mapping_applied) scene->SetHandMapping(*in.mapping);
       mapping_applied = std::move(mapping);
-      frame.clear_hand_mapping();
     }
-    TickHands hands;
-    for (auto& hs : *frame.mutable_hands()) {
-      hs.clear_contacts();
-      if (hs.has_tracked()) {
-        *hs.mutable_hand() = hs.tracked();
-        hs.clear_tracked();
-        hs.clear_mode();
-        hs.clear_neutral_m();
-        hs.clear_target_distance_m();
-      }
-      (hs.hand().side() == democap::v1::HAND_SIDE_LEFT ? hands.left : hands.right) = hs.hand();
-    }
-    bool ended = false;
-    google::protobuf::RepeatedPtrField<democap::v1::Event> kept;
-    for (const auto& e : frame.events()) {
-      if (e.kind() == democap::v1::EVENT_KIND_SESSION_ENDED)
-        ended = true;
-      else if (!IsSceneEvent(e.kind()))
-        *kept.Add() = e;
-    }
-    frame.mutable_events()->Swap(&kept);
-    frame.clear_parts();
-    frame.clear_arrows();
-    frame.clear_tutorial();
-    scene->Step(hands, &frame);
-    if (ended) {
+    scene->Step(in.hands, &frame);
+    if (in.ended) {
       auto* e = frame.add_events();
       e->set_tick(frame.tick());
       e->set_kind(democap::v1::EVENT_KIND_SESSION_ENDED);

@@ -1,6 +1,6 @@
 // The tick of a real capture, without the server around it: a stored
 // session's hands, tick by tick, through a fresh scene of its assembly, as
-// Resimulate runs them (server/core/resimulate.cc), each Step timed in
+// Resimulate runs them (core::TakeStoredTickInput), each Step timed in
 // thread CPU and wall time. The synthetic bench_scene restarts its airplane
 // every 285 ticks, so it measures parts that have just been spawned; a
 // capture has them at rest most of the time, as the live server does.
@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "server/core/scene_simulator.h"
+#include "server/core/stored_tick.h"
 #include "server/scene/assembly_loader.h"
 #include "storage/database.h"
 
@@ -128,29 +129,9 @@ int main(int argc, char** argv) {
       t.stored_hash = t.frame.state_hash();
       for (const auto& e : t.frame.events())
         t.assembled += e.kind() == democap::v1::EVENT_KIND_ASSEMBLED;
-      if (t.frame.has_hand_mapping()) {
-        t.mapping = t.frame.hand_mapping();
-        t.frame.clear_hand_mapping();
-      }
-      for (auto& hs : *t.frame.mutable_hands()) {
-        hs.clear_contacts();
-        if (hs.has_tracked()) {
-          *hs.mutable_hand() = hs.tracked();
-          hs.clear_tracked();
-          hs.clear_mode();
-          hs.clear_neutral_m();
-          hs.clear_target_distance_m();
-        }
-        (hs.hand().side() == democap::v1::HAND_SIDE_LEFT ? t.hands.left : t.hands.right) =
-            hs.hand();
-      }
-      google::protobuf::RepeatedPtrField<democap::v1::Event> kept;
-      for (const auto& e : t.frame.events())
-        if (!democap::core::IsSceneEvent(e.kind())) *kept.Add() = e;
-      t.frame.mutable_events()->Swap(&kept);
-      t.frame.clear_parts();
-      t.frame.clear_arrows();
-      t.frame.clear_tutorial();
+      auto in = democap::core::TakeStoredTickInput(&t.frame);
+      t.hands = std::move(in.hands);
+      t.mapping = std::move(in.mapping);
       ticks.push_back(std::move(t));
       return true;
     });
