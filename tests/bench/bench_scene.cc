@@ -370,6 +370,81 @@ BENCHMARK(BM_KitTick)
     ->Iterations(1000)
     ->Unit(benchmark::kMicrosecond);
 
+// Cost against tracked hands (issue 17 item 3): the 12-cube kit of
+// BM_KitTick asleep (settled 150 ticks), with 0, 1 or 2 open hands moving
+// round 6 cm circles 8 cm above it, one turn per 2 s, never touching a cube
+// (the hands' bones are kinematic bodies; the contact query and the frame
+// cover them). A twin scene gets the same hands (an untimed Step) and then
+// steps the bare Bullet world (StepWorldOnly), timed: the ratio's
+// denominator. 1000 ticks per point.
+core::TickHands HoverHands(int hands, int64_t t) {
+  const double phase = 2 * M_PI * static_cast<double>(t) / 100.0;
+  auto at = [&](double cx) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.translation() = Eigen::Vector3d(cx + 0.06 * std::cos(phase), 0.10, 0.06 * std::sin(phase));
+    return T;
+  };
+  core::TickHands h;
+  if (hands >= 1) h.right = testing::ScriptedPinchAt(HAND_SIDE_RIGHT, at(0.12), 0.08);
+  if (hands >= 2) h.left = testing::ScriptedPinchAt(HAND_SIDE_LEFT, at(-0.12), 0.08);
+  return h;
+}
+
+democap::v1::Frame FrameWithHands(int64_t tick, const core::TickHands& hands) {
+  democap::v1::Frame f;
+  f.set_tick(tick);
+  if (hands.left) *f.add_hands()->mutable_hand() = *hands.left;
+  if (hands.right) *f.add_hands()->mutable_hand() = *hands.right;
+  return f;
+}
+
+void BM_HandsTick(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const auto model = KitModel(12);
+  PhysicsScene scene(*model), twin(*model);
+  int64_t t = 0;
+  for (; t < 150; ++t) {
+    democap::v1::Frame settle;
+    scene.Step({}, &settle);
+    twin.Step({}, &settle);
+  }
+  std::vector<double> tick_cpu, bare_cpu;
+  for (auto _ : state) {
+    const core::TickHands hands = HoverHands(n, t);
+    democap::v1::Frame f = FrameWithHands(t, hands);
+    double c0 = ThreadCpuSeconds();
+    const auto w0 = std::chrono::steady_clock::now();
+    TimedStep(scene, hands, &f);
+    const auto w1 = std::chrono::steady_clock::now();
+    tick_cpu.push_back(ThreadCpuSeconds() - c0);
+    state.SetIterationTime(std::chrono::duration<double>(w1 - w0).count());
+    democap::v1::Frame g = FrameWithHands(t, hands);
+    twin.Step(hands, &g);
+    c0 = ThreadCpuSeconds();
+    twin.StepWorldOnly();
+    bare_cpu.push_back(ThreadCpuSeconds() - c0);
+    ++t;
+    benchmark::DoNotOptimize(f);
+    if (n > 0 && f.hands_size() != n) state.SkipWithError("a hand was not applied");
+    for (const auto& hs : f.hands())
+      if (hs.contacts_size() > 0) state.SkipWithError("a hovering hand touched a part");
+  }
+  double tick_sum = 0, bare_sum = 0;
+  for (double v : tick_cpu) tick_sum += v;
+  for (double v : bare_cpu) bare_sum += v;
+  state.counters["hands"] = n;
+  state.counters["bare_over_tick"] = bare_sum / tick_sum;
+  Report(state, std::move(tick_cpu), "tick_cpu_");
+  Report(state, std::move(bare_cpu), "bare_cpu_");
+}
+BENCHMARK(BM_HandsTick)
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseManualTime()
+    ->Iterations(1000)
+    ->Unit(benchmark::kMicrosecond);
+
 }  // namespace
 }  // namespace democap::scene
 
