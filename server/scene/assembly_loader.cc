@@ -133,6 +133,15 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     if (!f.ok()) return Status(f.status().code(), where + ".collider: " + f.status().message());
     pc.accurate = *a;
     pc.fast = *f;
+    Eigen::AlignedBox3d box;
+    for (const auto* level : {pc.accurate, pc.fast})
+      for (const auto& c : level->centres_m) box.extend(c);
+    if (!box.isEmpty()) {
+      pc.centres_centre_m = box.center();
+      for (const auto* level : {pc.accurate, pc.fast})
+        for (const auto& c : level->centres_m)
+          pc.centres_radius_m = std::max(pc.centres_radius_m, (c - pc.centres_centre_m).norm());
+    }
     model->classes.push_back(std::move(pc));
   }
   std::map<std::string, int> instance_index;

@@ -34,6 +34,10 @@ struct PartClassModel {
   Eigen::Vector3d inertia_kg_m2;            // principal moments
   const geometry::PointCollider* accurate;  // owned by the loader's cache
   const geometry::PointCollider* fast;
+X
+  // frame): the contact query skips a part whose sphere misses a hand.
+  Eigen::Vector3d centres_centre_m = Eigen::Vector3d::Zero();
+  double centres_radius_m = 0;
 };
 
 struct PartInstanceModel {

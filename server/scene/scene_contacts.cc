@@ -12,11 +12,15 @@ namespace {
 // spacing), covers the gaps a fingertip can sit in between 200 spheres:
 // without it a steady grasp would flicker and release (the Interaction
 // Engine likewise releases at a larger distance than it grasps).
-// Spheres outside the hand's bounding box, and bones whose own box misses
-// the sphere, are skipped before any distance is computed.
-void LevelContacts(const SceneState& state, int part, const geometry::PointCollider& level,
-                   double tolerance, std::array<HandPartContacts, 2>* out) {
+// A part whose centres' bounding sphere misses the hand's bounding box is
+// skipped whole; spheres outside that box, and bones whose own box misses
+// the sphere, are skipped before any distance is computed. (Skipping only
+// what the box test would refuse, so the contacts are the same.)
+void LevelContacts(const SceneState& state, int part, const PartClassModel& cls,
+                   const geometry::PointCollider& level, double tolerance,
+                   std::array<HandPartContacts, 2>* out) {
   const Eigen::Isometry3d T = PartPose(state, part);
+  const Eigen::Vector3d centre = T * cls.centres_centre_m;
   const double reach = level.radius_m + tolerance;
   for (int side = 0; side < 2; ++side) {
     if (!state.hands[side]) continue;
@@ -42,6 +46,8 @@ void LevelContacts(const SceneState& state, int part, const geometry::PointColli
       hand.extend(box[i]);
     }
     if (hand.isEmpty()) continue;
+    // 1 µm for the rounding of T * centre against T * local.
+    if (hand.exteriorDistance(centre) > cls.centres_radius_m + 1e-6) continue;
     HandPartContacts& c = (*out)[side];
     for (const auto& local : level.centres_m) {
       const Eigen::Vector3d s = T * local;
@@ -81,9 +87,9 @@ PartContacts QueryContacts(const PhysicsAssemblyModel& model, const PhysicsOptio
     const PartClassModel& cls = model.classes[model.instances[i].part_class];
     const int part = static_cast<int>(i);
     if (state.bodies[state.parts[i].body].grasped())
-      LevelContacts(state, part, *cls.fast, cls.fast->poisson_radius_m, &contacts[i]);
+      LevelContacts(state, part, cls, *cls.fast, cls.fast->poisson_radius_m, &contacts[i]);
     else
-      LevelContacts(state, part, *cls.accurate, options.touch_distance_m, &contacts[i]);
+      LevelContacts(state, part, cls, *cls.accurate, options.touch_distance_m, &contacts[i]);
   }
   return contacts;
 }
