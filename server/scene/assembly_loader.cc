@@ -135,12 +135,13 @@ Result<std::shared_ptr<PhysicsAssemblyModel>> BuildAssemblyModel(
     pc.fast = *f;
     Eigen::AlignedBox3d box;
     for (const auto* level : {pc.accurate, pc.fast})
-      for (const auto& c : level->centres_m) box.extend(c);
+      for (const auto& centre : level->centres_m) box.extend(centre);
     if (!box.isEmpty()) {
       pc.centres_centre_m = box.center();
       for (const auto* level : {pc.accurate, pc.fast})
-        for (const auto& c : level->centres_m)
-          pc.centres_radius_m = std::max(pc.centres_radius_m, (c - pc.centres_centre_m).norm());
+        for (const auto& centre : level->centres_m)
+          pc.centres_radius_m =
+              std::max(pc.centres_radius_m, (centre - pc.centres_centre_m).norm());
     }
     model->classes.push_back(std::move(pc));
   }

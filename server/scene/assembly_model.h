@@ -34,8 +34,9 @@ struct PartClassModel {
   Eigen::Vector3d inertia_kg_m2;            // principal moments
   const geometry::PointCollider* accurate;  // owned by the loader's cache
   const geometry::PointCollider* fast;
-X
-  // frame): the contact query skips a part whose sphere misses a hand.
+  // A sphere holding both colliders' sphere centres (class frame; centred on
+  // their bounding box): the contact query skips a part whose sphere misses
+  // a hand's box.
   Eigen::Vector3d centres_centre_m = Eigen::Vector3d::Zero();
   double centres_radius_m = 0;
 };
