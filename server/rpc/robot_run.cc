@@ -47,6 +47,22 @@ Status CheckRequest(const v1::RunRobotProgramRequest& req) {
 
 }  // namespace
 
+std::map<int, InsertionReference> InsertionReferences(
+    const v1::AssemblyPlan& plan,
+    const std::function<Result<Eigen::Isometry3d>(const std::string&, int64_t)>& poses) {
+  std::map<int, InsertionReference> out;
+  for (const v1::PlanStepRecord& step : plan.steps()) {
+    const bool threaded = step.screws_size() > 0;
+    const std::string& mating = threaded ? step.part_a() : step.mating_part();
+    auto a = threaded ? poses(mating, step.screws(0).start_tick())
+                      : poses(mating, std::max<int64_t>(0, step.assembled_tick() - 1));
+    auto b = poses(step.moving_part(), threaded ? step.approach_a().tick() : step.grasp().tick());
+    if (a.ok() && b.ok())
+      out[step.index()] = InsertionReference{mating, step.moving_part(), *a, *b};
+  }
+  return out;
+}
+
 Status OffsetFineSegment(const robot::WorkcellModel& cell, const v1::FineSegmentOffset& offset,
                          v1::RobotProgram* program) {
   const Eigen::Vector3d d = core::ToEigen(offset.offset_m());
@@ -126,7 +142,8 @@ Result<v1::RobotRunReport> RunStoredProgram(core::SessionManager* m,
   scene::PhysicsOptions options;
   options.overrides.radius_m = req.mate_radius_m();
   options.overrides.theta1_deg = options.overrides.theta2_deg = req.mate_angle_deg();
-  auto run = MakeRunModel(*physics, *compiled->cell, compiled->program, options);
+  auto run = MakeRunModel(*physics, *compiled->cell, compiled->program, compiled->plan,
+                          compiled->insertions, options);
   if (!run.ok()) return run.status();
   int64_t samples = 0;
   for (const auto& t : compiled->program.robots())

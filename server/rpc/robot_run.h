@@ -5,7 +5,12 @@
 // server/rpc.
 #pragma once
 
+#include <functional>
+#include <map>
 #include <memory>
+#include <string>
+
+#include <Eigen/Geometry>
 
 #include "democap/v1/plan.pb.h"
 #include "democap/v1/robot_program.pb.h"
@@ -15,11 +20,34 @@
 
 namespace democap::rpc {
 
+// What the compile took from the capture for a step's assembling motion
+// (world frame): the mating part where the program's motion into the mate
+// aims, and the moving part where the program's grasp took it. A threaded
+// step: the mate's part A at the screwing's first tick, the moving part in
+// its kit at the approach's tick (compile_threaded.cc); any other: the
+// mating part on the tick before the mate was made (compile_fine.cc
+// EndAtMate), the moving part at the grasp's tick (compile.cc Hold). A
+// run's controller compares the run's parts with them (scene_robots.h
+// InsertionModel).
+struct InsertionReference {
+  std::string mating_part, moving_part;
+  Eigen::Isometry3d T_world_mating = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_world_moving_at_grasp = Eigen::Isometry3d::Identity();
+};
+
 struct CompiledProgram {
   std::shared_ptr<const robot::WorkcellModel> cell;
   democap::v1::AssemblyPlan plan;
-  democap::v1::RobotProgram program;  // session_id, assembly and workcell set
+  democap::v1::RobotProgram program;             // session_id, assembly and workcell set
+  std::map<int, InsertionReference> insertions;  // by PlanStepRecord.index
 };
+
+// The references of every step of `plan` from the stored part
+// poses (T_world_part of a part at a tick); the compile's own errors name a
+// pose it could not find, so one missing here leaves its step out.
+std::map<int, InsertionReference> InsertionReferences(
+    const democap::v1::AssemblyPlan& plan,
+    const std::function<Result<Eigen::Isometry3d>(const std::string&, int64_t)>& poses);
 
 // WorkcellService.CompileRobotProgram's work (workcell_service.cc): its
 // statuses are docs/robot-program.md's.

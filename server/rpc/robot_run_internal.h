@@ -15,6 +15,7 @@
 #include "democap/v1/robot_program.pb.h"
 #include "server/core/scene_simulator.h"
 #include "server/robot/workcell_model.h"
+#include "server/rpc/robot_run.h"
 #include "server/scene/physics_scene.h"
 #include "server/scene/scene_robots.h"
 
@@ -29,9 +30,14 @@ struct RunModel {
 };
 
 // InvalidArgument from MakeRobotSceneModel. `cell` must outlive the model.
+// Each threaded step of `plan` with a reference in `insertions` and a
+// FINE, SCREW, DEPART sequence in its robot's track becomes an insertion
+// the controller corrects (scene_robots.h InsertionModel).
 Result<std::unique_ptr<RunModel>> MakeRunModel(const scene::PhysicsAssemblyModel& source,
                                                const robot::WorkcellModel& cell,
                                                const democap::v1::RobotProgram& program,
+                                               const democap::v1::AssemblyPlan& plan,
+                                               const std::map<int, InsertionReference>& insertions,
                                                scene::PhysicsOptions options);
 
 // Fed every tick of a run, in order, by one thread at a time (the run's
@@ -69,6 +75,8 @@ class RunObserver {
   // The segment robot `robot` executes at `sample` (null before the first).
   const democap::v1::ProgramSegment* SegmentAt(int robot, int64_t sample) const;
   int StepOf(int robot, int64_t sample) const;
+  // "; insertion corrected by ..." for a step the controller measured, else "".
+  std::string Correction(int step) const;
 
   const RunModel& run_;
   const democap::v1::AssemblyPlan& plan_;
@@ -78,6 +86,7 @@ class RunObserver {
   std::vector<democap::v1::RunCollision> collisions_;
   std::map<std::tuple<int, int, int>, int> touching_;  // (robot, link, part) last tick -> collision
   std::vector<double> compute_ms_;
+  std::vector<scene::InsertionCorrection> corrections_;  // the stage's, as last seen
   std::atomic<int64_t> ticks_ = 0;
   std::atomic<int64_t> done_at_ = -1;
 };

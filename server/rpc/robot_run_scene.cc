@@ -25,11 +25,71 @@ std::string Deg(double d) {
   return buf;
 }
 
+// Robot r's insertions: per step with a reference, the last FINE segment
+// after the gripper closed (the motion into the mate) through the DEPART
+// after it (after the SCREW of a threaded step).
+void AddInsertions(const scene::PhysicsAssemblyModel& model, const v1::AssemblyPlan& plan,
+                   const std::map<int, InsertionReference>& refs,
+                   const Eigen::Isometry3d& T_world_cell, scene::SceneRobotModel* r) {
+  const v1::RobotTrack& track = *r->track;
+  auto tcp = [&](int64_t k) {
+    const auto& p = track.samples(static_cast<int>(k)).position();
+    return T_world_cell * r->kinematics->Fk(Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(
+                              p.data(), static_cast<Eigen::Index>(p.size()))));
+  };
+  auto instance = [&](const std::string& name) {
+    for (size_t i = 0; i < model.instances.size(); ++i)
+      if (model.instances[i].name == name) return static_cast<int>(i);
+    return -1;
+  };
+  for (const v1::PlanStepRecord& step : plan.steps()) {
+    const auto ref = refs.find(step.index());
+    if (ref == refs.end()) continue;
+    scene::InsertionModel in;
+    in.step = step.index();
+    for (size_t mi = 0; mi < model.mates.size(); ++mi)
+      if (model.mates[mi].spec.name() == step.mate()) in.mate = static_cast<int>(mi);
+    in.part_a = instance(ref->second.mating_part);
+    in.part_b = instance(ref->second.moving_part);
+    if (in.mate < 0 || in.part_a < 0 || in.part_b < 0) continue;
+    const v1::Instruction* close = nullptr;
+    for (const v1::Instruction& i : track.instructions())
+      if (!close && i.step() == step.index() && i.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE)
+        close = &i;
+    if (!close) continue;
+    const v1::ProgramSegment *fine = nullptr, *depart = nullptr;
+    for (const v1::ProgramSegment& s : track.segments()) {
+      if (s.step() != step.index() || s.first_sample() < close->sample()) continue;
+      if (s.kind() == v1::SEGMENT_KIND_FINE) fine = &s;
+      if (fine && s.kind() == v1::SEGMENT_KIND_DEPART) {
+        depart = &s;
+        break;
+      }
+    }
+    if (!fine || !depart || fine->last_sample() <= fine->first_sample()) continue;
+    in.T_world_a_compiled = ref->second.T_world_mating;
+    in.T_tcp_b_compiled = tcp(close->sample()).inverse() * ref->second.T_world_moving_at_grasp;
+    in.first = fine->first_sample();
+    in.full = fine->last_sample();
+    const Eigen::Vector3d start = tcp(in.first).translation();
+    for (int64_t k = in.first + 1; k < fine->last_sample(); ++k)
+      if ((tcp(k).translation() - start).norm() >= scene::kInsertionRampM) {
+        in.full = k;
+        break;
+      }
+    in.release = depart->first_sample();
+    in.last = depart->last_sample();
+    r->insertions.push_back(in);
+  }
+}
+
 }  // namespace
 
 Result<std::unique_ptr<RunModel>> MakeRunModel(const scene::PhysicsAssemblyModel& source,
                                                const robot::WorkcellModel& cell,
                                                const v1::RobotProgram& program,
+                                               const v1::AssemblyPlan& plan,
+                                               const std::map<int, InsertionReference>& insertions,
                                                scene::PhysicsOptions options) {
   auto run = std::make_unique<RunModel>(RunModel{source, nullptr, options});
   TableGeometry& table = run->assembly.environment.table;
@@ -45,6 +105,8 @@ Result<std::unique_ptr<RunModel>> MakeRunModel(const scene::PhysicsAssemblyModel
   auto robots = scene::MakeRobotSceneModel(cell, program, box);
   if (!robots.ok()) return robots.status();
   run->robots = std::move(robots).value();
+  for (scene::SceneRobotModel& r : run->robots->robots)
+    AddInsertions(run->assembly, plan, insertions, run->robots->T_world_cell, &r);
   run->options.substeps = run->robots->cycles_per_tick;
   return run;
 }
@@ -88,6 +150,7 @@ void RunObserver::Observe(const v1::Frame& frame, const scene::PhysicsScene& sce
   const scene::SceneState& state = scene.state();
   const scene::SceneRobots& robots = *scene.robots();
   if (done_at_ < 0 && robots.done(state)) done_at_ = frame.tick();
+  if (robots.corrections().size() != corrections_.size()) corrections_ = robots.corrections();
   const auto& model = run_.assembly;
   std::vector<int> active(run_.robots->robots.size());
   for (size_t r = 0; r < active.size(); ++r)
@@ -187,6 +250,20 @@ void RunObserver::Observe(const v1::Frame& frame, const scene::PhysicsScene& sce
   }
 }
 
+std::string RunObserver::Correction(int step) const {
+  for (const scene::InsertionCorrection& c : corrections_) {
+    if (c.step != step) continue;
+    const std::string& a = run_.assembly.instances[static_cast<size_t>(c.part_a)].name;
+    const std::string measured = a + " " + Mm(c.mating_m) + " / " + Deg(c.mating_deg) +
+                                 " from the compile's, the part in the gripper " + Mm(c.grip_m) +
+                                 " / " + Deg(c.grip_deg) + " from its grip";
+    if (!c.applied) return "; insertion not corrected: " + c.why_not;
+    return "; insertion corrected by " + Mm(c.tcp_m) + " / " + Deg(c.tcp_deg) + " (" + measured +
+           ")";
+  }
+  return "";
+}
+
 v1::RobotRunReport RunObserver::Report() const {
   v1::RobotRunReport out;
   bool all = collisions_.empty();
@@ -208,16 +285,19 @@ v1::RobotRunReport RunObserver::Report() const {
     }
     const std::string by =
         Mm(miss.distance_m) + " / " + Deg(miss.beta_deg) + " (y), " + Deg(miss.gamma_deg) + " (z)";
-    const std::string missed = miss.tick < 0 ? "never held a part of " + step.mate()
-                                             : "missed " + step.mate() + " by " + by + " at tick " +
-                                                   std::to_string(miss.tick);
+    std::string missed = miss.tick < 0 ? "never held a part of " + step.mate()
+                                       : "missed " + step.mate() + " by " + by + " at tick " +
+                                             std::to_string(miss.tick);
+    const std::string corrected = Correction(step.index());
     if (w.assembled >= 0) {
       s->set_outcome(v1::RUN_STEP_OUTCOME_ASSEMBLED);
       s->set_tick(w.assembled);
       s->set_detail("ASSEMBLED at tick " + std::to_string(w.assembled) +
-                    (miss.tick < 0 ? "" : ", " + by + " off its CAD pose the tick before"));
+                    (miss.tick < 0 ? "" : ", " + by + " off its CAD pose the tick before") +
+                    corrected);
       continue;
     }
+    missed += corrected;
     all = false;
     if (w.robot < 0) {
       s->set_outcome(v1::RUN_STEP_OUTCOME_MISSED);

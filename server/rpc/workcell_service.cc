@@ -124,7 +124,9 @@ Result<CompiledProgram> CompileStored(core::SessionManager* m, const robot::Work
   program->set_session_id(stored->session.id());
   program->set_assembly(stored->session.assembly());
   program->set_workcell((*cell)->spec.name());
-  return CompiledProgram{*cell, std::move(stored->plan), std::move(program).value()};
+  auto insertions = InsertionReferences(stored->plan, poses);
+  return CompiledProgram{*cell, std::move(stored->plan), std::move(program).value(),
+                         std::move(insertions)};
 }
 
 grpc::Status WorkcellServiceImpl::ListWorkcells(grpc::ServerContext*,

@@ -173,6 +173,7 @@ SceneRobots::SceneRobots(const PhysicsAssemblyModel& assembly, const RobotSceneM
       << "a state of " << state->robots.size() << " robots for " << model_.robots.size();
   links_.resize(model_.robots.size());
   cycle_poses_.resize(model_.robots.size());
+  corrected_.resize(model_.robots.size());
   for (size_t r = 0; r < model_.robots.size(); ++r) {
     const SceneRobotModel& rm = model_.robots[r];
     const std::vector<Eigen::Isometry3d> T_cell_link =
@@ -275,8 +276,7 @@ void SceneRobots::Cycle(int r, SceneState* state) {
   issue();
   if (!any_waiting && !rs.waiting && rs.sample + 1 < track.samples_size()) {
     ++rs.sample;
-    const auto& p = track.samples(static_cast<int>(rs.sample)).position();
-    rs.q.assign(p.begin(), p.end());
+    SetJoints(r, state);
     issue();
   }
   if (rs.spindle_left_deg != 0) {
@@ -290,6 +290,21 @@ void SceneRobots::Cycle(int r, SceneState* state) {
   std::vector<Eigen::Isometry3d> poses = rm.kinematics->LinkPoses(JointsOf(rs));
   for (auto& T : poses) T = model_.T_world_cell * T;
   cycle_poses_[static_cast<size_t>(r)].push_back(std::move(poses));
+}
+
+void SceneRobots::SetJoints(int r, SceneState* state) {
+  const SceneRobotModel& rm = model_.robots[static_cast<size_t>(r)];
+  RobotState& rs = state->robots[static_cast<size_t>(r)];
+  const auto& p = rm.track->samples(static_cast<int>(rs.sample)).position();
+  rs.q.assign(p.begin(), p.end());
+  for (size_t i = 0; i < rm.insertions.size(); ++i)
+    if (rm.insertions[i].first == rs.sample) MeasureInsertion(r, static_cast<int>(i), *state);
+  const Corrected& c = corrected_[static_cast<size_t>(r)];
+  const int64_t k = rs.sample - c.first;
+  if (c.insertion >= 0 && k >= 0 && k < static_cast<int64_t>(c.q.size())) {
+    const Eigen::VectorXd& q = c.q[static_cast<size_t>(k)];
+    rs.q.assign(q.data(), q.data() + q.size());
+  }
 }
 
 void SceneRobots::BeginTick(SceneState* state) {

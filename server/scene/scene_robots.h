@@ -22,7 +22,9 @@
 // on. Not thread-safe; one per scene, on its tick thread.
 #pragma once
 
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -55,6 +57,48 @@ inline constexpr double kPadStandoffM = 0.0003;
 // fingers close on the part (a gripper closing on nothing stops there).
 inline constexpr double kCloseSqueezeM = 0.01;
 
+// A threaded insertion the run's controller corrects on the run's state
+// (docs/robot-run.md "The insertion: closed loop"): at `first` (the FINE
+// segment into the mate) it measures the mating part and the held part in
+// the gripper, compares them with what the compile assumed (the capture's),
+// and moves the rest of the step's TCP by the difference: ramped in by a
+// smoothstep from `first` to `full`, in full through `release` (the DEPART
+// after the gripper opened), faded out by a smoothstep to `last`. Each
+// corrected sample is the program's joints moved by damped least squares
+// (the TCP's Jacobian) onto the corrected TCP. The program is not changed.
+struct InsertionModel {
+  int step = -1;                 // PlanStepRecord.index
+  int mate = -1;                 // index into the assembly's mates
+  int part_a = -1, part_b = -1;  // model instances: the mating part, the held part
+  // The compile's: the mating part at the insertion (world), the held part
+  // in the TCP (its kit pose in the TCP of the grasp's sample).
+  Eigen::Isometry3d T_world_a_compiled = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_tcp_b_compiled = Eigen::Isometry3d::Identity();
+  int64_t first = 0, full = 0, release = 0, last = 0;  // track samples
+};
+
+// The correction ramps in over this much of the insertion's travel (the
+// airplane's bolt: its tip still 5 mm clear of the counterbore).
+inline constexpr double kInsertionRampM = 0.005;
+// Beyond these the controller does not correct (the part is not where a
+// correction of a fine motion can reach: a real cell stops and reports).
+inline constexpr double kMaxInsertionCorrectionM = 0.005;
+inline constexpr double kMaxInsertionCorrectionDeg = 10;
+
+// What the controller measured and did at an insertion.
+struct InsertionCorrection {
+  int robot = 0;
+  int step = -1;
+  int part_a = -1;  // the mating part (model instance)
+  bool applied = false;
+  std::string why_not;  // when not applied
+  // The mating part from the compile's pose (its origin), the held part in
+  // the TCP from the compile's, the TCP's correction at the fine segment's
+  // end; distances in m, angles in degrees.
+  double mating_m = 0, mating_deg = 0, grip_m = 0, grip_deg = 0, tcp_m = 0, tcp_deg = 0;
+  double residual_m = 0, residual_deg = 0;  // worst TCP residual of the corrected samples
+};
+
 // One robot of a run: immutable.
 struct SceneRobotModel {
   std::string name;
@@ -65,6 +109,7 @@ struct SceneRobotModel {
   // Per kinematics->link_names() link: its hull's vertices in the link frame
   // (empty: no mesh, no body).
   std::vector<std::vector<Eigen::Vector3d>> hull_m;
+  std::vector<InsertionModel> insertions;  // in sample order
 };
 
 struct RobotSceneModel {
@@ -126,10 +171,23 @@ class SceneRobots {
   const std::vector<LinkContact>& contacts() const { return contacts_; }
   // Every robot at its track's last sample, gripper and spindle idle.
   bool done(const SceneState& state) const;
+  // The insertions measured so far, in the order measured.
+  const std::vector<InsertionCorrection>& corrections() const { return corrections_; }
 
  private:
   struct Link;
+  // Robot r's insertion correction in progress: the corrected joints of
+  // samples [first, last] of `insertion`.
+  struct Corrected {
+    int insertion = -1;
+    int64_t first = 0;
+    std::vector<Eigen::VectorXd> q;
+  };
   void MoveFingers(int r, SceneState* state) const;
+  // At an insertion's first sample: measure, solve its samples (scene_robots_insertion.cc).
+  void MeasureInsertion(int r, int insertion, const SceneState& state);
+  // The joints of robot r at its current sample: the track's, or the corrected ones.
+  void SetJoints(int r, SceneState* state);
   void Cycle(int r, SceneState* state);
   void NoteContact(const LinkContact& c);
 
@@ -140,6 +198,8 @@ class SceneRobots {
   // Per robot, per cycle of this tick: T_world_link of every link.
   std::vector<std::vector<std::vector<Eigen::Isometry3d>>> cycle_poses_;
   std::vector<LinkContact> contacts_;
+  std::vector<Corrected> corrected_;  // per robot
+  std::vector<InsertionCorrection> corrections_;
 };
 
 // What the spindle of the robot holding `side` has turned the held part by

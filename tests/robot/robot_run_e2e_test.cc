@@ -4,14 +4,19 @@
 // table; the run's stored frames carry each robot's joints equal to the
 // program's samples; the run's session names its source and workcell; with
 // a strict 2 mm / 5° mate the program assembles every pinch step (it ends
-// each at the CAD pose) and the test hook that moves one step's fine
-// segment by 5 mm makes that step MISSED by about 5 mm; `democap robot run`
-// prints the report.
+// each at the CAD pose, the run's controller corrects each motion into a
+// mate by the parts' measured offsets) and the test hook that moves one
+// step's fine segment by 5 mm makes that step MISSED by about 5 mm; the
+// whole airplane, bolt included, assembles; `democap robot run` prints the
+// report.
 #include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <thread>
@@ -67,7 +72,10 @@ class RobotRunE2e : public ServerFixture {
     o.session_id = s.id();
     o.speed = 2;
     o.tremor_m = 0.0005;
+    // Another capture by hand: DEMOCAP_SYNTHETIC_SEED=N (docs/robot-run.md
+    // "Figures" sweeps it); CI runs seed 7.
     o.seed = 7;
+    if (const char* env = std::getenv("DEMOCAP_SYNTHETIC_SEED")) o.seed = std::atoi(env);
     o.step_timeout_s = 10;
     o.skip = skip;
     auto run = synthetic::RunDemonstration(channel_, o);
@@ -126,6 +134,40 @@ class RobotRunE2e : public ServerFixture {
     EXPECT_EQ(r.all_assembled(), unchecked == 0) << Describe(r);
   }
 
+  // The samples the run's controller corrects (docs/robot-run.md "The
+  // insertion: closed loop"), per step: the last FINE segment after the
+  // step's GRIPPER_CLOSE through the DEPART after it.
+  static std::vector<std::pair<int64_t, int64_t>> CorrectedRanges(const v1::RobotTrack& track) {
+    std::vector<std::pair<int64_t, int64_t>> out;
+    std::set<int> steps;
+    for (const auto& s : track.segments())
+      if (s.step() >= 0) steps.insert(s.step());
+    for (int step : steps) {
+      int64_t close = -1;
+      for (const auto& i : track.instructions())
+        if (close < 0 && i.step() == step && i.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE)
+          close = i.sample();
+      if (close < 0) continue;
+      const v1::ProgramSegment* fine = nullptr;
+      for (const auto& s : track.segments()) {
+        if (s.step() != step || s.first_sample() < close) continue;
+        if (s.kind() == v1::SEGMENT_KIND_FINE) fine = &s;
+        if (fine && s.kind() == v1::SEGMENT_KIND_DEPART) {
+          out.emplace_back(fine->first_sample(), s.last_sample());
+          break;
+        }
+      }
+    }
+    return out;
+  }
+
+  // "insertion corrected by X mm / Y deg" in a step's detail: X (mm), or -1.
+  static double CorrectionMm(const v1::RunStepReport& s) {
+    const auto at = s.detail().find("insertion corrected by ");
+    if (at == std::string::npos) return -1;
+    return std::atof(s.detail().c_str() + at + 23);
+  }
+
   std::shared_ptr<grpc::Channel> big_;
   std::unique_ptr<v1::WorkcellService::Stub> workcells_;
 
@@ -143,8 +185,8 @@ class RobotRunE2e : public ServerFixture {
   }
 };
 
-// The airplane's three pinch mates (the bolt left out: its kit position lies
-// at the edge of the KR5's reach, see the disabled test below).
+// The airplane's three pinch mates (the bolt left out; the whole airplane
+// is the test below).
 TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
   const std::string session = Capture("airplane", {"bolt"});
   v1::RobotRunReport report;
@@ -172,7 +214,14 @@ TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
     EXPECT_EQ(s.workcell(), "kr5-cell");
     EXPECT_EQ(s.frame_count(), report.ticks());
   }
-  // Its frames: every robot's joints are its program's sample, the samples
+  // Every step's motion into its mate was measured and corrected by the
+  // run's controller, by less than the 5 mm bound.
+  for (const auto& s : report.steps()) {
+    EXPECT_GE(CorrectionMm(s), 0) << s.detail();
+    EXPECT_LT(CorrectionMm(s), 5) << s.detail();
+  }
+  // Its frames: every robot's joints are its program's sample outside the
+  // corrected insertions and within 0.02 rad of it inside them, the samples
   // never go back and the last frame is at the track's end.
   v1::RobotProgram program;
   {
@@ -184,7 +233,9 @@ TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
   }
   const auto frames = Frames(report.session_id());
   ASSERT_EQ(static_cast<int64_t>(frames.size()), report.ticks());
-  int64_t previous = 0;
+  const auto ranges = CorrectedRanges(program.robots(0));
+  ASSERT_EQ(ranges.size(), 3u);
+  int64_t previous = 0, corrected = 0;
   for (const auto& f : frames) {
     ASSERT_EQ(f.robots_size(), program.robots_size()) << "tick " << f.tick();
     const auto& j = f.robots(0);
@@ -195,9 +246,21 @@ TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
     previous = j.program_sample();
     const auto& sample = track.samples(static_cast<int>(j.program_sample()));
     ASSERT_EQ(j.position_size(), sample.position_size());
-    for (int k = 0; k < j.position_size(); ++k)
-      ASSERT_EQ(j.position(k), sample.position(k)) << "tick " << f.tick() << " joint " << k;
+    const bool inside = std::any_of(ranges.begin(), ranges.end(), [&](const auto& r) {
+      return j.program_sample() >= r.first && j.program_sample() <= r.second;
+    });
+    bool differs = false;
+    for (int k = 0; k < j.position_size(); ++k) {
+      if (inside)
+        ASSERT_NEAR(j.position(k), sample.position(k), 0.02)
+            << "tick " << f.tick() << " joint " << k;
+      else
+        ASSERT_EQ(j.position(k), sample.position(k)) << "tick " << f.tick() << " joint " << k;
+      differs = differs || j.position(k) != sample.position(k);
+    }
+    corrected += differs;
   }
+  EXPECT_GT(corrected, 0) << "no frame inside a corrected insertion differs from the program";
   EXPECT_EQ(previous, program.robots(0).samples_size() - 1);
 
   // A strict mate (2 mm / 5°, a fifth of the catalog's 1 cm / 10°): the
@@ -242,6 +305,11 @@ TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
   EXPECT_NEAR(moved.miss_distance_m(), e_moved.norm(), 1e-9);
   EXPECT_NEAR(moved.miss_distance_m(), 0.005, 0.001) << Describe(missed);
   EXPECT_FALSE(missed.all_assembled());
+  // The correction is the parts' measured offset, not the program's miss:
+  // the offset run's is the plain run's (the same parts), not 5 mm.
+  ASSERT_GE(CorrectionMm(moved), 0) << moved.detail();
+  EXPECT_NEAR(CorrectionMm(moved), CorrectionMm(plain), 0.5) << moved.detail() << "\n"
+                                                             << plain.detail();
   std::printf(
       "offset 5 mm: step %d missed by %.2f mm (as compiled, %.2f mm off); |e' - e| %.2f mm\n",
       moved.step(), moved.miss_distance_m() * 1000, plain.miss_distance_m() * 1000,
@@ -317,27 +385,30 @@ TEST_F(RobotRunE2e, RealtimeRunIsALiveSessionViewersWatch) {
 // the robot's own motion (docs/robot.md "Threaded steps"): picked by its
 // head, carried onto the screw axis, inserted straight, screwed home by the
 // spindle while the closed gripper follows it (docs/robot-run.md "The
-// gripper"). Disabled: it assembles every step in some captures only, with
-// the shipped mate and with a strict 2 mm / 5 deg one; in the others the
-// bolt SLIPPED at its insertion. The insertion is open-loop against the
-// capture's airplane, and the run's airplane stands 0.7-1.5 mm from it (the
-// Ø4 shank has 0.25 mm of clearance in its hole): docs/robot-run.md
-// "Figures". Run with --gtest_also_run_disabled_tests.
-TEST_F(RobotRunE2e, DISABLED_WholeAirplaneRunAssemblesEveryStep) {
+// gripper"). The compile aims every motion into a mate at the capture's
+// airplane; the run's airplane stands where the robot built it, 0.5-3 mm
+// away, and the Ø4 shank has 0.25 mm of clearance in its hole. The run's
+// controller measures the mating part and the part in the gripper at the
+// start of each such motion and corrects the rest of it (docs/robot-run.md
+// "The insertion: closed loop"): every step assembles, with the shipped
+// mate and with a strict 2 mm / 5 deg one, each correction reported and
+// within its 5 mm bound.
+TEST_F(RobotRunE2e, WholeAirplaneRunAssemblesEveryStep) {
   const std::string session = Capture("airplane");
-  v1::RobotRunReport report;
-  auto st = Run(session, &report);
-  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
-  ExpectEveryStepAssembled(report, 4);
-  std::printf("whole airplane: compile %.3f s, run %.3f s, %lld ticks, tick p99 %.3f ms\n",
-              report.compile_wall_s(), report.run_wall_s(), static_cast<long long>(report.ticks()),
-              report.tick_p99_ms());
-  std::printf("%s", Describe(report).c_str());
-  v1::RobotRunReport strict;
-  st = Run(session, &strict, nullptr, 0.002, 5);
-  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
-  std::printf("strict 2 mm / 5 deg:\n%s", Describe(strict).c_str());
-  ExpectEveryStepAssembled(strict, 4);
+  for (const double radius : {0.0, 0.002}) {
+    v1::RobotRunReport report;
+    auto st = Run(session, &report, nullptr, radius, radius > 0 ? 5 : 0);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+    std::printf("whole airplane%s: compile %.3f s, run %.3f s, %lld ticks, tick p99 %.3f ms\n%s",
+                radius > 0 ? " (2 mm / 5 deg)" : "", report.compile_wall_s(), report.run_wall_s(),
+                static_cast<long long>(report.ticks()), report.tick_p99_ms(),
+                Describe(report).c_str());
+    ExpectEveryStepAssembled(report, 4);
+    for (const auto& s : report.steps()) {
+      EXPECT_GE(CorrectionMm(s), 0) << s.detail();
+      EXPECT_LT(CorrectionMm(s), 5) << s.detail();
+    }
+  }
 }
 
 // The cassette's locks, release and top shell. Its screws are left out:
