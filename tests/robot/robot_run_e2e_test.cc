@@ -311,9 +311,11 @@ TEST_F(RobotRunE2e, AirplaneRunAssemblesEveryStepAndItsFramesAreTheProgram) {
   EXPECT_NEAR(CorrectionMm(moved), CorrectionMm(plain), 0.5) << moved.detail() << "\n"
                                                              << plain.detail();
   std::printf(
-      "offset 5 mm: step %d missed by %.2f mm (as compiled, %.2f mm off); |e' - e| %.2f mm\n",
+      "offset 5 mm: step %d missed by %.2f mm (as compiled, %.2f mm off); |e' - e| %.2f mm; "
+      "e' (%.2f, %.2f, %.2f) mm, e (%.2f, %.2f, %.2f) mm\n",
       moved.step(), moved.miss_distance_m() * 1000, plain.miss_distance_m() * 1000,
-      (e_moved - e_plain).norm() * 1000);
+      (e_moved - e_plain).norm() * 1000, e_moved.x() * 1000, e_moved.y() * 1000, e_moved.z() * 1000,
+      e_plain.x() * 1000, e_plain.y() * 1000, e_plain.z() * 1000);
 
   // The CLI: the report, exit 0; the run's session shows its source.
   auto [rc, out] = Democap("robot run " + session + " --workcell kr5-cell");
@@ -341,9 +343,10 @@ TEST_F(RobotRunE2e, RealtimeRunIsALiveSessionViewersWatch) {
     grpc::ClientContext ctx;
     status = workcells_->RunRobotProgram(&ctx, req, &report);
   });
-  // The live run's session, found by its source.
+  // The live run's session, found by its source. It appears after the
+  // compile, which takes seconds on a loaded machine: up to 60 s.
   std::string live;
-  for (int i = 0; i < 500 && live.empty(); ++i) {
+  for (int i = 0; i < 6000 && live.empty(); ++i) {
     v1::ListSessionsRequest req;
     req.set_status(v1::SESSION_STATUS_LIVE);
     v1::ListSessionsResponse resp;
@@ -353,7 +356,10 @@ TEST_F(RobotRunE2e, RealtimeRunIsALiveSessionViewersWatch) {
       if (s.robot_run_of() == session && s.workcell() == "kr5-cell") live = s.id();
     if (live.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  ASSERT_FALSE(live.empty()) << "no live run session of " << session;
+  if (live.empty()) {
+    runner.join();  // the run ends by itself; a joinable thread must not be left behind
+    FAIL() << "no live run session of " << session << "; the run: " << status.error_message();
+  }
   // Subscribe; UNAVAILABLE while the run's session is stored but not yet
   // ticking (the row is written first) is retried.
   std::set<int64_t> samples;
@@ -428,9 +434,9 @@ TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
   auto st = Run(session, &report);
   ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
   ExpectEveryStepAssembled(report, static_cast<size_t>(plan.steps_size()));
-  std::printf("cassette: %d steps, compile %.3f s, run %.3f s, tick p99 %.3f ms\n",
+  std::printf("cassette: %d steps, compile %.3f s, run %.3f s, tick p99 %.3f ms\n%s",
               report.steps_size(), report.compile_wall_s(), report.run_wall_s(),
-              report.tick_p99_ms());
+              report.tick_p99_ms(), Describe(report).c_str());
 }
 
 TEST_F(RobotRunE2e, BadRequestsAreRefused) {
