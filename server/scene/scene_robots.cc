@@ -246,38 +246,40 @@ void SceneRobots::MoveFingers(int r, SceneState* state) const {
   }
 }
 
-void SceneRobots::Cycle(int r, SceneState* state) {
+// Robot r's instructions due at its sample, until one makes it wait.
+void SceneRobots::Issue(int r, SceneState* state) const {
   const SceneRobotModel& rm = model_.robots[static_cast<size_t>(r)];
   RobotState& rs = state->robots[static_cast<size_t>(r)];
   const v1::RobotTrack& track = *rm.track;
-  const bool any_waiting = std::any_of(state->robots.begin(), state->robots.end(),
-                                       [](const RobotState& s) { return s.waiting; });
-  auto issue = [&] {
-    while (!rs.waiting && rs.next_instruction < track.instructions_size() &&
-           track.instructions(rs.next_instruction).sample() <= rs.sample) {
-      const v1::Instruction& in = track.instructions(rs.next_instruction++);
-      const double stroke = rm.gripper.stroke_m();
-      if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE) {
-        rs.commanded_width_m = in.width_m();
-        rs.pad_target_m = std::max(0.0, (in.width_m() - kCloseSqueezeM) / 2);
-        rs.waiting = true;
-        rs.settle_ticks = -1;
-      } else if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_OPEN) {
-        rs.commanded_width_m = in.width_m();
-        rs.pad_target_m = std::min(stroke, in.width_m()) / 2;
-        rs.waiting = true;
-        rs.settle_ticks = -1;
-      } else if (in.kind() == v1::INSTRUCTION_KIND_SCREW) {
-        rs.spindle_left_deg += in.turns() * 360;
-      }
+  while (!rs.waiting && rs.next_instruction < track.instructions_size() &&
+         track.instructions(rs.next_instruction).sample() <= rs.sample) {
+    const v1::Instruction& in = track.instructions(rs.next_instruction++);
+    const double stroke = rm.gripper.stroke_m();
+    if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE) {
+      rs.commanded_width_m = in.width_m();
+      rs.pad_target_m = std::max(0.0, (in.width_m() - kCloseSqueezeM) / 2);
+      rs.waiting = true;
+      rs.settle_ticks = -1;
+    } else if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_OPEN) {
+      rs.commanded_width_m = in.width_m();
+      rs.pad_target_m = std::min(stroke, in.width_m()) / 2;
+      rs.waiting = true;
+      rs.settle_ticks = -1;
+    } else if (in.kind() == v1::INSTRUCTION_KIND_SCREW) {
+      rs.spindle_left_deg += in.turns() * 360;
     }
-  };
-  issue();
-  if (!any_waiting && !rs.waiting && rs.sample + 1 < track.samples_size()) {
+  }
+}
+
+void SceneRobots::Cycle(int r, bool hold, SceneState* state) {
+  const SceneRobotModel& rm = model_.robots[static_cast<size_t>(r)];
+  RobotState& rs = state->robots[static_cast<size_t>(r)];
+  const v1::RobotTrack& track = *rm.track;
+  if (!hold && rs.sample + 1 < track.samples_size()) {
     ++rs.sample;
     const auto& p = track.samples(static_cast<int>(rs.sample)).position();
     rs.q.assign(p.begin(), p.end());
-    issue();
+    Issue(r, state);
   }
   if (rs.spindle_left_deg != 0) {
     const double step = robot::kSpindleTurnsPerS * 360 * model_.program.control_cycle_s();
@@ -315,8 +317,16 @@ void SceneRobots::BeginTick(SceneState* state) {
     }
     cycle_poses_[r].clear();
   }
-  for (int k = 0; k < model_.cycles_per_tick; ++k)
-    for (size_t r = 0; r < model_.robots.size(); ++r) Cycle(static_cast<int>(r), state);
+  // Each cycle: every robot's due instructions first, then whether the
+  // tracks hold (any robot waiting), then all advance or none: a wait that
+  // robot 0 meets does not leave robot 1 a sample ahead or behind (every
+  // track at the same sample, as compiled).
+  for (int k = 0; k < model_.cycles_per_tick; ++k) {
+    for (size_t r = 0; r < model_.robots.size(); ++r) Issue(static_cast<int>(r), state);
+    const bool hold = std::any_of(state->robots.begin(), state->robots.end(),
+                                  [](const RobotState& s) { return s.waiting; });
+    for (size_t r = 0; r < model_.robots.size(); ++r) Cycle(static_cast<int>(r), hold, state);
+  }
   // Each gripper as its side's hand at the tick's end: pads as thumb and
   // index, no palm box.
   for (size_t r = 0; r < model_.robots.size(); ++r) {

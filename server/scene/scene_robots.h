@@ -130,7 +130,11 @@ class SceneRobots {
  private:
   struct Link;
   void MoveFingers(int r, SceneState* state) const;
-  void Cycle(int r, SceneState* state);
+  // Robot r's instructions due at its sample (a gripper's makes it wait).
+  void Issue(int r, SceneState* state) const;
+  // One control cycle of robot r: the next sample unless `hold` (a robot
+  // waits; decided once for all robots, so the tracks stay aligned).
+  void Cycle(int r, bool hold, SceneState* state);
   void NoteContact(const LinkContact& c);
 
   const PhysicsAssemblyModel& assembly_;
