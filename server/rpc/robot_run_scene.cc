@@ -60,9 +60,12 @@ RunObserver::RunObserver(const RunModel& run, const v1::AssemblyPlan& plan)
     StepWatch w;
     for (size_t mi = 0; mi < run_.assembly.mates.size(); ++mi)
       if (run_.assembly.mates[mi].spec.name() == step.mate()) w.mate = static_cast<int>(mi);
+    // The robot that executes the step: not one holding still, nor one
+    // clearing for it (a hand-over's move home: GROSS with no plan step).
     for (size_t r = 0; r < robots.size() && w.robot < 0; ++r)
       for (const auto& s : robots[r].track->segments())
-        if (s.step() == step.index() && s.kind() != v1::SEGMENT_KIND_WAIT) {
+        if (s.step() == step.index() && s.kind() != v1::SEGMENT_KIND_WAIT &&
+            !(s.kind() == v1::SEGMENT_KIND_GROSS && s.plan_step() == v1::PLAN_STEP_UNSPECIFIED)) {
           w.robot = static_cast<int>(r);
           break;
         }
