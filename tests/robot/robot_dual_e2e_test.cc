@@ -29,6 +29,27 @@ namespace v1 = democap::v1;
 
 constexpr char kCell[] = "kr5-dual";
 
+// The robot that stands for `hand` in kr5-dual.
+std::string RobotOf(v1::HandSide hand) {
+  return hand == v1::HAND_SIDE_LEFT ? "kr5-left" : "kr5-right";
+}
+
+// The plan steps whose gripper closes on `track` (GRIPPER_CLOSE's step), in order.
+std::vector<int> ClosesOf(const v1::RobotTrack& track) {
+  std::vector<int> s;
+  for (const auto& in : track.instructions())
+    if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE) s.push_back(in.step());
+  return s;
+}
+
+// (sync_id, sample) of every SYNC instruction on `track`, in order.
+std::vector<std::pair<int, int64_t>> SyncsOf(const v1::RobotTrack& track) {
+  std::vector<std::pair<int, int64_t>> s;
+  for (const auto& in : track.instructions())
+    if (in.kind() == v1::INSTRUCTION_KIND_SYNC) s.push_back({in.sync_id(), in.sample()});
+  return s;
+}
+
 class RobotDualE2e : public ServerFixture {
  protected:
   void ConfigHook(rpc::ServerConfig* c) override {
@@ -82,30 +103,133 @@ class RobotDualE2e : public ServerFixture {
     return s;
   }
 
+  // The checks of a two-handed capture `session` of `steps` steps on
+  // kr5-dual: `left_parts` are carried by the left hand; `label` names it
+  // in the printed figures.
+  void ExpectTwoRobotsAssembleIt(const std::string& session, int steps,
+                                 const std::set<std::string>& left_parts,
+                                 const std::string& label) {
+    // The plan: steps by the left hand and by the right.
+    v1::AssemblyPlan plan;
+    {
+      v1::ExtractPlanRequest req;
+      req.set_session_id(session);
+      grpc::ClientContext ctx;
+      ASSERT_TRUE(archive_->ExtractPlan(&ctx, req, &plan).ok());
+    }
+    ASSERT_EQ(plan.steps_size(), steps);
+    std::map<int, v1::HandSide> hand_of;
+    std::vector<int> left_steps, right_steps;
+    for (const auto& st : plan.steps()) {
+      hand_of[st.index()] = st.hand();
+      if (st.hand() == v1::HAND_SIDE_LEFT) left_steps.push_back(st.index());
+      if (st.hand() == v1::HAND_SIDE_RIGHT) right_steps.push_back(st.index());
+      std::printf("plan step %d %s: %s by the %s hand\n", st.index(), st.mate().c_str(),
+                  st.moving_part().c_str(), v1::HandSide_Name(st.hand()).c_str());
+    }
+    ASSERT_FALSE(left_steps.empty()) << "no step by the left hand";
+    ASSERT_FALSE(right_steps.empty()) << "no step by the right hand";
+    EXPECT_EQ(static_cast<int>(left_steps.size() + right_steps.size()), steps);
+    for (const auto& st : plan.steps()) {
+      if (left_parts.count(st.moving_part())) {
+        EXPECT_EQ(st.hand(), v1::HAND_SIDE_LEFT) << st.moving_part();
+      }
+    }
+
+    // The program: each robot its hand's steps, SYNCs equal on both tracks.
+    v1::RobotProgram program;
+    {
+      v1::CompileRobotProgramRequest req;
+      req.set_session_id(session);
+      req.set_workcell(kCell);
+      grpc::ClientContext ctx;
+      auto st = workcells_->CompileRobotProgram(&ctx, req, &program);
+      ASSERT_TRUE(st.ok()) << st.error_message();
+    }
+    ASSERT_EQ(program.robots_size(), 2);
+    const v1::RobotTrack& left = program.robots(0);
+    const v1::RobotTrack& right = program.robots(1);
+    ASSERT_EQ(left.robot(), "kr5-left");
+    ASSERT_EQ(right.robot(), "kr5-right");
+    ASSERT_EQ(left.samples_size(), right.samples_size());
+    EXPECT_EQ(ClosesOf(left), left_steps);
+    EXPECT_EQ(ClosesOf(right), right_steps);
+    const auto syncs = SyncsOf(left);
+    EXPECT_FALSE(syncs.empty());
+    EXPECT_EQ(syncs, SyncsOf(right));
+    std::set<int> ids;
+    for (const auto& [id, sample] : syncs) ids.insert(id);
+    EXPECT_EQ(ids.size(), syncs.size()) << "a sync id used twice on one track";
+    for (const v1::RobotTrack* t : {&left, &right}) {
+      for (const auto& seg : t->segments()) {
+        if (seg.kind() == v1::SEGMENT_KIND_GROSS) {
+          EXPECT_TRUE(seg.collision_checked()) << t->robot() << ": " << seg.note();
+        }
+      }
+    }
+
+    // The run: every step ASSEMBLED by the robot of its hand, no collision.
+    v1::RobotRunReport report;
+    {
+      v1::RunRobotProgramRequest req;
+      req.set_session_id(session);
+      req.set_workcell(kCell);
+      grpc::ClientContext ctx;
+      auto st = workcells_->RunRobotProgram(&ctx, req, &report);
+      ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+    }
+    std::printf("%s", Describe(report).c_str());
+    ASSERT_EQ(report.steps_size(), steps) << Describe(report);
+    for (const auto& s : report.steps()) {
+      EXPECT_EQ(s.outcome(), v1::RUN_STEP_OUTCOME_ASSEMBLED) << Describe(report);
+      EXPECT_EQ(s.robot(), RobotOf(hand_of[s.step()])) << "step " << s.step();
+    }
+    EXPECT_EQ(report.collisions_size(), 0) << Describe(report);
+    EXPECT_TRUE(report.all_assembled()) << Describe(report);
+    EXPECT_EQ(report.workcell(), kCell);
+    EXPECT_EQ(report.program_samples(), left.samples_size());
+    std::printf(
+        "kr5-dual %s: %zu left / %zu right steps, %zu syncs, compile %.3f s, run %.3f s, "
+        "%lld samples, %lld ticks, tick p99 %.3f ms max %.3f ms\n",
+        label.c_str(), left_steps.size(), right_steps.size(), syncs.size(), report.compile_wall_s(),
+        report.run_wall_s(), static_cast<long long>(report.program_samples()),
+        static_cast<long long>(report.ticks()), report.tick_p99_ms(), report.tick_max_ms());
+
+    // The run's frames: both robots' joints are their programs' samples, the
+    // samples never go back, the last frame is at the tracks' end, and each
+    // robot moves (takes more than one configuration) during the run.
+    const auto frames = Frames(report.session_id());
+    ASSERT_EQ(static_cast<int64_t>(frames.size()), report.ticks());
+    std::vector<int64_t> previous(2, 0);
+    std::vector<std::set<std::vector<double>>> configurations(2);
+    for (const auto& f : frames) {
+      ASSERT_EQ(f.robots_size(), 2) << "tick " << f.tick();
+      for (int r = 0; r < 2; ++r) {
+        const auto& j = f.robots(r);
+        const auto& track = program.robots(r);
+        ASSERT_EQ(j.robot(), track.robot()) << "tick " << f.tick();
+        ASSERT_GE(j.program_sample(), previous[r]) << "tick " << f.tick() << " " << j.robot();
+        ASSERT_LT(j.program_sample(), track.samples_size());
+        previous[r] = j.program_sample();
+        const auto& sample = track.samples(static_cast<int>(j.program_sample()));
+        ASSERT_EQ(j.position_size(), sample.position_size());
+        for (int k = 0; k < j.position_size(); ++k)
+          ASSERT_EQ(j.position(k), sample.position(k))
+              << "tick " << f.tick() << " " << j.robot() << " joint " << k;
+        configurations[r].insert({j.position().begin(), j.position().end()});
+      }
+      // The tracks are time-aligned: both robots at the same sample.
+      ASSERT_EQ(f.robots(0).program_sample(), f.robots(1).program_sample()) << "tick " << f.tick();
+    }
+    for (int r = 0; r < 2; ++r) {
+      EXPECT_EQ(previous[r], program.robots(r).samples_size() - 1) << program.robots(r).robot();
+      EXPECT_GT(configurations[r].size(), 100u) << program.robots(r).robot() << " hardly moved";
+    }
+  }
+
   std::shared_ptr<grpc::Channel> big_;
   std::unique_ptr<v1::WorkcellService::Stub> workcells_;
 };
-
-// The robot that stands for `hand` in kr5-dual.
-std::string RobotOf(v1::HandSide hand) {
-  return hand == v1::HAND_SIDE_LEFT ? "kr5-left" : "kr5-right";
-}
-
-// The plan steps whose gripper closes on `track` (GRIPPER_CLOSE's step), in order.
-std::vector<int> ClosesOf(const v1::RobotTrack& track) {
-  std::vector<int> s;
-  for (const auto& in : track.instructions())
-    if (in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE) s.push_back(in.step());
-  return s;
-}
-
-// (sync_id, sample) of every SYNC instruction on `track`, in order.
-std::vector<std::pair<int, int64_t>> SyncsOf(const v1::RobotTrack& track) {
-  std::vector<std::pair<int, int64_t>> s;
-  for (const auto& in : track.instructions())
-    if (in.kind() == v1::INSTRUCTION_KIND_SYNC) s.push_back({in.sync_id(), in.sample()});
-  return s;
-}
 
 // The airplane's three pinch mates captured with both hands (the bolt left
 // out: its insertion slips in some single-robot runs too, docs/robot-run.md
@@ -116,122 +240,27 @@ TEST_F(RobotDualE2e, TwoHandedAirplaneRunsOnBothRobotsEveryStepAssembled) {
   ASSERT_FALSE(HasFailure());
   EXPECT_EQ(demo.assembled, std::vector<std::string>({"bu_bl", "wt_bu", "c_wt"}));
 
-  // The plan: steps by the left hand and by the right.
-  v1::AssemblyPlan plan;
-  {
-    v1::ExtractPlanRequest req;
-    req.set_session_id(session);
-    grpc::ClientContext ctx;
-    ASSERT_TRUE(archive_->ExtractPlan(&ctx, req, &plan).ok());
-  }
-  ASSERT_EQ(plan.steps_size(), 3);
-  std::map<int, v1::HandSide> hand_of;
-  std::vector<int> left_steps, right_steps;
-  for (const auto& st : plan.steps()) {
-    hand_of[st.index()] = st.hand();
-    if (st.hand() == v1::HAND_SIDE_LEFT) left_steps.push_back(st.index());
-    if (st.hand() == v1::HAND_SIDE_RIGHT) right_steps.push_back(st.index());
-    std::printf("plan step %d %s: %s by the %s hand\n", st.index(), st.mate().c_str(),
-                st.moving_part().c_str(), v1::HandSide_Name(st.hand()).c_str());
-  }
-  ASSERT_FALSE(left_steps.empty()) << "no step by the left hand";
-  ASSERT_FALSE(right_steps.empty()) << "no step by the right hand";
-  EXPECT_EQ(left_steps.size() + right_steps.size(), 3u);
-  for (const auto& st : plan.steps()) {
-    if (st.moving_part() == "wing_top") {
-      EXPECT_EQ(st.hand(), v1::HAND_SIDE_LEFT);
-    }
-  }
+  ExpectTwoRobotsAssembleIt(session, 3, {"wing_top"}, "airplane");
+}
 
-  // The program: each robot its hand's steps, SYNCs equal on both tracks.
-  v1::RobotProgram program;
-  {
-    v1::CompileRobotProgramRequest req;
-    req.set_session_id(session);
-    req.set_workcell(kCell);
-    grpc::ClientContext ctx;
-    auto st = workcells_->CompileRobotProgram(&ctx, req, &program);
-    ASSERT_TRUE(st.ok()) << st.error_message();
-  }
-  ASSERT_EQ(program.robots_size(), 2);
-  const v1::RobotTrack& left = program.robots(0);
-  const v1::RobotTrack& right = program.robots(1);
-  ASSERT_EQ(left.robot(), "kr5-left");
-  ASSERT_EQ(right.robot(), "kr5-right");
-  ASSERT_EQ(left.samples_size(), right.samples_size());
-  EXPECT_EQ(ClosesOf(left), left_steps);
-  EXPECT_EQ(ClosesOf(right), right_steps);
-  const auto syncs = SyncsOf(left);
-  EXPECT_FALSE(syncs.empty());
-  EXPECT_EQ(syncs, SyncsOf(right));
-  std::set<int> ids;
-  for (const auto& [id, sample] : syncs) ids.insert(id);
-  EXPECT_EQ(ids.size(), syncs.size()) << "a sync id used twice on one track";
-  for (const v1::RobotTrack* t : {&left, &right}) {
-    for (const auto& seg : t->segments()) {
-      if (seg.kind() == v1::SEGMENT_KIND_GROSS) {
-        EXPECT_TRUE(seg.collision_checked()) << t->robot() << ": " << seg.note();
-      }
-    }
-  }
+// The cassette with both hands: its screws lie at x < 0 (the left hand's),
+// the locks, the release and the top shell at x >= 0 (the right's).
+// Exploratory (run with --gtest_also_run_disabled_tests).
+TEST_F(RobotDualE2e, DISABLED_TwoHandedCassetteRunsOnBothRobots) {
+  synthetic::DemoReport demo;
+  const std::string session = Capture("cassette", {}, &demo);
+  ASSERT_FALSE(HasFailure());
+  ExpectTwoRobotsAssembleIt(session, static_cast<int>(demo.assembled.size()),
+                            {"screw_1", "screw_2", "screw_3"}, "cassette");
+}
 
-  // The run: every step ASSEMBLED by the robot of its hand, no collision.
-  v1::RobotRunReport report;
-  {
-    v1::RunRobotProgramRequest req;
-    req.set_session_id(session);
-    req.set_workcell(kCell);
-    grpc::ClientContext ctx;
-    auto st = workcells_->RunRobotProgram(&ctx, req, &report);
-    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
-  }
-  std::printf("%s", Describe(report).c_str());
-  ASSERT_EQ(report.steps_size(), 3) << Describe(report);
-  for (const auto& s : report.steps()) {
-    EXPECT_EQ(s.outcome(), v1::RUN_STEP_OUTCOME_ASSEMBLED) << Describe(report);
-    EXPECT_EQ(s.robot(), RobotOf(hand_of[s.step()])) << "step " << s.step();
-  }
-  EXPECT_EQ(report.collisions_size(), 0) << Describe(report);
-  EXPECT_TRUE(report.all_assembled()) << Describe(report);
-  EXPECT_EQ(report.workcell(), kCell);
-  EXPECT_EQ(report.program_samples(), left.samples_size());
-  std::printf(
-      "kr5-dual airplane: %zu left / %zu right steps, %zu syncs, compile %.3f s, run %.3f s, "
-      "%lld samples, %lld ticks, tick p99 %.3f ms max %.3f ms\n",
-      left_steps.size(), right_steps.size(), syncs.size(), report.compile_wall_s(),
-      report.run_wall_s(), static_cast<long long>(report.program_samples()),
-      static_cast<long long>(report.ticks()), report.tick_p99_ms(), report.tick_max_ms());
-
-  // The run's frames: both robots' joints are their programs' samples, the
-  // samples never go back, the last frame is at the tracks' end, and each
-  // robot moves (takes more than one configuration) during the run.
-  const auto frames = Frames(report.session_id());
-  ASSERT_EQ(static_cast<int64_t>(frames.size()), report.ticks());
-  std::vector<int64_t> previous(2, 0);
-  std::vector<std::set<std::vector<double>>> configurations(2);
-  for (const auto& f : frames) {
-    ASSERT_EQ(f.robots_size(), 2) << "tick " << f.tick();
-    for (int r = 0; r < 2; ++r) {
-      const auto& j = f.robots(r);
-      const auto& track = program.robots(r);
-      ASSERT_EQ(j.robot(), track.robot()) << "tick " << f.tick();
-      ASSERT_GE(j.program_sample(), previous[r]) << "tick " << f.tick() << " " << j.robot();
-      ASSERT_LT(j.program_sample(), track.samples_size());
-      previous[r] = j.program_sample();
-      const auto& sample = track.samples(static_cast<int>(j.program_sample()));
-      ASSERT_EQ(j.position_size(), sample.position_size());
-      for (int k = 0; k < j.position_size(); ++k)
-        ASSERT_EQ(j.position(k), sample.position(k))
-            << "tick " << f.tick() << " " << j.robot() << " joint " << k;
-      configurations[r].insert({j.position().begin(), j.position().end()});
-    }
-    // The tracks are time-aligned: both robots at the same sample.
-    ASSERT_EQ(f.robots(0).program_sample(), f.robots(1).program_sample()) << "tick " << f.tick();
-  }
-  for (int r = 0; r < 2; ++r) {
-    EXPECT_EQ(previous[r], program.robots(r).samples_size() - 1) << program.robots(r).robot();
-    EXPECT_GT(configurations[r].size(), 100u) << program.robots(r).robot() << " hardly moved";
-  }
+// The whole airplane with both hands (the bolt by the right hand, driven by
+// the spindle). Exploratory (run with --gtest_also_run_disabled_tests).
+TEST_F(RobotDualE2e, DISABLED_TwoHandedWholeAirplaneRunsOnBothRobots) {
+  synthetic::DemoReport demo;
+  const std::string session = Capture("airplane", {}, &demo);
+  ASSERT_FALSE(HasFailure());
+  ExpectTwoRobotsAssembleIt(session, 4, {"wing_top"}, "whole airplane");
 }
 
 }  // namespace
