@@ -315,10 +315,16 @@ Eigen::Isometry3d Run::GoalOfB(const Mate& m) const {
   return goal;
 }
 
+// Both hands: the left takes a part lying left of x = -kMidlineM, the right
+// any other. A part on the midline (the airplane's body_upper, the
+// cassette's lock_left: kit x = 0) rests either side of it as the server
+// settles it (lock_left went to the left hand under `x < 0`), so the band
+// keeps its hand the same in every capture.
 Arm& Run::ChooseArm(const Eigen::Isometry3d& T_world_b) {
+  constexpr double kMidlineM = 0.01;
   if (arms_.size() == 1) return arms_[0];
   const double x = T_world_b.translation().x();
-  return x < 0 ? arms_[1] : arms_[0];
+  return x < -kMidlineM ? arms_[1] : arms_[0];
 }
 
 }  // namespace internal
