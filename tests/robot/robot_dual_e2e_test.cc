@@ -158,7 +158,7 @@ class RobotDualE2e : public ServerFixture {
     EXPECT_FALSE(syncs.empty());
     EXPECT_EQ(syncs, SyncsOf(right));
     std::set<int> ids;
-    for (const auto& [id, sample] : syncs) ids.insert(id);
+    for (const auto& s : syncs) ids.insert(s.first);
     EXPECT_EQ(ids.size(), syncs.size()) << "a sync id used twice on one track";
     for (const v1::RobotTrack* t : {&left, &right}) {
       for (const auto& seg : t->segments()) {
