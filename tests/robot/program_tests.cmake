@@ -17,7 +17,8 @@ democap_test(robot_run_e2e_test SOURCES robot/robot_run_e2e_test.cc
 add_dependencies(robot_run_e2e_test democap)
 # Two robots (kr5-dual) from a two-handed synthetic capture (issue 13).
 democap_test(robot_dual_e2e_test SOURCES robot/robot_dual_e2e_test.cc
-  DEPS democap_rpc democap_leap democap_synthetic democap_workcell_spec SQLite::SQLite3
+  DEPS democap_rpc democap_leap democap_synthetic democap_workcell_spec democap_workcells fcl
+    SQLite::SQLite3
   LABELS robot e2e TIMEOUT 900 SERIAL)
 
 # Not a test: the reach study that chose kr5-cell's placement (docs/robot.md
