@@ -188,7 +188,11 @@ class SceneRobots {
   void MeasureInsertion(int r, int insertion, const SceneState& state);
   // The joints of robot r at its current sample: the track's, or the corrected ones.
   void SetJoints(int r, SceneState* state);
-  void Cycle(int r, SceneState* state);
+  // Robot r's instructions due at its sample (a gripper's makes it wait).
+  void Issue(int r, SceneState* state) const;
+  // One control cycle of robot r: the next sample unless `hold` (a robot
+  // waits; decided once for all robots, so the tracks stay aligned).
+  void Cycle(int r, bool hold, SceneState* state);
   void NoteContact(const LinkContact& c);
 
   const PhysicsAssemblyModel& assembly_;
