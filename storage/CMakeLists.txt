@@ -3,5 +3,5 @@
 find_package(PostgreSQL REQUIRED)
 democap_library(democap_storage
   SOURCES database.cc schema.cc sqlite.cc sqlite_database.cc writer.cc audit.cc
-          pg.cc pg_schema.cc pg_database.cc pg_writer.cc pg_audit.cc
+          pg.cc pg_schema.cc pg_database.cc pg_writer.cc pg_audit.cc sync.cc
   DEPS democap_common SQLite::SQLite3 PostgreSQL::PostgreSQL spdlog::spdlog Threads::Threads)

@@ -71,6 +71,10 @@ struct SessionRecord {
   // Distinct mates of the session's stored kAssembledKind events, maintained by the writer in
   // the transaction that stores them.
   int64_t mates_assembled = 0;
+  // PostgreSQL archive (storage/sync.h): the capture station a synced session came from and its
+  // id there; '' and 0 for a session captured on this database's own server (and on SQLite).
+  std::string station{};
+  int64_t station_session_id = 0;
 };
 
 // EventRecord.kind of an event that assembles EventRecord.mate (democap.v1.EVENT_KIND_ASSEMBLED):
@@ -89,6 +93,7 @@ struct SessionFilter {
   int64_t min_mates_assembled = 0;
   int64_t min_frames = 0;  // only frame_count >= min_frames
   int64_t max_frames = 0;  // only frame_count <= max_frames; 0: unbounded
+  std::string station{};   // only sessions synced from this station (SQLite: none has one)
   int limit = 50;          // at least 1
   int64_t before_id = 0;   // paging: only ids < before_id (the last id of the previous page)
 };

@@ -213,6 +213,29 @@ Status PgCopy(PGconn* conn, std::string_view where, const std::string& copy_sql,
   return status;
 }
 
+Status PgCopyStart(PGconn* conn, std::string_view where, const std::string& copy_sql) {
+  PgResult r(PQexec(conn, copy_sql.c_str()));
+  if (!r || PQresultStatus(r.get()) != PGRES_COPY_IN)
+    return PgError(conn, r.get(), where, copy_sql);
+  return Status::Ok();
+}
+
+Status PgCopyPut(PGconn* conn, std::string_view where, const std::string& data) {
+  if (!data.empty() && PQputCopyData(conn, data.data(), static_cast<int>(data.size())) != 1)
+    return PgError(conn, nullptr, where, "COPY data");
+  return Status::Ok();
+}
+
+Status PgCopyEnd(PGconn* conn, std::string_view where, const std::string& copy_sql) {
+  if (PQputCopyEnd(conn, nullptr) != 1) return PgError(conn, nullptr, where, copy_sql);
+  Status status;
+  while (PgResult r{PQgetResult(conn)}) {
+    if (PQresultStatus(r.get()) != PGRES_COMMAND_OK && status.ok())
+      status = PgError(conn, r.get(), where, copy_sql);
+  }
+  return status;
+}
+
 Status PgSendStreaming(PGconn* conn, std::string_view where, const std::string& sql,
                        PgParams& params) {
   if (!PQsendQueryParams(conn, sql.c_str(), params.size(), params.types(), params.values(),

@@ -99,6 +99,8 @@ class PgCopyBuffer {
   void Finish();
   const std::string& data() const { return data_; }
   int64_t rows() const { return rows_; }
+  // Empties data() once it was sent (PgCopyPut): the stream goes on with the next row.
+  void Clear() { data_.clear(); }
 
  private:
   void Raw(const void* bytes, size_t n) { data_.append(static_cast<const char*>(bytes), n); }
@@ -109,6 +111,13 @@ class PgCopyBuffer {
 // Runs `copy_sql` (a COPY ... FROM STDIN (FORMAT binary)) and sends `rows`.
 Status PgCopy(PGconn* conn, std::string_view where, const std::string& copy_sql,
               const PgCopyBuffer& rows);
+
+// A COPY streamed in parts, for more rows than one buffer should hold (storage/sync.cc):
+// PgCopyStart, then PgCopyPut of each part of one PgCopyBuffer (Clear() after each), then
+// PgCopyEnd. After an error the connection is mid-COPY: close it.
+Status PgCopyStart(PGconn* conn, std::string_view where, const std::string& copy_sql);
+Status PgCopyPut(PGconn* conn, std::string_view where, const std::string& data);
+Status PgCopyEnd(PGconn* conn, std::string_view where, const std::string& copy_sql);
 
 // Streams the rows of `sql` one at a time (libpq single-row mode) to row(result, 0) until it
 // returns false; then cancels the rest and sets *cancelled: a cancel request that arrives late

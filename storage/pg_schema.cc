@@ -95,7 +95,18 @@ CREATE INDEX audit_time ON audit (time_us);
 CREATE INDEX audit_session ON audit (session);
 )sql";
 
-constexpr std::array<std::string_view, 1> kPgMigrations = {kPgV1};
+// The archive (issue 18 items 3-4, storage/sync.h): a synced session keeps its station's id
+// beside the archive's own; (station, station_session_id) is unique, so a session pushed twice
+// is stored once (a second push's INSERT fails, or waits for the first's commit and then
+// fails). sessions_station serves ListSessions filtered by station, newest first.
+constexpr std::string_view kPgV2 = R"sql(
+ALTER TABLE sessions ADD COLUMN station_session_id bigint NOT NULL DEFAULT 0;
+CREATE UNIQUE INDEX sessions_station_session ON sessions (station, station_session_id)
+  WHERE station <> '';
+CREATE INDEX sessions_station ON sessions (station, id);
+)sql";
+
+constexpr std::array<std::string_view, 2> kPgMigrations = {kPgV1, kPgV2};
 
 // pg_advisory_xact_lock keys (any constant unlikely to collide with another application's).
 constexpr int64_t kMigrateLock = 0x64656d6f636170;  // "democap"

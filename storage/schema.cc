@@ -108,7 +108,13 @@ CREATE INDEX audit_session ON audit (session);
 ALTER TABLE sessions ADD COLUMN deleted_us INTEGER NOT NULL DEFAULT 0;
 )sql";
 
-constexpr std::array<std::string_view, 4> kMigrations = {kV1, kV2, kV3, kV4};
+// Sync to an archive (issue 18 item 3, storage/sync.h): when the station's session was pushed
+// to the PostgreSQL archive and verified there; 0 until then.
+constexpr std::string_view kV5 = R"sql(
+ALTER TABLE sessions ADD COLUMN archived_us INTEGER NOT NULL DEFAULT 0;
+)sql";
+
+constexpr std::array<std::string_view, 5> kMigrations = {kV1, kV2, kV3, kV4, kV5};
 
 // The first column of the first row; 0 without a row.
 Result<int> QueryInt(sqlite3* db, const char* sql) {

@@ -147,6 +147,8 @@ Result<std::vector<SessionRecord>> SqliteDatabase::ListSessions(const SessionFil
                            std::to_string(static_cast<int>(*filter.status)));
   }
   std::vector<SessionRecord> sessions;
+  // A station's own file: none of its sessions came from a station (SessionRecord.station).
+  if (!filter.station.empty()) return sessions;
   bool parsed = true;
   DEMOCAP_RETURN_IF_ERROR(readers_->Run(
       internal::kListSessions, "list sessions",

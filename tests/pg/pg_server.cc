@@ -157,6 +157,7 @@ bool PgServer::Start(std::string* why) {
     const std::string options = "-p " + std::to_string(port_) + " -k " + dir_ +
                                 " -c listen_addresses=127.0.0.1 -c fsync=off "
                                 "-c synchronous_commit=off -c full_page_writes=off";
+    options_ = options;
     started_ = Run({prefix + "pg_ctl", "-D", dir_ + "/data", "-o", options, "-l",
                     dir_ + "/server.log", "-w", "-t", "30", "start"},
                    run_as_, log) == 0;
@@ -181,6 +182,19 @@ PgServer::~PgServer() {
 bool PgServer::Restart() {
   const std::string prefix = bin_.empty() ? "" : bin_ + "/";
   return Run({prefix + "pg_ctl", "-D", dir_ + "/data", "-m", "fast", "-w", "-t", "30", "restart"},
+             run_as_, dir_ + "/setup.log") == 0;
+}
+
+bool PgServer::Stop() {
+  const std::string prefix = bin_.empty() ? "" : bin_ + "/";
+  return Run({prefix + "pg_ctl", "-D", dir_ + "/data", "-m", "fast", "-w", "-t", "30", "stop"},
+             run_as_, dir_ + "/setup.log") == 0;
+}
+
+bool PgServer::Resume() {
+  const std::string prefix = bin_.empty() ? "" : bin_ + "/";
+  return Run({prefix + "pg_ctl", "-D", dir_ + "/data", "-o", options_, "-l", dir_ + "/server.log",
+              "-w", "-t", "30", "start"},
              run_as_, dir_ + "/setup.log") == 0;
 }
 

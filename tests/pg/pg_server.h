@@ -26,6 +26,10 @@ class PgServer {
 
   // Restarts the server (pg_ctl restart -m fast): every connection to it breaks.
   bool Restart();
+  // Stops the server (pg_ctl stop -m fast) and starts it again on the same port: an archive
+  // that is down, then back (tests/e2e/archive_sync_test.cc).
+  bool Stop();
+  bool Resume();
 
   int port() const { return port_; }
   const std::string& user() const { return user_; }
@@ -38,6 +42,7 @@ class PgServer {
   bool Start(std::string* why);
 
   std::string bin_, dir_, run_as_;
+  std::string options_;  // pg_ctl -o of the start, for Resume
   std::string user_ = "democap", password_ = "democap-test";
   int port_ = 0;
   int databases_ = 0;
