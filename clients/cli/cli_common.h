@@ -52,6 +52,7 @@ int RunWorkcell(int argc, char** argv);
 int RunRobot(int argc, char** argv);
 int RunEvents(int argc, char** argv);
 int RunAudit(int argc, char** argv);          // audit_cmd.cc
+int RunSync(int argc, char** argv);           // sync_cmd.cc
 int RunSessionDelete(int argc, char** argv);  // audit_cmd.cc, from RunSession
 
 // The hand-source options of `track` and `record` (--source, --speed, ...).

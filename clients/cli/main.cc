@@ -30,6 +30,7 @@ constexpr char kUsage[] =
     "                              a robot program (json, csv, krl, urscript) from a stored "
     "session\n"
     "  audit                       who created, ended, exported, deleted which session (admin)\n"
+    "  sync --db FILE --to URL     push a station's finished sessions to a PostgreSQL archive\n"
     "\n"
     "Every command takes --server ADDR (default $DEMOCAP_SERVER, else 127.0.0.1:50551),\n"
     "--token TOKEN, --tls-ca FILE, --tls-cert FILE, --tls-key FILE ($DEMOCAP_TOKEN, ...:\n"
@@ -107,6 +108,7 @@ int main(int argc, char** argv) {
   if (cmd == "robot") return democap::cli::RunRobot(argc, argv);
   if (cmd == "events") return democap::cli::RunEvents(argc, argv);
   if (cmd == "audit") return democap::cli::RunAudit(argc, argv);
+  if (cmd == "sync") return democap::cli::RunSync(argc, argv);
   std::fprintf(stderr, "democap: unknown command '%s' (see democap --help)\n", cmd.c_str());
   return democap::cli::kExitUsage;
 }

@@ -30,6 +30,9 @@ void PrintSession(const democap::v1::Session& s) {
   std::printf("mates:      %d of %d assembled%s\n", s.mates_assembled(), s.mates_total(),
               s.mates_total() > 0 && s.mates_assembled() == s.mates_total() ? " (complete)" : "");
   std::printf("server:     %s\n", s.server_version().empty() ? "-" : s.server_version().c_str());
+  if (!s.station().empty())
+    std::printf("station:    %s (its session %s)\n", s.station().c_str(),
+                s.station_session_id().c_str());
   std::printf("name:       %s\n", s.name().c_str());
   std::printf("operator:   %s\n", s.operator_().c_str());
   std::printf("created:    %s\n", FormatTime(ToUs(s.created())).c_str());
@@ -92,7 +95,8 @@ int New(int argc, char** argv) {
 int List(int argc, char** argv) {
   Flags f(
       "democap session list [--status S] [--assembly NAME] [--operator WHO] [--since DATE] "
-      "[--complete] [--min-mates N] [--min-duration S] [--max-duration S] [--hash H]",
+      "[--complete] [--min-mates N] [--min-duration S] [--max-duration S] [--hash H] "
+      "[--station NAME]",
       "Lists stored and live sessions, newest first. Every filter is ANDed.");
   AddServerFlag(&f);
   f.Add("status", "S", "", "live, ended, interrupted or failed");
@@ -106,6 +110,7 @@ int List(int argc, char** argv) {
   f.Add("min-duration", "S", "0", "only sessions of at least S seconds (frames x 20 ms)");
   f.Add("max-duration", "S", "0", "only sessions of at most S seconds (0: no bound)");
   f.Add("hash", "H", "", "only sessions captured with this assembly content hash");
+  f.Add("station", "NAME", "", "an archive: only sessions synced from this station");
   if (int rc = ParseOrExit("session list", &f, argc, argv, 3); rc >= 0) return rc;
   democap::v1::ListSessionsRequest req;
   if (!f.Get("status").empty()) {
@@ -132,6 +137,7 @@ int List(int argc, char** argv) {
   }
   req.set_complete(f.GetBool("complete"));
   req.set_assembly_hash(f.Get("hash"));
+  req.set_station(f.Get("station"));
   auto mates = f.GetInt("min-mates");
   if (!mates.ok() || *mates < 0 || *mates > 1'000'000)
     return Fail("session list",
@@ -161,13 +167,16 @@ int List(int argc, char** argv) {
     std::printf("%s\n", ToJson(resp).c_str());
     return kExitOk;
   }
-  std::printf("%-6s %-12s %-14s %-20s %-16s %8s %5s  %s\n", "ID", "STATUS", "ASSEMBLY", "CREATED",
-              "OPERATOR", "FRAMES", "MATES", "NAME");
+  // STATION: an archive's sessions only (station:its id there); '-' for one captured here.
+  std::printf("%-6s %-12s %-14s %-20s %-16s %-16s %8s %5s  %s\n", "ID", "STATUS", "ASSEMBLY",
+              "CREATED", "OPERATOR", "STATION", "FRAMES", "MATES", "NAME");
   for (const auto& s : resp.sessions())
     std::printf(
-        "%-6s %-12s %-14s %-20s %-16s %8lld %5s  %s\n", s.id().c_str(),
+        "%-6s %-12s %-14s %-20s %-16s %-16s %8lld %5s  %s\n", s.id().c_str(),
         StatusName(s.status()).c_str(), s.assembly().c_str(), FormatTime(ToUs(s.created())).c_str(),
-        s.operator_().c_str(), static_cast<long long>(s.frame_count()),
+        s.operator_().c_str(),
+        s.station().empty() ? "-" : (s.station() + ":" + s.station_session_id()).c_str(),
+        static_cast<long long>(s.frame_count()),
         (std::to_string(s.mates_assembled()) + "/" + std::to_string(s.mates_total())).c_str(),
         (s.name() + (s.robot_run_of().empty()
                          ? ""

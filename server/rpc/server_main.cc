@@ -10,7 +10,9 @@
 
 #include "democap/v1/session.pb.h"
 #include "server/common/flags.h"
+#include "server/common/input_text.h"
 #include "server/rpc/capture_server.h"
+#include "storage/sync.h"
 
 namespace democap::rpc {
 int RunTokenCommand(int argc, char** argv);  // token_cmd.cc
@@ -33,6 +35,11 @@ int main(int argc, char** argv) {
   flags.Add("db", "PATH|URL", "democap.db",
             "SQLite database file (created if missing), or a PostgreSQL database as "
             "postgresql://user:password@host:port/dbname (docs/storage.md)");
+  flags.Add("archive", "URL", "",
+            "push finished sessions of the SQLite --db to this PostgreSQL archive "
+            "(postgresql://...) in a background thread, retried with back-off while it is down "
+            "(docs/storage.md \"Sync\"); '' for none");
+  flags.Add("station", "NAME", "", "this station's name in the --archive (default: the host name)");
   flags.Add("catalog", "DIR", "server/catalog",
             "folder of assembly folders; if the default is missing, the installed one, "
             "<binary's dir>/../share/democap/catalog ('' for none)");
@@ -186,6 +193,25 @@ int main(int argc, char** argv) {
     }
     *out = static_cast<int>(*v);
   }
+  democap::storage::SyncOptions sync_options;
+  const std::string archive = flags.Get("archive");
+  if (!archive.empty()) {
+    sync_options.station =
+        flags.IsSet("station") ? flags.Get("station") : democap::storage::DefaultStationName();
+    const democap::Status station = sync_options.station.empty()
+                                        ? democap::InvalidArgument("--station: empty")
+                                        : democap::CheckText(sync_options.station, "--station");
+    const char* bad = !democap::storage::IsPostgresUrl(archive)
+                          ? "--archive: expected a postgresql:// URL"
+                      : democap::storage::IsPostgresUrl(config.db_path)
+                          ? "--archive: needs an SQLite --db (a station's file)"
+                      : !station.ok() ? station.message().c_str()
+                                      : nullptr;
+    if (bad) {
+      std::fprintf(stderr, "democap-server: %s\n", bad);
+      return 2;
+    }
+  }
   config.session.max_sessions = static_cast<int>(*max_sessions);
   config.session.tick_budget_fraction = *budget;
 
@@ -203,6 +229,13 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "democap-server: %s\n", server.status().message().c_str());
     return 1;
   }
+  // Its own connections to the file: never in the way of the tick (storage/sync.h).
+  std::unique_ptr<democap::storage::ArchiveSyncer> syncer;
+  if (!archive.empty()) {
+    syncer =
+        std::make_unique<democap::storage::ArchiveSyncer>(config.db_path, archive, sync_options,
+                                                          /*interval_ms=*/5000);
+  }
   std::thread signals([&] {
     int sig = 0;
     while (sigwait(&set, &sig) == 0 && sig == SIGHUP)
@@ -213,5 +246,6 @@ int main(int argc, char** argv) {
   });
   (*server)->Wait();
   signals.join();
+  syncer.reset();
   return 0;
 }

@@ -20,3 +20,6 @@ target_compile_definitions(archive_query_test PRIVATE DEMOCAP_VERSION_FOR_TEST="
 democap_test(security_test SOURCES security_test.cc DEPS ${e2e_deps} democap_client_common LABELS e2e)
 democap_test(auth_tokens_test SOURCES auth_tokens_test.cc DEPS ${e2e_deps})
 democap_test(hand_mapping_e2e_test SOURCES hand_mapping_e2e_test.cc DEPS ${e2e_deps} LABELS e2e)
+democap_test(archive_sync_test SOURCES archive_sync_test.cc
+  DEPS ${e2e_deps} democap_pg_test_server LABELS e2e TIMEOUT 600)
+add_dependencies(archive_sync_test democap)
