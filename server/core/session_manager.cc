@@ -285,6 +285,8 @@ Result<democap::v1::ListSessionsResponse> SessionManager::List(
   }
   DEMOCAP_RETURN_IF_ERROR(CheckText(req.assembly_hash(), "assembly_hash"));
   f.assembly_hash = req.assembly_hash();
+  DEMOCAP_RETURN_IF_ERROR(CheckText(req.station(), "station"));
+  f.station = req.station();
   f.complete = req.complete();
   if (req.min_mates_assembled() < 0)
     return InvalidArgument("min_mates_assembled: " + std::to_string(req.min_mates_assembled()) +
@@ -403,6 +405,8 @@ democap::v1::Session SessionManager::ToProto(const storage::SessionRecord& r) {
   s.set_server_version(r.server_version);
   s.set_mates_assembled(static_cast<int32_t>(r.mates_assembled));
   s.set_mates_total(static_cast<int32_t>(r.mates_total));
+  s.set_station(r.station);
+  if (r.station_session_id) s.set_station_session_id(std::to_string(r.station_session_id));
   democap::v1::CreateSessionRequest settings;
   if (settings.ParseFromString(r.settings)) {
     *s.mutable_tracker_to_world() = settings.tracker_to_world();
