@@ -14,6 +14,7 @@
 #include <sqlite3.h>
 
 #include "storage/database.h"
+#include "storage/sync.h"
 #include "tests/pg/pg_server.h"
 
 namespace democap::storage {
@@ -279,6 +280,42 @@ void BM_ListSessions10kPg(benchmark::State& state) {
 }
 BENCHMARK(BM_ListSessions10kPg)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ListSessions10k)->Unit(benchmark::kMillisecond);
+
+// Sync (issue 18 item 3, storage/sync.h): one ended 30,000-frame session of a station's SQLite
+// file pushed to the archive, each iteration as a new station (so never "already there"):
+// session row, binary COPY in 4 MB parts, the read-back verification, COMMIT, the mark.
+void BM_SyncSession30kPg(benchmark::State& state) {
+  static BenchDir dir;
+  static const std::string station = [] {
+    const std::string file = dir.File("station.db");
+    auto db = OpenOrDie(file);
+    const int64_t id = *db->CreateSession({.name = "long"});
+    std::vector<int64_t> next_tick(1, 0);
+    EnqueueFrames(*db, {id}, next_tick, StoredSession::kFrames);
+    if (!db->FinishSession(id, SessionStatus::kEnded, 1, "").ok()) abort();
+    return file;
+  }();
+  const std::string url = PgUrl();
+  int round = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    sqlite3* db = nullptr;
+    if (sqlite3_open(station.c_str(), &db) != SQLITE_OK ||
+        sqlite3_exec(db, "UPDATE sessions SET archived_us = 0", nullptr, nullptr, nullptr) !=
+            SQLITE_OK)
+      abort();
+    sqlite3_close(db);
+    state.ResumeTiming();
+    auto r = SyncToArchive(station, url, {.station = "bench-" + std::to_string(++round)});
+    if (!r.ok() || r->frames != StoredSession::kFrames) {
+      state.SkipWithError(r.ok() ? "wrong frame count" : r.status().message().c_str());
+      break;
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * StoredSession::kFrames);
+  state.SetBytesProcessed(state.iterations() * StoredSession::kFrames * int64_t{kFrameBytes});
+}
+BENCHMARK(BM_SyncSession30kPg)->Iterations(3)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace democap::storage
