@@ -22,4 +22,4 @@ democap_test(auth_tokens_test SOURCES auth_tokens_test.cc DEPS ${e2e_deps})
 democap_test(hand_mapping_e2e_test SOURCES hand_mapping_e2e_test.cc DEPS ${e2e_deps} LABELS e2e)
 democap_test(archive_sync_test SOURCES archive_sync_test.cc
   DEPS ${e2e_deps} democap_pg_test_server LABELS e2e TIMEOUT 600)
-add_dependencies(archive_sync_test democap)
+add_dependencies(archive_sync_test democap democap-server)

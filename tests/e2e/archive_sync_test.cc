@@ -6,11 +6,17 @@
 // server (democap-server --db postgresql://..., no trackers) lists all four with their
 // stations (`democap session list`) and serves frames and CSV exports byte-equal to the
 // stations'.
+#include <fcntl.h>
 #include <libpq-fe.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
+#include <fstream>
 #include <map>
 #include <sstream>
 
@@ -230,6 +236,95 @@ TEST_F(ArchiveSync, TwoStationsCaptureWhileTheArchiveIsDownThenSyncOnceAndServeE
     EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 20);
     EXPECT_EQ(archive.Csv(in_archive), csv);
   }
+}
+
+int FreePort() {
+  int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t len = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+std::string ReadAll(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// democap-server --archive (the background sync): a station whose archive is down when its
+// session ends logs the failure, keeps serving, and pushes the session once the archive is back.
+TEST_F(ArchiveSync, TheServersArchiveFlagRetriesWhileTheArchiveIsDownAndCatchesUp) {
+  const std::string bin = std::string(DEMOCAP_BINARY_DIR) + "/server/rpc/democap-server";
+  {
+    // A station flag on an archive: refused at start.
+    const std::string cmd =
+        "exec " + bin + " --listen 127.0.0.1:0 --db " + url_ + " --archive " + url_ + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string out;
+    std::array<char, 512> buf;
+    while (fgets(buf.data(), buf.size(), p)) out += buf.data();
+    const int status = pclose(p);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << out;
+    EXPECT_THAT(out, HasSubstr("--archive: needs an SQLite --db"));
+  }
+  ASSERT_TRUE(pg_->Stop()) << "the archive down";
+  const std::string address = "127.0.0.1:" + std::to_string(FreePort());
+  const auto log = dir_ / "station-c.log";
+  const std::string db = (dir_ / "station-c.db").string();
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    dup2(fd, 1);
+    dup2(fd, 2);
+    execl(bin.c_str(), bin.c_str(), "--listen", address.c_str(), "--db", db.c_str(), "--archive",
+          url_.c_str(), "--station", "station-c", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  ASSERT_GT(pid, 0);
+  auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+  ASSERT_TRUE(
+      channel->WaitForConnected(std::chrono::system_clock::now() + std::chrono::seconds(20)));
+  auto sessions = democap::v1::SessionService::NewStub(channel);
+  democap::v1::Session s;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(sessions->CreateSession(&ctx, democap::v1::CreateSessionRequest(), &s).ok());
+  }
+  {
+    SessionWatcher watcher(channel, s.id());
+    ASSERT_TRUE(watcher.WaitForTick(50).has_value());
+  }
+  {
+    democap::v1::EndSessionRequest end;
+    end.set_id(s.id());
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(sessions->EndSession(&ctx, end, &s).ok());
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(90);
+  while (ReadAll(log).find("archive sync failed") == std::string::npos &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const std::string down = ReadAll(log);
+  EXPECT_THAT(down, HasSubstr("archive sync failed"));
+  EXPECT_THAT(down, HasSubstr("Connection refused"));
+  EXPECT_THAT(down, ::testing::Not(HasSubstr(pg_->password())));
+  ASSERT_TRUE(pg_->Resume()) << "the archive back";
+  const std::string count =
+      "SELECT count(*) FROM sessions WHERE station = 'station-c' AND station_session_id = " +
+      s.id() + " AND frame_count = " + std::to_string(s.frame_count());
+  while (PgText(url_, count) != "1" && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(PgText(url_, count), "1") << ReadAll(log);
+  EXPECT_THAT(ReadAll(log), HasSubstr("the archive is back"));
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << ReadAll(log);
 }
 
 }  // namespace
