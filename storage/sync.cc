@@ -321,8 +321,9 @@ class Pusher {
                   std::string_view(data ? data : "", data ? sqlite3_column_bytes(row, 2) : 0));
       return Status::Ok();
     }));
-    for (auto [sql, n] :
+    for (const auto& [sql, counter] :
          {std::pair{kStationInputs, &out->inputs}, std::pair{kStationEvents, &out->events}}) {
+      int64_t* n = counter;  // a binding: not capturable by clang 14's lambdas
       auto stmt = ForSession(lite_, sql, s.id);
       if (!stmt.ok()) return stmt.status();
       DEMOCAP_RETURN_IF_ERROR(EachRow(lite_, stmt->get(), "count", [&](sqlite3_stmt*) {
