@@ -38,7 +38,6 @@ Status ProgramBuilder::Step(const v1::PlanStepRecord& step) {
   Result<GripperGrasp> g = GraspToGripper(step.grasp(), spec.gripper(), step.index());
   if (!g.ok()) return g.status();
   T_palm_tcp_ = g->T_palm_tcp;
-  twist_axis_.reset();  // a screw's twist removal ends with its step
   mate_fix_.reset();
   if (step.screws_size() > 0) return ThreadedStep(step, *g, spec.gripper());
 

@@ -10,24 +10,6 @@
 
 namespace democap::robot::internal {
 
-// T without its twist about the line through c along the unit axis a: the
-// rotation about a of T's orientation relative to R_ref (swing-twist
-// split), undone about that line. After a spindle's screwing the
-// demonstration's turning with the bolt is the spindle's, not the arm's;
-// the callers undo it about each set point's own position (c = T's), so
-// that only the orientation changes: about a line through the screw's
-// start, set points far from it (a screwdriver carried back to its place)
-// swung up to 0.25 m out of the demonstrated path and out of reach.
-Eigen::Isometry3d RemoveTwist(const Eigen::Isometry3d& T, const Eigen::Matrix3d& R_ref,
-                              const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
-  const Eigen::Quaterniond rel(T.linear() * R_ref.transpose());
-  const double proj = rel.vec().dot(a);
-  const double twist = 2 * std::atan2(proj, rel.w());
-  const Eigen::Isometry3d undo =
-      Eigen::Translation3d(c) * Eigen::AngleAxisd(-twist, a) * Eigen::Translation3d(-c);
-  return undo * T;
-}
-
 // Fine motion `fi` of the step: [via before] + its keys with t_s in
 // [t_lo, t_hi) + [via after], reached by IK first (a gross move onto the
 // first target when the robot is not there), then tracked.
@@ -49,17 +31,13 @@ Status ProgramBuilder::Fine(const v1::PlanStepRecord& step, int fi, const v1::Vi
         fm.reference_fixed() ? fm.reference_tick() : std::llround(key.t_s() / kTickS);
     Result<Eigen::Isometry3d> T = World(fm.reference_part(), tick, "key " + std::to_string(k));
     if (!T.ok()) return T.status();
-    Eigen::Isometry3d tcp = *T * FromTransform4x4(key.t_ref_palm()) * T_palm_tcp_;
-    if (twist_axis_) tcp = RemoveTwist(tcp, twist_R_, tcp.translation(), *twist_axis_);
+    const Eigen::Isometry3d tcp = *T * FromTransform4x4(key.t_ref_palm()) * T_palm_tcp_;
     targets.push_back(
         {tcp, k, "key " + std::to_string(k) + " of " + std::to_string(fm.keys_size())});
   }
   if (after) {
     Result<Target> t = Via(*after, "departure point");
     if (!t.ok()) return t.status();
-    if (twist_axis_)
-      t->T_cell_tcp =
-          RemoveTwist(t->T_cell_tcp, twist_R_, t->T_cell_tcp.translation(), *twist_axis_);
     targets.push_back(*t);
   }
   if (fi == 2 && step.screws_size() == 0) DEMOCAP_RETURN_IF_ERROR(EndAtMate(step, fm, &targets));
@@ -213,9 +191,6 @@ Status ProgramBuilder::Screw(const v1::PlanStepRecord& step, const v1::ScrewOper
     const double advance = std::abs(screw.turns()) * screw.pitch_m();
     fs.max_tool_speed_m_s = std::max(advance / std::max(sm->duration_s, cycle()), 1e-6);
     fs.max_tool_accel_m_s2 = fs.max_tool_speed_m_s / 0.05;
-    const Eigen::Isometry3d T0 = robot().Fk(current());
-    twist_axis_ = axis;
-    twist_R_ = T0.linear();
   }
   const int64_t at = last_sample() + 1;
   Result<JointTrajectory> tr =

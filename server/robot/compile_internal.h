@@ -29,12 +29,6 @@ struct Target {
   double correction = 0;  // the fraction of the mate correction applied (compile_fine.cc)
 };
 
-// T without its twist about the line through c along the unit axis a: the
-// rotation about a of T's orientation relative to R_ref (swing-twist
-// split), undone about that line (compile_fine.cc says why).
-Eigen::Isometry3d RemoveTwist(const Eigen::Isometry3d& T, const Eigen::Matrix3d& R_ref,
-                              const Eigen::Vector3d& c, const Eigen::Vector3d& a);
-
 class ProgramBuilder {
  public:
   ProgramBuilder(const WorkcellModel& cell, const PartPoseAt& part_pose, const PartMeshes& meshes,
@@ -218,8 +212,6 @@ class ProgramBuilder {
   int r_ = 0;                                    // the robot of the current step
   std::string where_;
   Eigen::Isometry3d T_palm_tcp_ = Eigen::Isometry3d::Identity();
-  std::optional<Eigen::Vector3d> twist_axis_;  // after a spindle's screwing: its axis
-  Eigen::Matrix3d twist_R_ = Eigen::Matrix3d::Identity();
   // The assembling motion's correction onto the mate's CAD pose (cell frame):
   // added to the TCP's position, its rotation applied about the TCP.
   struct MateCorrection {

@@ -18,6 +18,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <string>
+#include <vector>
 
 #include "server/robot/compile_internal.h"
 
@@ -29,6 +31,39 @@ constexpr double kPreEntryM = 0.03;     // pre-entry out along the screw axis (t
 constexpr double kPadRadiusM = 0.004;   // the run's pad capsules (scene_robots.cc)
 constexpr double kCoverBelowM = 0.010;  // the pads reach this far below the head
 constexpr double kWindowM = 0.0035;     // a pad line this far past the axis still touches
+
+// The grip's six TCP poses, in the order they are solved and checked.
+constexpr const char* kGripPose[] = {"pre-grasp", "grasp", "lift",
+                                     "pre-entry", "entry", "departure"};
+
+// Why the grips failed, for the error: per cause the count and the first
+// grip's detail (an IK residual, what touched what).
+class GripFailures {
+ public:
+  void Add(const std::string& cause, const std::string& detail) {
+    for (Cause& c : causes_) {
+      if (c.cause != cause) continue;
+      ++c.n;
+      return;
+    }
+    causes_.push_back({cause, detail, 1});
+  }
+  std::string Describe() const {
+    std::string s;
+    for (const Cause& c : causes_) {
+      if (!s.empty()) s += "; ";
+      s += c.cause + " " + std::to_string(c.n) + " (the first: " + c.detail + ")";
+    }
+    return s.empty() ? "none failed" : s;
+  }
+
+ private:
+  struct Cause {
+    std::string cause, detail;
+    int n;
+  };
+  std::vector<Cause> causes_;
+};
 
 Eigen::Isometry3d Shifted(const Eigen::Isometry3d& T, const Eigen::Vector3d& d) {
   Eigen::Isometry3d out = T;
@@ -77,7 +112,6 @@ void ProgramBuilder::Restore(const Saved& s) {
   sum_pos_ = s.sum_pos;
   sum_rot_ = s.sum_rot;
   n_err_ = s.n_err;
-  twist_axis_.reset();
   mate_fix_.reset();
 }
 
@@ -139,8 +173,8 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
   at_kit.held = held_;
   at_entry.q = at_kit.q;
   at_entry.held = held_;
-  std::string first_error;
   int tried = 0, free = 0;
+  GripFailures why;
   for (const double psi : {45.0, 60.0, 75.0}) {
     for (int i = 0; i < 8; ++i) {
       Grip grip;
@@ -172,46 +206,49 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
       // its moment (the bolt carried at the lift and pre-entry).
       std::vector<Eigen::VectorXd> qs;
       Eigen::VectorXd seed = current();
-      bool reached = true;
-      for (const Eigen::Isometry3d* T :
-           {&grip.pre, &grip.grasp, &grip.lift, &grip.pre_entry, &grip.entry, &grip.depart}) {
+      const Eigen::Isometry3d* poses[] = {&grip.pre,       &grip.grasp, &grip.lift,
+                                          &grip.pre_entry, &grip.entry, &grip.depart};
+      for (int p = 0; p < 6; ++p) {
         IkOptions io;
         io.time_budget_s = 0.005;
-        Result<Eigen::VectorXd> q = robot().Ik(*T, seed, io);
+        Result<Eigen::VectorXd> q = robot().Ik(*poses[p], seed, io);
         if (!q.ok()) {
-          reached = false;
+          why.Add(std::string(kGripPose[p]) + " out of reach", q.status().message());
           break;
         }
         seed = *q;
         qs.push_back(*q);
       }
-      if (!reached) continue;
-      std::string what;
-      Result<int64_t> k = planner_->FirstContact(r_, {qs[0], qs[1]}, at_kit, &what);
-      if (!k.ok()) return k.status();
-      if (*k >= 0) continue;
+      if (qs.size() < 6) continue;
+      // Free in the scene of its moment: the kit, carrying the part, the
+      // assembly at the screwing.
       GrossMoment carrying = at_entry;
       carrying.held[r_] = {{part, grip.T_part_tcp.inverse()}};
-      k = planner_->FirstContact(r_, {qs[2], qs[3]}, carrying, &what);
-      if (!k.ok()) return k.status();
-      if (*k >= 0) continue;
-      k = planner_->FirstContact(r_, {qs[4], qs[5]}, at_entry, &what);
-      if (!k.ok()) return k.status();
-      if (*k >= 0) continue;
+      const GrossMoment* moment[] = {&at_kit, &carrying, &at_entry};
+      bool clear = true;
+      for (int m = 0; m < 3 && clear; ++m) {
+        std::string what;
+        Result<int64_t> k =
+            planner_->FirstContact(r_, {qs[2 * m], qs[2 * m + 1]}, *moment[m], &what);
+        if (!k.ok()) return k.status();
+        if (*k < 0) continue;
+        why.Add(std::string(kGripPose[2 * m + *k]) + " in collision", what);
+        clear = false;
+      }
+      if (!clear) continue;
       ++free;
       grip.q_pre = qs[0];
       grip.q_pre_entry = qs[3];
       const Saved saved = Save();
       const Status st = RunGrip(step, grip, g, gripper);
       if (st.ok()) return st;
-      if (first_error.empty()) first_error = st.message();
+      why.Add("their motion failed", st.message());
       Restore(saved);
     }
   }
-  return FailedPrecondition(where_ + ": threaded step: no grip of " + part +
-                            "'s head works: " + std::to_string(tried) + " tried, " +
-                            std::to_string(free) + " reached and free at their poses" +
-                            (first_error.empty() ? std::string() : "; the first: " + first_error));
+  return FailedPrecondition(
+      where_ + ": threaded step: no grip of " + part + "'s head works: " + std::to_string(tried) +
+      " tried, " + std::to_string(free) + " reached and free at their poses; " + why.Describe());
 }
 
 Status ProgramBuilder::RunGrip(const v1::PlanStepRecord& step, const Grip& grip,
@@ -236,7 +273,6 @@ Status ProgramBuilder::RunGrip(const v1::PlanStepRecord& step, const Grip& grip,
   DEMOCAP_RETURN_IF_ERROR(Screw(step, screw, gripper));
   Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_OPEN, step.moving_part(), gripper.stroke_m());
   held_[r_].clear();
-  twist_axis_.reset();
   DEMOCAP_RETURN_IF_ERROR(Straight(step, 3, v1::SEGMENT_KIND_DEPART, {grip.depart},
                                    "straight departure back along the screw axis"));
   last_tick_ = std::max(last_tick_, step.depart_assembly().tick());

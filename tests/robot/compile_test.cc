@@ -104,28 +104,13 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
   }
   EXPECT_EQ(track.segments().rbegin()->last_sample(), track.samples_size() - 1);
 
-  // FK passes through every key (0.1 mm, 0.1°). Keys after a spindle's
-  // screwing have the demonstration's turning about the screw axis removed
-  // (docs/robot.md "Screwing").
+  // FK passes through every key (0.1 mm, 0.1°).
   int keys_checked = 0, fine_segments = 0;
-  std::optional<Eigen::Vector3d> twist_axis;
-  Eigen::Isometry3d T_screw0 = Eigen::Isometry3d::Identity();
-  int twist_step = -1;
   for (const auto& seg : track.segments()) {
     if (seg.kind() == v1::SEGMENT_KIND_GROSS) {
       EXPECT_TRUE(seg.collision_checked());
       EXPECT_EQ(seg.note().rfind("gross, collision-checked (C-space, FCL)", 0), 0u) << seg.note();
       EXPECT_NE(seg.note().find("edges every 0.020 rad"), std::string::npos) << seg.note();
-    }
-    if (seg.kind() == v1::SEGMENT_KIND_SCREW && seg.screw_joint().empty()) {
-      const auto& step = plan.steps(seg.step());
-      const auto& op = step.screws(0);
-      auto Ta = poses(step.part_a(), op.start_tick());
-      ASSERT_TRUE(Ta.ok());
-      twist_axis =
-          (Ta->linear() * Eigen::Vector3d(op.axis_x(), op.axis_y(), op.axis_z())).normalized();
-      T_screw0 = robot.Fk(Q(track.samples(seg.first_sample() - 1)));
-      twist_step = seg.step();
     }
     if (seg.fine_motion() < 0) continue;
     ++fine_segments;
@@ -139,15 +124,6 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
     const auto& fm = step.fine(seg.fine_motion());
     auto g = GraspToGripper(step.grasp(), cell_->spec.robots(0).gripper(), step.index());
     ASSERT_TRUE(g.ok()) << g.status().ToString();
-    auto untwist = [&](Eigen::Isometry3d T) {
-      if (!twist_axis || twist_step != seg.step()) return T;
-      const Eigen::Quaterniond rel(T.linear() * T_screw0.linear().transpose());
-      const double twist = 2 * std::atan2(rel.vec().dot(*twist_axis), rel.w());
-      const Eigen::Vector3d c = T.translation();  // about the set point itself
-      return Eigen::Isometry3d(Eigen::Translation3d(c) * Eigen::AngleAxisd(-twist, *twist_axis) *
-                               Eigen::Translation3d(-c)) *
-             T;
-    };
     ASSERT_EQ(seg.key_samples_size(), fm.keys_size());
     for (int k = 0; k < fm.keys_size(); ++k) {
       if (seg.key_samples(k) < 0) continue;
@@ -156,8 +132,8 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
       auto T_ref = poses(fm.reference_part(), tick);
       ASSERT_TRUE(T_ref.ok());
       const Eigen::Isometry3d want =
-          testing::CorrectedKey(untwist(cell_->T_cell_fixture * *T_ref *
-                                        FromTransform4x4(fm.keys(k).t_ref_palm()) * g->T_palm_tcp),
+          testing::CorrectedKey(cell_->T_cell_fixture * *T_ref *
+                                    FromTransform4x4(fm.keys(k).t_ref_palm()) * g->T_palm_tcp,
                                 seg, k);
       const Eigen::Isometry3d got = robot.Fk(Q(track.samples(seg.key_samples(k))));
       EXPECT_LT((got.translation() - want.translation()).norm(), 1e-4)
@@ -170,8 +146,7 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
     auto via = [&](const v1::ViaPoint& v) {
       auto T = poses(v.reference_part(), v.reference_tick());
       EXPECT_TRUE(T.ok());
-      return untwist(cell_->T_cell_fixture * *T * FromTransform4x4(v.t_part_palm()) *
-                     g->T_palm_tcp);
+      return cell_->T_cell_fixture * *T * FromTransform4x4(v.t_part_palm()) * g->T_palm_tcp;
     };
     const Eigen::Isometry3d start = robot.Fk(Q(track.samples(seg.first_sample() - 1)));
     const Eigen::Isometry3d end = robot.Fk(Q(track.samples(seg.last_sample())));

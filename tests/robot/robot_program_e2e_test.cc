@@ -159,12 +159,10 @@ class RobotProgramE2e : public ServerFixture {
   }
 
   // The Done-when facts on a capture through the server: FK at every key
-  // sample on its key location (0.1 mm, 0.1°; after a spindle's screwing
-  // with the demonstration's twist about the axis removed, docs/robot.md
-  // "Screwing"), every sample within the URDF's position and velocity
-  // limits, no joint jump beyond velocity × cycle, the TCP within the
-  // cell's 0.25 m/s. Returns the smallest reach margin over the key samples
-  // (tests/robot/reach_margin.h).
+  // sample on its key location (0.1 mm, 0.1°; a threaded step's keys are
+  // not followed, docs/robot.md "Threaded steps"), every sample within the URDF's position and
+  // velocity limits, no joint jump beyond velocity × cycle, the TCP within the cell's 0.25 m/s.
+  // Returns the smallest reach margin over the key samples (tests/robot/reach_margin.h).
   double ExpectKeysAndLimits(const std::string& session, const v1::AssemblyPlan& plan,
                              const v1::RobotProgram& program) {
     auto cell = robot::LoadWorkcellFolder((kWorkcells / "kr5-cell").string());
@@ -198,20 +196,8 @@ class RobotProgramE2e : public ServerFixture {
     EXPECT_LE(max_speed, 0.25 * 1.001);
     double margin = 1e9;
     int keys = 0;
-    std::optional<Eigen::Vector3d> axis;
-    Eigen::Matrix3d R0 = Eigen::Matrix3d::Identity();
-    int twist_step = -1;
     for (const auto& seg : track.segments()) {
       const auto& step = plan.steps(std::max(seg.step(), 0));
-      if (seg.kind() == v1::SEGMENT_KIND_SCREW && seg.screw_joint().empty()) {
-        const auto& op = step.screws(0);
-        auto Ta = poses(step.part_a(), op.start_tick());
-        EXPECT_TRUE(Ta.ok());
-        if (!Ta.ok()) continue;
-        axis = (Ta->linear() * Eigen::Vector3d(op.axis_x(), op.axis_y(), op.axis_z())).normalized();
-        R0 = kr5.Fk(Q(seg.first_sample() - 1)).linear();
-        twist_step = seg.step();
-      }
       if (seg.fine_motion() < 0) continue;
       const auto& fm = step.fine(seg.fine_motion());
       auto g = robot::GraspToGripper(step.grasp(), (*cell)->spec.robots(0).gripper(), step.index());
@@ -224,15 +210,10 @@ class RobotProgramE2e : public ServerFixture {
         auto T_ref = poses(fm.reference_part(), tick);
         EXPECT_TRUE(T_ref.ok()) << T_ref.status().ToString();
         if (!T_ref.ok()) continue;
-        Eigen::Isometry3d want = (*cell)->T_cell_fixture * *T_ref *
-                                 analysis::FromTransform4x4(fm.keys(k).t_ref_palm()) *
-                                 g->T_palm_tcp;
-        if (axis && twist_step == seg.step()) {
-          const Eigen::Quaterniond rel(want.linear() * R0.transpose());
-          const double twist = 2 * std::atan2(rel.vec().dot(*axis), rel.w());
-          want.linear() = Eigen::AngleAxisd(-twist, *axis).toRotationMatrix() * want.linear();
-        }
-        want = robot::testing::CorrectedKey(want, seg, k);
+        const Eigen::Isometry3d want = robot::testing::CorrectedKey(
+            (*cell)->T_cell_fixture * *T_ref * analysis::FromTransform4x4(fm.keys(k).t_ref_palm()) *
+                g->T_palm_tcp,
+            seg, k);
         const Eigen::Isometry3d got = kr5.Fk(Q(seg.key_samples(k)));
         EXPECT_LT((got.translation() - want.translation()).norm(), 1e-4)
             << "step " << seg.step() << " fine " << seg.fine_motion() << " key " << k;
