@@ -4,8 +4,11 @@
 // the KR5 given on the command line, reports each capture's reach margin
 // (tests/robot/reach_margin.h) over every set point a compile solves: the
 // approach and departure points and the keys of every fine motion, the
-// pick poses and the final poses among them; optionally compiles each
-// capture. Not a ctest test: a tool for choosing the placement.
+// pick poses and the final poses among them (a threaded step has none: its
+// motion is the robot's own); optionally compiles each capture with the
+// catalog's part meshes and reports the margin over every sample of its
+// threaded steps, and the compile's wall and CPU time. Not a ctest test: a
+// tool for choosing the placement.
 //
 //   robot_reach_study record DIR ASSEMBLY SEED...
 //       DIR/ASSEMBLY-SEED.plan.pb and .frames.pb (length-delimited Frames)
@@ -19,6 +22,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -39,6 +43,7 @@
 #include "server/robot/workcell_spec.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/stored_plan.h"
+#include "server/scene/assembly_loader.h"
 #include "tests/robot/reach_margin.h"
 
 namespace democap::robot {
@@ -176,75 +181,41 @@ struct Target {
   Eigen::Isometry3d T_cell_tcp;
 };
 
-// compile.cc's T without its twist about the line (c, a) relative to R_ref;
-// like the compile, about the set point's own position.
-Eigen::Isometry3d RemoveTwist(const Eigen::Isometry3d& T, const Eigen::Matrix3d& R_ref,
-                              const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
-  const Eigen::Quaterniond rel(T.linear() * R_ref.transpose());
-  const double twist = 2 * std::atan2(rel.vec().dot(a), rel.w());
-  return Eigen::Isometry3d(Eigen::Translation3d(c) * Eigen::AngleAxisd(-twist, a) *
-                           Eigen::Translation3d(-c)) *
-         T;
-}
-
-// Every set point of the plan: per step the approach point A, fine 0's
-// keys (to the grasp: the pick pose), the departure point, approach point
-// B, fine 2's keys (to the mate: the final pose), fine 3's, the departure.
-// After a spindle's screwing the twist about its axis is removed as the
-// compile does (docs/robot.md "Screwing"), relative to the last set point
-// before the screw's start (where the compile's screw begins).
+// Every set point of the plan the compile solves from the plan's poses:
+// per step the approach point A, fine 0's keys (to the grasp: the pick
+// pose), the departure point, approach point B, fine 2's keys (to the
+// mate: the final pose), fine 3's, the departure. A threaded step has none:
+// its motion is the robot's own, from the part's kit and entry poses and a
+// grip of its head (docs/robot.md "Threaded steps"); with --compile its
+// samples' margins are reported instead.
 Result<std::vector<Target>> Targets(const v1::AssemblyPlan& plan, const WorkcellModel& cell,
                                     const PartPoseAt& poses) {
   std::vector<Target> out;
   for (const auto& step : plan.steps()) {
+    if (step.screws_size() > 0) continue;
     auto g = GraspToGripper(step.grasp(), cell.spec.robots(0).gripper(), step.index());
     if (!g.ok()) return g.status();
-    std::optional<Eigen::Vector3d> axis;
-    Eigen::Isometry3d T0 = Eigen::Isometry3d::Identity();
-    double t0 = 1e300, t1 = 1e300;
-    if (step.screws_size() > 0) {
-      t0 = step.screws(0).start_tick() * kTickS;
-      t1 = step.screws(0).end_tick() * kTickS;
-    }
     auto add = [&](int fine, const std::string& what, const std::string& part, int64_t tick,
                    const Eigen::Isometry3d& T_part_palm) -> Status {
       auto T = poses(part, tick);
       if (!T.ok()) return T.status();
-      Eigen::Isometry3d tcp = cell.T_cell_fixture * *T * T_part_palm * g->T_palm_tcp;
-      if (axis) tcp = RemoveTwist(tcp, T0.linear(), tcp.translation(), *axis);
-      out.push_back({step.index(), fine, what, tcp});
+      out.push_back(
+          {step.index(), fine, what, cell.T_cell_fixture * *T * T_part_palm * g->T_palm_tcp});
       return Status::Ok();
     };
     auto via = [&](int fine, const std::string& what, const v1::ViaPoint& v) {
       return add(fine, what, v.reference_part(), v.reference_tick(),
                  FromTransform4x4(v.t_part_palm()));
     };
-    // The spindle's twist removal (wrist_roll turns at most ±358°: more
-    // turns than one go to the spindle), from the last set point before it.
-    const bool spindle = step.screws_size() > 0 && std::abs(step.screws(0).turns()) * 360 > 358;
-    Eigen::Isometry3d last_before = Eigen::Isometry3d::Identity();
-    auto untwist_from_here = [&]() -> Status {
-      if (!spindle || axis) return Status::Ok();
-      auto Ta = poses(step.part_a(), step.screws(0).start_tick());
-      if (!Ta.ok()) return Ta.status();
-      const auto& s = step.screws(0);
-      axis = (Ta->linear() * Eigen::Vector3d(s.axis_x(), s.axis_y(), s.axis_z())).normalized();
-      T0 = last_before;
-      return Status::Ok();
-    };
     auto keys = [&](int fi) -> Status {
       const auto& fm = step.fine(fi);
       for (int k = 0; k < fm.keys_size(); ++k) {
         const double t = fm.keys(k).t_s();
-        if (fi == 2 && t >= t0 && t <= t1) continue;  // during the screwing: not followed
-        if (fi == 2 && t > t1) DEMOCAP_RETURN_IF_ERROR(untwist_from_here());
         const int64_t tick = fm.reference_fixed() ? fm.reference_tick() : std::llround(t / kTickS);
         DEMOCAP_RETURN_IF_ERROR(
             add(fi, "key " + std::to_string(k) + " of " + std::to_string(fm.keys_size()),
                 fm.reference_part(), tick, FromTransform4x4(fm.keys(k).t_ref_palm())));
-        if (fi == 2 && t < t0) last_before = out.back().T_cell_tcp;
       }
-      if (fi == 2 && step.screws_size() > 0) DEMOCAP_RETURN_IF_ERROR(untwist_from_here());
       return Status::Ok();
     };
     if (step.fine_size() != 4) return InvalidArgument("a step without 4 fine motions");
@@ -253,12 +224,32 @@ Result<std::vector<Target>> Targets(const v1::AssemblyPlan& plan, const Workcell
     DEMOCAP_RETURN_IF_ERROR(keys(1));
     DEMOCAP_RETURN_IF_ERROR(via(1, "departure point", step.depart_a()));
     DEMOCAP_RETURN_IF_ERROR(via(2, "approach point", step.approach_b()));
-    last_before = out.back().T_cell_tcp;
     DEMOCAP_RETURN_IF_ERROR(keys(2));
     DEMOCAP_RETURN_IF_ERROR(keys(3));
     DEMOCAP_RETURN_IF_ERROR(via(3, "departure point", step.depart_assembly()));
   }
   return out;
+}
+
+// The assembly's part meshes from the catalog (what the compile's gross
+// motion must not hit), colliders cached under DIR/colliders.
+Result<PartMeshes> CatalogMeshes(const fs::path& dir, const std::string& assembly) {
+  static std::map<std::string, PartMeshes> loaded;
+  if (auto it = loaded.find(assembly); it != loaded.end()) return it->second;
+  auto cache = std::make_shared<geometry::PointColliderCache>(dir / "colliders");
+  auto model = scene::LoadAssemblyFolder(
+      std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/" + assembly, cache);
+  if (!model.ok()) return model.status();
+  PartMeshes m;
+  for (const auto& inst : (*model)->instances)
+    m[inst.name] = (*model)->classes[inst.part_class].mesh;
+  return loaded[assembly] = m;
+}
+
+double CpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 std::vector<double> Numbers(const std::string& s) {
@@ -401,6 +392,7 @@ int Margin(const fs::path& dir, int argc, char** argv) {
     std::vector<std::pair<double, const Target*>> m;
     for (const Target& t : *targets) m.push_back({testing::ReachMargin(arm, t.T_cell_tcp), &t});
     std::sort(m.begin(), m.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    if (m.empty()) m.push_back({1e9, nullptr});  // only threaded steps
     min_all = std::min(min_all, m.front().first);
     char line[512];
     std::snprintf(line, sizeof line, "%s: %zu set points, margin min %.1f mm", c.name.c_str(),
@@ -408,9 +400,16 @@ int Margin(const fs::path& dir, int argc, char** argv) {
     std::string out = line;
     bool failed = false;
     if (compile) {
+      auto meshes = CatalogMeshes(dir, c.plan.assembly());
+      if (!meshes.ok()) {
+        std::fprintf(stderr, "%s\n", meshes.status().ToString().c_str());
+        return 1;
+      }
       const auto t0 = std::chrono::steady_clock::now();
-      auto p = CompileRobotProgram(c.plan, **cell, poses, {});
+      const double c0 = CpuSeconds();
+      auto p = CompileRobotProgram(c.plan, **cell, poses, *meshes, {});
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double cpu = CpuSeconds() - c0;
       ++tried;
       if (p.ok()) {
         ++compiled;
@@ -437,8 +436,27 @@ int Margin(const fs::path& dir, int argc, char** argv) {
         std::snprintf(line, sizeof line, "; set points vs FK at key samples within %.3f mm",
                       1e3 * worst_gap);
         out += line;
-        std::snprintf(line, sizeof line, "; compiled in %.2f s, tracking max %.4f mm %.4f deg", s,
-                      1e3 * p->tracking().max_position_error_m(),
+        // A threaded step's samples (its motion is the robot's own).
+        double threaded = 1e9;
+        for (const auto& seg : track.segments()) {
+          if (seg.step() < 0 || c.plan.steps(seg.step()).screws_size() == 0) continue;
+          for (int64_t i = seg.first_sample(); i <= seg.last_sample(); ++i) {
+            const auto& smp = track.samples(static_cast<int>(i));
+            Eigen::VectorXd q(smp.position_size());
+            for (int j = 0; j < q.size(); ++j) q[j] = smp.position(j);
+            threaded = std::min(threaded, testing::ReachMargin(arm, k.Fk(q)));
+          }
+        }
+        if (threaded < 1e9) {
+          std::snprintf(line, sizeof line, "; threaded steps' samples margin min %.1f mm",
+                        1e3 * threaded);
+          out += line;
+          min_all = std::min(min_all, threaded);
+        }
+        std::snprintf(line, sizeof line,
+                      "; compiled in %.2f s wall, %.2f s CPU, %d samples, tracking max %.4f mm "
+                      "%.4f deg",
+                      s, cpu, track.samples_size(), 1e3 * p->tracking().max_position_error_m(),
                       p->tracking().max_orientation_error_deg());
         out += line;
       } else {
@@ -449,7 +467,7 @@ int Margin(const fs::path& dir, int argc, char** argv) {
     if (quiet && !failed) continue;
     std::printf("%s\n", out.c_str());
     if (quiet) continue;
-    for (int i = 0; i < worst && i < static_cast<int>(m.size()); ++i) {
+    for (int i = 0; i < worst && i < static_cast<int>(m.size()) && m[i].second; ++i) {
       const Target& t = *m[i].second;
       const Eigen::Vector3d w = testing::WristCentre(arm, t.T_cell_tcp);
       std::printf("  %6.1f mm  step %d (%s) fine %d %s: TCP %s, W (%.3f, %.3f, %.3f)",
