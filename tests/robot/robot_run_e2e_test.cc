@@ -340,12 +340,12 @@ TEST_F(RobotRunE2e, DISABLED_WholeAirplaneRunAssemblesEveryStep) {
   ExpectEveryStepAssembled(strict, 4);
 }
 
-// The cassette's locks, release and top shell. Its screws are left out:
-// compiled for kr5-cell, screw_1's approach lies beyond the KR5's reach
-// ("step 4 (mate screw_1) PLAN_STEP_ASSEMBLE approach point: ... out of
-// reach: best residual 31.34 mm" on 2026-12-18), a workcell matter.
+// The whole cassette: its shells, locks and release, and its three screws,
+// each a threaded step of the robot's own motion (docs/robot.md "Threaded
+// steps"): picked by the head where it lies on its side in the kit, turned
+// upright onto its hole, inserted and driven home by the spindle.
 TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
-  const std::string session = Capture("cassette", {"screw_1", "screw_2", "screw_3"});
+  const std::string session = Capture("cassette");
   v1::AssemblyPlan plan;
   {
     v1::ExtractPlanRequest req;
@@ -353,10 +353,14 @@ TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
     grpc::ClientContext ctx;
     ASSERT_TRUE(archive_->ExtractPlan(&ctx, req, &plan).ok());
   }
+  ASSERT_EQ(plan.steps_size(), 7);
+  int threaded = 0;
+  for (const auto& step : plan.steps()) threaded += step.screws_size() > 0;
+  EXPECT_EQ(threaded, 3);
   v1::RobotRunReport report;
   auto st = Run(session, &report);
   ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
-  ExpectEveryStepAssembled(report, static_cast<size_t>(plan.steps_size()));
+  ExpectEveryStepAssembled(report, 7);
   std::printf("cassette: %d steps, compile %.3f s, run %.3f s, tick p99 %.3f ms\n",
               report.steps_size(), report.compile_wall_s(), report.run_wall_s(),
               report.tick_p99_ms());
