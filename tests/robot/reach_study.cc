@@ -12,6 +12,12 @@
 //
 //   robot_reach_study record DIR ASSEMBLY SEED...
 //       DIR/ASSEMBLY-SEED.plan.pb and .frames.pb (length-delimited Frames)
+//   robot_reach_study run DIR ASSEMBLY SEED...
+//       the same, and each program run in kr5-cell: its report, and its
+//       frames in DIR/ASSEMBLY-SEED.run.frames.pb (the server's database
+//       kept in DIR/server)
+//   robot_reach_study rerun DIR SESSION STEM
+//       session SESSION of that database run again (DIR/STEM.run.frames.pb)
 //   robot_reach_study margin DIR [--base x,y,z] [--yaw deg] [--home q1,..,q6]
 //                           [--compile] [--ik] [--worst N] [--quiet]
 //       the shipped kr5-cell, its base_pose / yaw about y / home_rad
@@ -34,6 +40,7 @@
 
 #include "clients/synthetic/demonstrator.h"
 #include "democap/v1/archive.grpc.pb.h"
+#include "democap/v1/robot_program.grpc.pb.h"
 #include "democap/v1/session.grpc.pb.h"
 #include "server/analysis/assembly_plan.h"
 #include "server/robot/compile.h"
@@ -55,7 +62,58 @@ using analysis::FromTransform4x4;
 
 constexpr double kTickS = 0.02;
 
-int Record(const fs::path& dir, const std::string& assembly, const std::vector<uint64_t>& seeds) {
+// Frames of a stored session, length-delimited into `path`; their count.
+int SaveFrames(v1::ArchiveService::Stub* archive, const std::string& session,
+               const fs::path& path) {
+  std::ofstream out(path, std::ios::binary);
+  int frames = 0;
+  v1::GetFramesRequest req;
+  req.set_session_id(session);
+  grpc::ClientContext ctx;
+  auto reader = archive->GetFrames(&ctx, req);
+  v1::Frame f;
+  while (reader->Read(&f)) {
+    google::protobuf::util::SerializeDelimitedToOstream(f, &out);
+    ++frames;
+  }
+  reader->Finish();
+  return frames;
+}
+
+// The stored session's program run in kr5-cell: its report printed, the
+// run's frames kept as STEM.run.frames.pb.
+void RunProgram(v1::WorkcellService::Stub* workcells, v1::ArchiveService::Stub* archive,
+                const std::string& session, const fs::path& stem) {
+  v1::RunRobotProgramRequest req;
+  req.set_session_id(session);
+  req.set_workcell("kr5-cell");
+  v1::RobotRunReport r;
+  grpc::ClientContext ctx;
+  const auto st = workcells->RunRobotProgram(&ctx, req, &r);
+  if (!st.ok()) {
+    std::printf("  run: %s\n", st.error_message().c_str());
+    return;
+  }
+  std::printf("  run: session %s, %lld ticks, compile %.2f s, run %.2f s, all assembled %d\n",
+              r.session_id().c_str(), static_cast<long long>(r.ticks()), r.compile_wall_s(),
+              r.run_wall_s(), r.all_assembled());
+  for (const auto& rs : r.steps())
+    std::printf("  step %d %s: %s (tick %lld) %s\n", rs.step(), rs.mate().c_str(),
+                v1::RunStepOutcome_Name(rs.outcome()).c_str(), static_cast<long long>(rs.tick()),
+                rs.detail().c_str());
+  for (const auto& c : r.collisions())
+    std::printf("  collision tick %lld link %s part %s step %d %.2f mm\n",
+                static_cast<long long>(c.tick()), c.link().c_str(), c.part().c_str(), c.step(),
+                c.depth_m() * 1e3);
+  SaveFrames(archive, r.session_id(), fs::path(stem.string() + ".run.frames.pb"));
+  std::fflush(stdout);
+}
+
+// `run`: each capture's program also run in the shipped kr5-cell
+// (RunRobotProgram), its report printed and its frames kept as
+// DIR/STEM.run.frames.pb.
+int Record(const fs::path& dir, const std::string& assembly, const std::vector<uint64_t>& seeds,
+           bool run_program) {
   fs::create_directories(dir);
   const fs::path tmp = dir / "server";
   fs::create_directories(tmp);
@@ -63,6 +121,7 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
   config.listen = "127.0.0.1:0";
   config.db_path = (tmp / "democap.db").string();
   config.catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
+  config.workcells_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells";
   auto server = rpc::CaptureServer::Start(config);
   if (!server.ok()) {
     std::fprintf(stderr, "server: %s\n", server.status().ToString().c_str());
@@ -74,6 +133,7 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
       grpc::CreateCustomChannel((*server)->address(), grpc::InsecureChannelCredentials(), args);
   auto sessions = v1::SessionService::NewStub(channel);
   auto archive = v1::ArchiveService::NewStub(channel);
+  auto workcells = v1::WorkcellService::NewStub(channel);
   for (uint64_t seed : seeds) {
     const auto t0 = std::chrono::steady_clock::now();
     v1::Session s;
@@ -120,26 +180,38 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
     for (int again = 2; fs::exists(dir / (stem + ".plan.pb")); ++again)
       stem = assembly + "-" + std::to_string(seed) + "." + std::to_string(again);
     std::ofstream(dir / (stem + ".plan.pb"), std::ios::binary) << plan.SerializeAsString();
-    std::ofstream frames_out(dir / (stem + ".frames.pb"), std::ios::binary);
-    int frames = 0;
-    {
-      v1::GetFramesRequest req;
-      req.set_session_id(s.id());
-      grpc::ClientContext ctx;
-      auto reader = archive->GetFrames(&ctx, req);
-      v1::Frame f;
-      while (reader->Read(&f)) {
-        google::protobuf::util::SerializeDelimitedToOstream(f, &frames_out);
-        ++frames;
-      }
-      reader->Finish();
-    }
+    const int frames = SaveFrames(archive.get(), s.id(), dir / (stem + ".frames.pb"));
     std::printf("%s: %d steps, %d frames, %.1f s\n", stem.c_str(), plan.steps_size(), frames,
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     std::fflush(stdout);
+    if (run_program) RunProgram(workcells.get(), archive.get(), s.id(), dir / stem);
   }
   server->reset();
-  fs::remove_all(tmp);
+  if (!run_program) fs::remove_all(tmp);  // `rerun` runs its sessions again
+  return 0;
+}
+
+// `rerun DIR SESSION STEM`: a session `run` recorded (its server's database
+// kept in DIR/server) run again, e.g. after a change to the compile.
+int Rerun(const fs::path& dir, const std::string& session, const std::string& stem) {
+  rpc::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  config.db_path = (dir / "server" / "democap.db").string();
+  config.catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
+  config.workcells_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells";
+  auto server = rpc::CaptureServer::Start(config);
+  if (!server.ok()) {
+    std::fprintf(stderr, "server: %s\n", server.status().ToString().c_str());
+    return 1;
+  }
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(256 << 20);
+  auto channel =
+      grpc::CreateCustomChannel((*server)->address(), grpc::InsecureChannelCredentials(), args);
+  auto archive = v1::ArchiveService::NewStub(channel);
+  auto workcells = v1::WorkcellService::NewStub(channel);
+  RunProgram(workcells.get(), archive.get(), session, dir / stem);
+  server->reset();
   return 0;
 }
 
@@ -447,6 +519,11 @@ int Margin(const fs::path& dir, int argc, char** argv) {
             threaded = std::min(threaded, testing::ReachMargin(arm, k.Fk(q)));
           }
         }
+        for (const auto& seg : track.segments())
+          if (seg.kind() == v1::SEGMENT_KIND_APPROACH && seg.step() >= 0 &&
+              c.plan.steps(seg.step()).screws_size() > 0)
+            std::printf("  step %d (%s): %s\n", seg.step(), c.plan.steps(seg.step()).mate().c_str(),
+                        seg.note().c_str());
         if (threaded < 1e9) {
           std::snprintf(line, sizeof line, "; threaded steps' samples margin min %.1f mm",
                         1e3 * threaded);
@@ -608,7 +685,7 @@ int Grid(const fs::path& dir, int argc, char** argv) {
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   const std::string usage =
-      "usage: robot_reach_study record DIR ASSEMBLY SEED... | margin DIR [--base x,y,z] "
+      "usage: robot_reach_study record|run DIR ASSEMBLY SEED... | margin DIR [--base x,y,z] "
       "[--yaw deg] [--home q1,..] [--compile] [--ik] [--worst N] [--quiet] [--pose x,y,z,r,p,y] | "
       "grid DIR [--x "
       "lo:hi:step] [--y ..] [--z ..] [--nearest m] [--top N]\n";
@@ -617,11 +694,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string cmd = argv[1];
-  if (cmd == "record" && argc >= 5) {
+  if ((cmd == "record" || cmd == "run") && argc >= 5) {
     std::vector<uint64_t> seeds;
     for (int i = 4; i < argc; ++i) seeds.push_back(std::stoull(argv[i]));
-    return democap::robot::Record(fs::path(argv[2]), argv[3], seeds);
+    return democap::robot::Record(fs::path(argv[2]), argv[3], seeds, cmd == "run");
   }
+  if (cmd == "rerun" && argc == 5)
+    return democap::robot::Rerun(fs::path(argv[2]), argv[3], argv[4]);
   if (cmd == "grid") return democap::robot::Grid(fs::path(argv[2]), argc - 3, argv + 3);
   if (cmd == "margin") return democap::robot::Margin(fs::path(argv[2]), argc - 3, argv + 3);
   std::fputs(usage.c_str(), stderr);
