@@ -39,7 +39,14 @@ Status ProgramBuilder::Step(const v1::PlanStepRecord& step) {
   if (!g.ok()) return g.status();
   T_palm_tcp_ = g->T_palm_tcp;
   mate_fix_.reset();
-  if (step.screws_size() > 0) return ThreadedStep(step, *g, spec.gripper());
+  if (step.screws_size() > 0) {
+    const Status st = ThreadedStep(step, *g, spec.gripper());
+    moved_.insert(step.moving_part());
+    moved_.insert(step.moving_parts().begin(), step.moving_parts().end());
+    return st;
+  }
+  moved_.insert(step.moving_part());
+  moved_.insert(step.moving_parts().begin(), step.moving_parts().end());
 
   // Grasp A: approach point through the keys to the grasp; close.
   DEMOCAP_RETURN_IF_ERROR(Fine(step, 0, &step.approach_a(), nullptr, v1::SEGMENT_KIND_APPROACH));

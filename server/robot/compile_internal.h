@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -172,6 +173,8 @@ class ProgramBuilder {
   Status ThreadedStep(const v1::PlanStepRecord& step, const GripperGrasp& g,
                       const v1::GripperSpec& gripper);
   struct Grip;
+  // The tick of a threaded part's kit pose (compile_threaded.cc).
+  int64_t KitTick(const v1::PlanStepRecord& step) const;
   Status RunGrip(const v1::PlanStepRecord& step, const Grip& grip, const GripperGrasp& g,
                  const v1::GripperSpec& gripper);
   // A straight TCP path from the current pose through `way` as segment
@@ -219,6 +222,7 @@ class ProgramBuilder {
     Eigen::Quaterniond dq = Eigen::Quaterniond::Identity();
   };
   std::optional<MateCorrection> mate_fix_;  // from the assembling motion to its departure
+  std::set<std::string> moved_;             // the parts the steps so far have moved
   double max_pos_ = 0, max_rot_ = 0, sum_pos_ = 0, sum_rot_ = 0;
   int64_t n_err_ = 0;
 };

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -75,6 +76,7 @@ Eigen::Isometry3d Shifted(const Eigen::Isometry3d& T, const Eigen::Vector3d& d) 
 
 struct ProgramBuilder::Grip {
   double phi_deg = 0, psi_deg = 0;
+  int64_t kit_tick = 0;
   Eigen::Isometry3d T_part_tcp = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d pre, grasp, lift, pre_entry, entry, depart;  // TCP, cell frame
   Eigen::VectorXd q_pre, q_pre_entry;
@@ -130,6 +132,37 @@ Status ProgramBuilder::Straight(const v1::PlanStepRecord& step, int fi, v1::Segm
   return Status::Ok();
 }
 
+// Where the part lies in the kit when the robot comes for it. A part no
+// step before this one moved lies where the kit put it, at rest: its stored
+// pose at the first tick of the capture at which it moved less than
+// kRestM / kRestDeg in a tick (the kit's parts settle within a few ticks of
+// the start). Not the pose at the step's approach tick: by then the
+// demonstrator's hands may have pushed it (in the synthetic cassette's
+// captures screw_2 lay 14 mm from its rest pose at its approach tick, and a
+// run, with no hand to push it, found it there: NOT_GRASPED). A part an
+// earlier step moved: its pose at the approach tick.
+int64_t ProgramBuilder::KitTick(const v1::PlanStepRecord& step) const {
+  constexpr double kRestM = 5e-5, kRestDeg = 0.05;
+  constexpr int64_t kScanTicks = 500;  // the capture's first ticks looked at
+  const int64_t approach = step.approach_a().tick();
+  const std::string& part = step.moving_part();
+  if (moved_.count(part)) return approach;
+  std::optional<Eigen::Isometry3d> before;
+  for (int64_t t = 0; t < std::min(approach, kScanTicks); ++t) {
+    Result<Eigen::Isometry3d> T = part_pose_(part, t);
+    if (!T.ok()) {
+      before.reset();
+      continue;
+    }
+    if (before && (T->translation() - before->translation()).norm() < kRestM &&
+        Eigen::AngleAxisd(before->linear().transpose() * T->linear()).angle() <
+            kRestDeg * M_PI / 180)
+      return t;
+    before = *T;
+  }
+  return approach;
+}
+
 Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const GripperGrasp& g,
                                     const v1::GripperSpec& gripper) {
   const v1::ScrewOperation& screw = step.screws(0);
@@ -148,7 +181,8 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
     return FailedPrecondition(where_ + ": threaded part " + part +
                               " has no head above its frame's y = 0 to grip");
   }
-  Result<Eigen::Isometry3d> kit = World(part, step.approach_a().tick(), "kit pose");
+  const int64_t kit_tick = KitTick(step);
+  Result<Eigen::Isometry3d> kit = World(part, kit_tick, "kit pose");
   if (!kit.ok()) return kit.status();
   Result<Eigen::Isometry3d> entry = World(part, screw.start_tick(), "entry pose");
   if (!entry.ok()) return entry.status();
@@ -180,6 +214,7 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
       Grip grip;
       grip.phi_deg = 45.0 * i;
       grip.psi_deg = psi;
+      grip.kit_tick = kit_tick;
       const double phi = grip.phi_deg * M_PI / 180, ps = psi * M_PI / 180;
       const Eigen::Vector3d radial(std::cos(phi), 0, std::sin(phi));
       const Eigen::Vector3d z = (std::cos(ps) * radial - std::sin(ps) * Eigen::Vector3d::UnitY());
@@ -254,11 +289,11 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
 Status ProgramBuilder::RunGrip(const v1::PlanStepRecord& step, const Grip& grip,
                                const GripperGrasp& g, const v1::GripperSpec& gripper) {
   const v1::ScrewOperation& screw = step.screws(0);
-  char note[160];
+  char note[200];
   std::snprintf(note, sizeof note,
                 "threaded step, the robot's own motion: grip turned %.0f deg "
-                "about the part's axis, tilted %.0f deg",
-                grip.phi_deg, grip.psi_deg);
+                "about the part's axis, tilted %.0f deg, kit pose of tick %lld",
+                grip.phi_deg, grip.psi_deg, static_cast<long long>(grip.kit_tick));
   DEMOCAP_RETURN_IF_ERROR(
       Gross(grip.q_pre, step.index(), v1::PLAN_STEP_APPROACH_A, step.approach_a().tick()));
   DEMOCAP_RETURN_IF_ERROR(Straight(step, 0, v1::SEGMENT_KIND_APPROACH, {grip.grasp},
