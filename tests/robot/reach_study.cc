@@ -318,6 +318,14 @@ Result<PartMeshes> CatalogMeshes(const fs::path& dir, const std::string& assembl
   return loaded[assembly] = m;
 }
 
+// A key's position moved by its segment's mate correction times the key's
+// weight, as the compile moves it (docs/robot.md "The mate's CAD pose").
+Eigen::Vector3d Corrected(const Eigen::Isometry3d& T, const v1::ProgramSegment& seg, int k) {
+  if (k >= seg.key_correction_weight_size()) return T.translation();
+  const auto& c = seg.mate_correction().position_m();
+  return T.translation() + seg.key_correction_weight(k) * Eigen::Vector3d(c.x(), c.y(), c.z());
+}
+
 double CpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
@@ -471,6 +479,7 @@ int Margin(const fs::path& dir, int argc, char** argv) {
                   m.size(), 1e3 * m.front().first);
     std::string out = line;
     bool failed = false;
+    std::string grips;  // the threaded steps' grips
     if (compile) {
       auto meshes = CatalogMeshes(dir, c.plan.assembly());
       if (!meshes.ok()) {
@@ -501,8 +510,8 @@ int Margin(const fs::path& dir, int argc, char** argv) {
                 prefix + std::to_string(key) + " of " + std::to_string(seg.key_samples_size());
             for (const Target& t : *targets)
               if (t.step == seg.step() && t.fine == seg.fine_motion() && t.what == what)
-                worst_gap = std::max(worst_gap,
-                                     (k.Fk(q).translation() - t.T_cell_tcp.translation()).norm());
+                worst_gap = std::max(
+                    worst_gap, (k.Fk(q).translation() - Corrected(t.T_cell_tcp, seg, key)).norm());
           }
         }
         std::snprintf(line, sizeof line, "; set points vs FK at key samples within %.3f mm",
@@ -522,8 +531,8 @@ int Margin(const fs::path& dir, int argc, char** argv) {
         for (const auto& seg : track.segments())
           if (seg.kind() == v1::SEGMENT_KIND_APPROACH && seg.step() >= 0 &&
               c.plan.steps(seg.step()).screws_size() > 0)
-            std::printf("  step %d (%s): %s\n", seg.step(), c.plan.steps(seg.step()).mate().c_str(),
-                        seg.note().c_str());
+            grips += "  step " + std::to_string(seg.step()) + " (" +
+                     c.plan.steps(seg.step()).mate() + "): " + seg.note() + "\n";
         if (threaded < 1e9) {
           std::snprintf(line, sizeof line, "; threaded steps' samples margin min %.1f mm",
                         1e3 * threaded);
@@ -542,7 +551,7 @@ int Margin(const fs::path& dir, int argc, char** argv) {
       }
     }
     if (quiet && !failed) continue;
-    std::printf("%s\n", out.c_str());
+    std::printf("%s\n%s", out.c_str(), grips.c_str());
     if (quiet) continue;
     for (int i = 0; i < worst && i < static_cast<int>(m.size()) && m[i].second; ++i) {
       const Target& t = *m[i].second;
