@@ -17,6 +17,7 @@
 #include "democap/v1/assembly_spec.pb.h"
 #include "server/core/transforms.h"
 #include "server/robot/gripper.h"
+#include "server/robot/screwing.h"
 #include "tests/robot/robot_test_plan.h"
 #include "tests/robot/robot_test_util.h"
 
@@ -54,6 +55,18 @@ WorkcellModel* CompileAirplane::cell_ = nullptr;
 
 double AngleBetween(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+}
+
+// The tick of a threaded step's kit pose, from its APPROACH segment's note
+// ("... kit pose of tick K: ..."); -1 when the note has none.
+int64_t KitTickOf(const v1::RobotTrack& track, int step) {
+  for (const auto& seg : track.segments()) {
+    if (seg.step() != step || seg.kind() != v1::SEGMENT_KIND_APPROACH) continue;
+    const auto at = seg.note().find("kit pose of tick ");
+    if (at == std::string::npos) return -1;
+    return std::stoll(seg.note().substr(at + std::string("kit pose of tick ").size()));
+  }
+  return -1;
 }
 
 TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
@@ -258,9 +271,18 @@ TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
       if (in.step() == step.index() && in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE)
         close = in.sample();
     ASSERT_GE(close, 0);
+    // A threaded part: from its kit pose; after the insertion the snap
+    // seats it in the grip (compile_threaded.cc): as at the screwing's start.
+    const bool threaded_step = step.screws_size() > 0;
     const Eigen::Isometry3d T_tcp_part =
         robot.Fk(Q(track.samples(static_cast<int>(close)))).inverse() *
-        world(step.moving_part(), step.grasp().tick());
+        world(step.moving_part(),
+              threaded_step ? KitTickOf(track, step.index()) : step.grasp().tick());
+    Eigen::Isometry3d T_tcp_seated = T_tcp_part;
+    for (const auto& seg : track.segments())
+      if (threaded_step && seg.step() == step.index() && seg.kind() == v1::SEGMENT_KIND_FINE)
+        T_tcp_seated = robot.Fk(Q(track.samples(static_cast<int>(seg.last_sample())))).inverse() *
+                       world(step.moving_part(), step.screws(0).start_tick());
     const bool moving_is_b = step.moving_part() == mate->part_b();
     const auto miss = [&](const Eigen::Isometry3d& moving, const Eigen::Isometry3d& mating) {
       const Eigen::Isometry3d rel =
@@ -295,7 +317,9 @@ TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
         ++pinch;
       }
       if (mate->kind() == v1::MateSpec::KIND_THREADED && seg.kind() == v1::SEGMENT_KIND_SCREW) {
-        const auto [d, a] = miss(carried, world(step.mating_part(), step.screws(0).start_tick()));
+        const Eigen::Isometry3d seated =
+            robot.Fk(Q(track.samples(static_cast<int>(seg.last_sample())))) * T_tcp_seated;
+        const auto [d, a] = miss(seated, world(step.mating_part(), step.screws(0).start_tick()));
         std::printf("%s: seated %.4f mm / %.4f deg off its CAD pose after the screwing\n",
                     step.mate().c_str(), d * 1e3, a * 180 / M_PI);
         EXPECT_LT(d, 1e-4) << step.mate();  // the robot's own motion (compile_threaded.cc)
@@ -312,8 +336,8 @@ TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
 // steps"), not the demonstrator's hand (which drove the bolt with a
 // screwdriver): gross to a pre-grasp pose, straight in along the TCP's
 // approach axis, close, straight up, gross to the screw axis, straight in
-// along it until the carried bolt is at its entry pose (the stored pose at
-// the screwing's start), the spindle while the arm advances pitch × turns,
+// along it until the carried bolt is 6.5 mm short of its entry pose (the
+// stored pose at the screwing's start; the snap seats it), the spindle while the arm advances pitch × turns,
 // open, straight back out along the axis. Every straight segment's TCP
 // stays on its line (0.1 mm) with a constant orientation (0.1 deg).
 TEST_F(CompileAirplane, ThreadedStepIsTheRobotsOwnMotion) {
@@ -366,13 +390,18 @@ TEST_F(CompileAirplane, ThreadedStepIsTheRobotsOwnMotion) {
   EXPECT_NEAR(l_up, 0.05, 1e-4);
   auto [d_ins, l_ins] = straight(*segs[4]);
   EXPECT_GT(d_ins.dot(axis), std::cos(M_PI / 180));  // in along the screw axis
-  // The carried bolt (as the gripper closed on it) ends at its entry pose.
-  const Eigen::Isometry3d T_tcp_bolt = grasp.inverse() * cell_->T_cell_fixture *
-                                       *poses(step.moving_part(), step.approach_a().tick());
+  // The carried bolt (as the gripper closed on it at its kit pose) ends
+  // kThreadedSnapLeadM back out along the axis from its entry pose, for
+  // the snap to seat it.
+  const int64_t kit_tick = KitTickOf(track, 3);
+  ASSERT_GE(kit_tick, 0) << segs[1]->note();
+  const Eigen::Isometry3d T_tcp_bolt =
+      grasp.inverse() * cell_->T_cell_fixture * *poses(step.moving_part(), kit_tick);
   const Eigen::Isometry3d entry =
       cell_->T_cell_fixture * *poses(step.moving_part(), op.start_tick());
   const Eigen::Isometry3d carried = tcp(segs[4]->last_sample()) * T_tcp_bolt;
-  EXPECT_LT((carried.translation() - entry.translation()).norm(), 1e-4);
+  EXPECT_LT((carried.translation() - (entry.translation() - kThreadedSnapLeadM * axis)).norm(),
+            1e-4);
   EXPECT_LT(AngleBetween(carried, entry), 0.1 * M_PI / 180);
   auto [d_screw, l_screw] = straight(*segs[5]);
   EXPECT_GT(d_screw.dot(axis), std::cos(M_PI / 180));
