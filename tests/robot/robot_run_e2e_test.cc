@@ -342,16 +342,12 @@ TEST_F(RobotRunE2e, DISABLED_WholeAirplaneRunAssemblesEveryStep) {
 
 // The whole cassette: its shells, locks and release, and its three screws,
 // each a threaded step of the robot's own motion (docs/robot.md "Threaded
-// steps"): picked by the head where it rests on its side in the kit,
-// turned upright onto its hole, inserted and driven by the spindle. Every
-// pinch step ASSEMBLED, no collision, and every screw grasped from the kit
-// (before the kit pose was the rest pose, screw_2 was NOT_GRASPED: the
-// demonstrator's hand had pushed it 14 mm). Not yet asserted: the screws
-// ASSEMBLED. At the insertion the 1 cm snap moves the screw 10 mm down its
-// axis ahead of the gripper, its 4.5 mm head leaves the pads, and the
-// gripper reaches the entry 7 ticks later, after the 5-tick release
-// (docs/robot-run.md "Figures"; the run's grasp rules, scene_robots.cc):
-// SLIPPED in most runs. Then replace the loop by ExpectEveryStepAssembled.
+// steps"): picked by the head where it rests on its side in the kit (the
+// kit's rest pose: at its approach tick the demonstrator's hand had pushed
+// screw_2 14 mm, and a run found it NOT_GRASPED), turned upright onto its
+// hole, inserted to 6.5 mm short of its entry so that the 1 cm snap seats
+// it in the grip (inserted to the entry, the snap came 7 ticks ahead of
+// the gripper and the screws SLIPPED), and driven home by the spindle.
 TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
   const std::string session = Capture("cassette");
   v1::AssemblyPlan plan;
@@ -362,22 +358,13 @@ TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
     ASSERT_TRUE(archive_->ExtractPlan(&ctx, req, &plan).ok());
   }
   ASSERT_EQ(plan.steps_size(), 7);
+  int threaded = 0;
+  for (const auto& step : plan.steps()) threaded += step.screws_size() > 0;
+  EXPECT_EQ(threaded, 3);
   v1::RobotRunReport report;
   auto st = Run(session, &report);
   ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
-  ASSERT_EQ(report.steps_size(), 7) << Describe(report);
-  int threaded = 0;
-  for (int i = 0; i < 7; ++i) {
-    const auto& s = report.steps(i);
-    if (plan.steps(i).screws_size() > 0) {
-      ++threaded;
-      EXPECT_NE(s.outcome(), v1::RUN_STEP_OUTCOME_NOT_GRASPED) << Describe(report);
-      EXPECT_NE(s.outcome(), v1::RUN_STEP_OUTCOME_COLLIDED) << Describe(report);
-      continue;
-    }
-    EXPECT_EQ(s.outcome(), v1::RUN_STEP_OUTCOME_ASSEMBLED) << Describe(report);
-  }
-  EXPECT_EQ(threaded, 3);
+  ExpectEveryStepAssembled(report, 7);
   EXPECT_EQ(report.collisions_size(), 0) << Describe(report);
   std::printf("cassette: %d steps, compile %.3f s, run %.3f s, tick p99 %.3f ms\n%s",
               report.steps_size(), report.compile_wall_s(), report.run_wall_s(),
