@@ -19,7 +19,7 @@
 //   robot_reach_study rerun DIR SESSION STEM
 //       session SESSION of that database run again (DIR/STEM.run.frames.pb)
 //   robot_reach_study margin DIR [--base x,y,z] [--yaw deg] [--home q1,..,q6]
-//                           [--compile] [--ik] [--worst N] [--quiet]
+//                           [--compile] [--no-threaded] [--ik] [--worst N] [--quiet]
 //       the shipped kr5-cell, its base_pose / yaw about y / home_rad
 //       replaced when given; one line per capture, then the minimum.
 #include <google/protobuf/util/delimited_message_util.h>
@@ -396,7 +396,7 @@ int Margin(const fs::path& dir, int argc, char** argv) {
     return 1;
   }
   v1::RobotSpec& r = *spec->mutable_robots(0);
-  bool compile = false, ik = false, quiet = false;
+  bool compile = false, ik = false, quiet = false, no_threaded = false;
   std::vector<double> pose;  // x, y, z m, rpy deg: print its IK branches instead
   int worst = 3;
   for (int i = 0; i < argc; ++i) {
@@ -423,6 +423,8 @@ int Margin(const fs::path& dir, int argc, char** argv) {
       ++i;
     } else if (a == "--compile") {
       compile = true;
+    } else if (a == "--no-threaded") {
+      no_threaded = true;
     } else if (a == "--quiet") {
       quiet = true;
     } else if (a == "--ik") {
@@ -461,9 +463,16 @@ int Margin(const fs::path& dir, int argc, char** argv) {
   std::printf("home: %.1f mm from the table\n", 1e3 * TableClearanceAtHome(**cell));
   double min_all = 1e9;
   int compiled = 0, tried = 0;
-  for (const Capture& c : LoadCaptures(dir)) {
+  for (Capture& c : LoadCaptures(dir)) {
     const rpc::StoredPartPoses stored(c.frames);
     const PartPoseAt poses = [&stored](const std::string& p, int64_t t) { return stored(p, t); };
+    if (no_threaded) {  // the plan without its threaded steps (to time them)
+      auto* steps = c.plan.mutable_steps();
+      steps->erase(
+          std::remove_if(steps->begin(), steps->end(),
+                         [](const v1::PlanStepRecord& st) { return st.screws_size() > 0; }),
+          steps->end());
+    }
     auto targets = Targets(c.plan, **cell, poses);
     if (!targets.ok()) {
       std::printf("%s: %s\n", c.name.c_str(), targets.status().ToString().c_str());
@@ -695,7 +704,8 @@ int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   const std::string usage =
       "usage: robot_reach_study record|run DIR ASSEMBLY SEED... | margin DIR [--base x,y,z] "
-      "[--yaw deg] [--home q1,..] [--compile] [--ik] [--worst N] [--quiet] [--pose x,y,z,r,p,y] | "
+      "[--yaw deg] [--home q1,..] [--compile] [--no-threaded] [--ik] [--worst N] [--quiet] [--pose "
+      "x,y,z,r,p,y] | "
       "grid DIR [--x "
       "lo:hi:step] [--y ..] [--z ..] [--nearest m] [--top N]\n";
   if (argc < 3) {
