@@ -363,10 +363,9 @@ TEST_F(RobotProgramE2e, WholeAirplaneCompilesWithOneClosePerGraspAndTheScrew) {
 }
 
 // The cassette captured through the server compiles too: its shells, both
-// locks and the release. Its three screws are left out: their steps map the
-// demonstrator's hand on the screwdriver through the screw's grasp onto the
-// gripper, approach axes that no placement of this arm reaches (docs/robot.md
-// "kr5-cell").
+// locks and the release, with the key checks (a threaded step's keys are
+// not followed). The whole cassette, its three screws included, is
+// compiled and run by RobotRunE2e.CassetteRunAssemblesEveryStep.
 TEST_F(RobotProgramE2e, CassetteWithoutItsScrewsCompiles) {
   v1::Session s;
   {
