@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -28,12 +29,6 @@ struct Target {
   std::string what;
   double correction = 0;  // the fraction of the mate correction applied (compile_fine.cc)
 };
-
-// T without its twist about the line through c along the unit axis a: the
-// rotation about a of T's orientation relative to R_ref (swing-twist
-// split), undone about that line (compile_fine.cc says why).
-Eigen::Isometry3d RemoveTwist(const Eigen::Isometry3d& T, const Eigen::Matrix3d& R_ref,
-                              const Eigen::Vector3d& c, const Eigen::Vector3d& a);
 
 class ProgramBuilder {
  public:
@@ -178,6 +173,8 @@ class ProgramBuilder {
   Status ThreadedStep(const v1::PlanStepRecord& step, const GripperGrasp& g,
                       const v1::GripperSpec& gripper);
   struct Grip;
+  // The tick of a threaded part's kit pose (compile_threaded.cc).
+  int64_t KitTick(const v1::PlanStepRecord& step) const;
   Status RunGrip(const v1::PlanStepRecord& step, const Grip& grip, const GripperGrasp& g,
                  const v1::GripperSpec& gripper);
   // A straight TCP path from the current pose through `way` as segment
@@ -218,8 +215,6 @@ class ProgramBuilder {
   int r_ = 0;                                    // the robot of the current step
   std::string where_;
   Eigen::Isometry3d T_palm_tcp_ = Eigen::Isometry3d::Identity();
-  std::optional<Eigen::Vector3d> twist_axis_;  // after a spindle's screwing: its axis
-  Eigen::Matrix3d twist_R_ = Eigen::Matrix3d::Identity();
   // The assembling motion's correction onto the mate's CAD pose (cell frame):
   // added to the TCP's position, its rotation applied about the TCP.
   struct MateCorrection {
@@ -227,6 +222,7 @@ class ProgramBuilder {
     Eigen::Quaterniond dq = Eigen::Quaterniond::Identity();
   };
   std::optional<MateCorrection> mate_fix_;  // from the assembling motion to its departure
+  std::set<std::string> moved_;             // the parts the steps so far have moved
   double max_pos_ = 0, max_rot_ = 0, sum_pos_ = 0, sum_rot_ = 0;
   int64_t n_err_ = 0;
 };

@@ -11,15 +11,20 @@
 // approach along the gripper's approach axis, close, a straight lift, a
 // checked gross move to a pre-entry pose on the screw axis, a straight
 // insertion, the spindle's turns while the arm advances pitch × turns, open,
-// a straight departure back along the axis. The grip (turned about the
+// a straight departure back along the axis. The insertion ends with the
+// part a little above its entry pose, for the scene's snap to seat it. The grip (turned about the
 // bolt's axis × tilted about the closing line) is searched: the first whose
 // poses IK reaches and FCL finds free, and whose straight lines track.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "server/robot/compile_internal.h"
+#include "server/robot/screwing.h"
 
 namespace democap::robot::internal {
 namespace {
@@ -29,6 +34,39 @@ constexpr double kPreEntryM = 0.03;     // pre-entry out along the screw axis (t
 constexpr double kPadRadiusM = 0.004;   // the run's pad capsules (scene_robots.cc)
 constexpr double kCoverBelowM = 0.010;  // the pads reach this far below the head
 constexpr double kWindowM = 0.0035;     // a pad line this far past the axis still touches
+
+// The grip's six TCP poses, in the order they are solved and checked.
+constexpr const char* kGripPose[] = {"pre-grasp", "grasp", "lift",
+                                     "pre-entry", "entry", "departure"};
+
+// Why the grips failed, for the error: per cause the count and the first
+// grip's detail (an IK residual, what touched what).
+class GripFailures {
+ public:
+  void Add(const std::string& cause, const std::string& detail) {
+    for (Cause& c : causes_) {
+      if (c.cause != cause) continue;
+      ++c.n;
+      return;
+    }
+    causes_.push_back({cause, detail, 1});
+  }
+  std::string Describe() const {
+    std::string s;
+    for (const Cause& c : causes_) {
+      if (!s.empty()) s += "; ";
+      s += c.cause + " " + std::to_string(c.n) + " (the first: " + c.detail + ")";
+    }
+    return s.empty() ? "none failed" : s;
+  }
+
+ private:
+  struct Cause {
+    std::string cause, detail;
+    int n;
+  };
+  std::vector<Cause> causes_;
+};
 
 Eigen::Isometry3d Shifted(const Eigen::Isometry3d& T, const Eigen::Vector3d& d) {
   Eigen::Isometry3d out = T;
@@ -40,8 +78,10 @@ Eigen::Isometry3d Shifted(const Eigen::Isometry3d& T, const Eigen::Vector3d& d) 
 
 struct ProgramBuilder::Grip {
   double phi_deg = 0, psi_deg = 0;
-  Eigen::Isometry3d T_part_tcp = Eigen::Isometry3d::Identity();
-  Eigen::Isometry3d pre, grasp, lift, pre_entry, entry, depart;  // TCP, cell frame
+  int64_t kit_tick = 0;
+  Eigen::Isometry3d T_part_tcp = Eigen::Isometry3d::Identity();        // from the entry on
+  Eigen::Isometry3d T_part_tcp_carry = Eigen::Isometry3d::Identity();  // pick and carry
+  Eigen::Isometry3d pre, grasp, lift, pre_entry, entry, depart;        // TCP, cell frame
   Eigen::VectorXd q_pre, q_pre_entry;
 };
 
@@ -77,7 +117,6 @@ void ProgramBuilder::Restore(const Saved& s) {
   sum_pos_ = s.sum_pos;
   sum_rot_ = s.sum_rot;
   n_err_ = s.n_err;
-  twist_axis_.reset();
   mate_fix_.reset();
 }
 
@@ -94,6 +133,37 @@ Status ProgramBuilder::Straight(const v1::PlanStepRecord& step, int fi, v1::Segm
   s->set_fine_motion(fi);
   for (int k = 0; k < fm.keys_size(); ++k) s->add_key_samples(-1);
   return Status::Ok();
+}
+
+// Where the part lies in the kit when the robot comes for it. A part no
+// step before this one moved lies where the kit put it, at rest: its stored
+// pose at the first tick of the capture at which it moved less than
+// kRestM / kRestDeg in a tick (the kit's parts settle within a few ticks of
+// the start). Not the pose at the step's approach tick: by then the
+// demonstrator's hands may have pushed it (in the synthetic cassette's
+// captures screw_2 lay 14 mm from its rest pose at its approach tick, and a
+// run, with no hand to push it, found it there: NOT_GRASPED). A part an
+// earlier step moved: its pose at the approach tick.
+int64_t ProgramBuilder::KitTick(const v1::PlanStepRecord& step) const {
+  constexpr double kRestM = 5e-5, kRestDeg = 0.05;
+  constexpr int64_t kScanTicks = 500;  // the capture's first ticks looked at
+  const int64_t approach = step.approach_a().tick();
+  const std::string& part = step.moving_part();
+  if (moved_.count(part)) return approach;
+  std::optional<Eigen::Isometry3d> before;
+  for (int64_t t = 0; t < std::min(approach, kScanTicks); ++t) {
+    Result<Eigen::Isometry3d> T = part_pose_(part, t);
+    if (!T.ok()) {
+      before.reset();
+      continue;
+    }
+    if (before && (T->translation() - before->translation()).norm() < kRestM &&
+        Eigen::AngleAxisd(before->linear().transpose() * T->linear()).angle() <
+            kRestDeg * M_PI / 180)
+      return t;
+    before = *T;
+  }
+  return approach;
 }
 
 Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const GripperGrasp& g,
@@ -114,7 +184,8 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
     return FailedPrecondition(where_ + ": threaded part " + part +
                               " has no head above its frame's y = 0 to grip");
   }
-  Result<Eigen::Isometry3d> kit = World(part, step.approach_a().tick(), "kit pose");
+  const int64_t kit_tick = KitTick(step);
+  Result<Eigen::Isometry3d> kit = World(part, kit_tick, "kit pose");
   if (!kit.ok()) return kit.status();
   Result<Eigen::Isometry3d> entry = World(part, screw.start_tick(), "entry pose");
   if (!entry.ok()) return entry.status();
@@ -128,9 +199,15 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
   // sphere) moves an inserted bolt up to 1 cm along its axis towards its
   // hole at once; the 5-tick grasp rule lets go of it unless the pads still
   // touch it. So the pads are placed to cover the head and the shank below
-  // it by that much (below, per grip). `inset`: the pad line's inset from
-  // the finger's edge (the run's pad capsules, docs/robot-run.md "The
-  // gripper").
+  // it by that much (below, per grip). And the snap comes ahead of the
+  // gripper: at up to 1 cm from the entry, when the decelerating insertion
+  // (1 m/s^2) still needs 7 ticks to get there, beyond the 5-tick release.
+  // So the pick grips the part kThreadedSnapLeadM lower on its axis than
+  // that, and the insertion ends with the part that far above its entry
+  // pose: the snap then comes when the gripper is about 3.5 mm from its
+  // end and seats the part in the grip above (the cassette's screws
+  // SLIPPED without it). `inset`: the pad line's inset from the finger's
+  // edge (the run's pad capsules, docs/robot-run.md "The gripper").
   const double inset = std::max(0.0, gripper.finger_width_m() / 2 - kPadRadiusM);
   GrossMoment at_kit, at_entry;
   at_kit.tick = step.approach_a().tick();
@@ -139,13 +216,14 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
   at_kit.held = held_;
   at_entry.q = at_kit.q;
   at_entry.held = held_;
-  std::string first_error;
   int tried = 0, free = 0;
+  GripFailures why;
   for (const double psi : {45.0, 60.0, 75.0}) {
     for (int i = 0; i < 8; ++i) {
       Grip grip;
       grip.phi_deg = 45.0 * i;
       grip.psi_deg = psi;
+      grip.kit_tick = kit_tick;
       const double phi = grip.phi_deg * M_PI / 180, ps = psi * M_PI / 180;
       const Eigen::Vector3d radial(std::cos(phi), 0, std::sin(phi));
       const Eigen::Vector3d z = (std::cos(ps) * radial - std::sin(ps) * Eigen::Vector3d::UnitY());
@@ -161,7 +239,9 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
       const double bottom = 0.5 * (top - kCoverBelowM) - 0.5 * band;
       grip.T_part_tcp.translation() =
           bottom * Eigen::Vector3d::UnitY() + kWindowM * radial + inset * x;
-      grip.grasp = *kit * grip.T_part_tcp;
+      grip.T_part_tcp_carry = grip.T_part_tcp;
+      grip.T_part_tcp_carry.translation().y() -= kThreadedSnapLeadM;
+      grip.grasp = *kit * grip.T_part_tcp_carry;
       grip.pre = Shifted(grip.grasp, -kStandOffM * grip.grasp.linear().col(2));
       grip.lift = Shifted(grip.grasp, kStandOffM * Eigen::Vector3d::UnitY());
       grip.entry = *entry * grip.T_part_tcp;
@@ -172,71 +252,74 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
       // its moment (the bolt carried at the lift and pre-entry).
       std::vector<Eigen::VectorXd> qs;
       Eigen::VectorXd seed = current();
-      bool reached = true;
-      for (const Eigen::Isometry3d* T :
-           {&grip.pre, &grip.grasp, &grip.lift, &grip.pre_entry, &grip.entry, &grip.depart}) {
+      const Eigen::Isometry3d* poses[] = {&grip.pre,       &grip.grasp, &grip.lift,
+                                          &grip.pre_entry, &grip.entry, &grip.depart};
+      for (int p = 0; p < 6; ++p) {
         IkOptions io;
         io.time_budget_s = 0.005;
-        Result<Eigen::VectorXd> q = robot().Ik(*T, seed, io);
+        Result<Eigen::VectorXd> q = robot().Ik(*poses[p], seed, io);
         if (!q.ok()) {
-          reached = false;
+          why.Add(std::string(kGripPose[p]) + " out of reach", q.status().message());
           break;
         }
         seed = *q;
         qs.push_back(*q);
       }
-      if (!reached) continue;
-      std::string what;
-      Result<int64_t> k = planner_->FirstContact(r_, {qs[0], qs[1]}, at_kit, &what);
-      if (!k.ok()) return k.status();
-      if (*k >= 0) continue;
+      if (qs.size() < 6) continue;
+      // Free in the scene of its moment: the kit, carrying the part, the
+      // assembly at the screwing.
       GrossMoment carrying = at_entry;
-      carrying.held[r_] = {{part, grip.T_part_tcp.inverse()}};
-      k = planner_->FirstContact(r_, {qs[2], qs[3]}, carrying, &what);
-      if (!k.ok()) return k.status();
-      if (*k >= 0) continue;
-      k = planner_->FirstContact(r_, {qs[4], qs[5]}, at_entry, &what);
-      if (!k.ok()) return k.status();
-      if (*k >= 0) continue;
+      carrying.held[r_] = {{part, grip.T_part_tcp_carry.inverse()}};
+      const GrossMoment* moment[] = {&at_kit, &carrying, &at_entry};
+      bool clear = true;
+      for (int m = 0; m < 3 && clear; ++m) {
+        std::string what;
+        Result<int64_t> k =
+            planner_->FirstContact(r_, {qs[2 * m], qs[2 * m + 1]}, *moment[m], &what);
+        if (!k.ok()) return k.status();
+        if (*k < 0) continue;
+        why.Add(std::string(kGripPose[2 * m + *k]) + " in collision", what);
+        clear = false;
+      }
+      if (!clear) continue;
       ++free;
       grip.q_pre = qs[0];
       grip.q_pre_entry = qs[3];
       const Saved saved = Save();
       const Status st = RunGrip(step, grip, g, gripper);
       if (st.ok()) return st;
-      if (first_error.empty()) first_error = st.message();
+      why.Add("their motion failed", st.message());
       Restore(saved);
     }
   }
-  return FailedPrecondition(where_ + ": threaded step: no grip of " + part +
-                            "'s head works: " + std::to_string(tried) + " tried, " +
-                            std::to_string(free) + " reached and free at their poses" +
-                            (first_error.empty() ? std::string() : "; the first: " + first_error));
+  return FailedPrecondition(
+      where_ + ": threaded step: no grip of " + part + "'s head works: " + std::to_string(tried) +
+      " tried, " + std::to_string(free) + " reached and free at their poses; " + why.Describe());
 }
 
 Status ProgramBuilder::RunGrip(const v1::PlanStepRecord& step, const Grip& grip,
                                const GripperGrasp& g, const v1::GripperSpec& gripper) {
   const v1::ScrewOperation& screw = step.screws(0);
-  char note[160];
+  char note[200];
   std::snprintf(note, sizeof note,
                 "threaded step, the robot's own motion: grip turned %.0f deg "
-                "about the part's axis, tilted %.0f deg",
-                grip.phi_deg, grip.psi_deg);
+                "about the part's axis, tilted %.0f deg, kit pose of tick %lld",
+                grip.phi_deg, grip.psi_deg, static_cast<long long>(grip.kit_tick));
   DEMOCAP_RETURN_IF_ERROR(
       Gross(grip.q_pre, step.index(), v1::PLAN_STEP_APPROACH_A, step.approach_a().tick()));
   DEMOCAP_RETURN_IF_ERROR(Straight(step, 0, v1::SEGMENT_KIND_APPROACH, {grip.grasp},
                                    std::string(note) + ": straight approach"));
   Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_CLOSE, step.moving_part(), g.width_m);
-  held_[r_] = {{step.moving_part(), grip.T_part_tcp.inverse()}};
+  held_[r_] = {{step.moving_part(), grip.T_part_tcp_carry.inverse()}};
   DEMOCAP_RETURN_IF_ERROR(Straight(step, 1, v1::SEGMENT_KIND_DEPART, {grip.lift}, "straight lift"));
   DEMOCAP_RETURN_IF_ERROR(
       Gross(grip.q_pre_entry, step.index(), v1::PLAN_STEP_APPROACH_A_TO_B, screw.start_tick()));
   DEMOCAP_RETURN_IF_ERROR(Straight(step, 2, v1::SEGMENT_KIND_FINE, {grip.entry},
                                    "straight insertion along the screw axis"));
+  held_[r_] = {{step.moving_part(), grip.T_part_tcp.inverse()}};  // the snap seated it
   DEMOCAP_RETURN_IF_ERROR(Screw(step, screw, gripper));
   Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_OPEN, step.moving_part(), gripper.stroke_m());
   held_[r_].clear();
-  twist_axis_.reset();
   DEMOCAP_RETURN_IF_ERROR(Straight(step, 3, v1::SEGMENT_KIND_DEPART, {grip.depart},
                                    "straight departure back along the screw axis"));
   last_tick_ = std::max(last_tick_, step.depart_assembly().tick());

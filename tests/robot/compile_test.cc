@@ -17,6 +17,7 @@
 #include "democap/v1/assembly_spec.pb.h"
 #include "server/core/transforms.h"
 #include "server/robot/gripper.h"
+#include "server/robot/screwing.h"
 #include "tests/robot/robot_test_plan.h"
 #include "tests/robot/robot_test_util.h"
 
@@ -54,6 +55,18 @@ WorkcellModel* CompileAirplane::cell_ = nullptr;
 
 double AngleBetween(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
   return Eigen::AngleAxisd(a.linear().transpose() * b.linear()).angle();
+}
+
+// The tick of a threaded step's kit pose, from its APPROACH segment's note
+// ("... kit pose of tick K: ..."); -1 when the note has none.
+int64_t KitTickOf(const v1::RobotTrack& track, int step) {
+  for (const auto& seg : track.segments()) {
+    if (seg.step() != step || seg.kind() != v1::SEGMENT_KIND_APPROACH) continue;
+    const auto at = seg.note().find("kit pose of tick ");
+    if (at == std::string::npos) return -1;
+    return std::stoll(seg.note().substr(at + std::string("kit pose of tick ").size()));
+  }
+  return -1;
 }
 
 TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
@@ -104,28 +117,13 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
   }
   EXPECT_EQ(track.segments().rbegin()->last_sample(), track.samples_size() - 1);
 
-  // FK passes through every key (0.1 mm, 0.1°). Keys after a spindle's
-  // screwing have the demonstration's turning about the screw axis removed
-  // (docs/robot.md "Screwing").
+  // FK passes through every key (0.1 mm, 0.1°).
   int keys_checked = 0, fine_segments = 0;
-  std::optional<Eigen::Vector3d> twist_axis;
-  Eigen::Isometry3d T_screw0 = Eigen::Isometry3d::Identity();
-  int twist_step = -1;
   for (const auto& seg : track.segments()) {
     if (seg.kind() == v1::SEGMENT_KIND_GROSS) {
       EXPECT_TRUE(seg.collision_checked());
       EXPECT_EQ(seg.note().rfind("gross, collision-checked (C-space, FCL)", 0), 0u) << seg.note();
       EXPECT_NE(seg.note().find("edges every 0.020 rad"), std::string::npos) << seg.note();
-    }
-    if (seg.kind() == v1::SEGMENT_KIND_SCREW && seg.screw_joint().empty()) {
-      const auto& step = plan.steps(seg.step());
-      const auto& op = step.screws(0);
-      auto Ta = poses(step.part_a(), op.start_tick());
-      ASSERT_TRUE(Ta.ok());
-      twist_axis =
-          (Ta->linear() * Eigen::Vector3d(op.axis_x(), op.axis_y(), op.axis_z())).normalized();
-      T_screw0 = robot.Fk(Q(track.samples(seg.first_sample() - 1)));
-      twist_step = seg.step();
     }
     if (seg.fine_motion() < 0) continue;
     ++fine_segments;
@@ -139,15 +137,6 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
     const auto& fm = step.fine(seg.fine_motion());
     auto g = GraspToGripper(step.grasp(), cell_->spec.robots(0).gripper(), step.index());
     ASSERT_TRUE(g.ok()) << g.status().ToString();
-    auto untwist = [&](Eigen::Isometry3d T) {
-      if (!twist_axis || twist_step != seg.step()) return T;
-      const Eigen::Quaterniond rel(T.linear() * T_screw0.linear().transpose());
-      const double twist = 2 * std::atan2(rel.vec().dot(*twist_axis), rel.w());
-      const Eigen::Vector3d c = T.translation();  // about the set point itself
-      return Eigen::Isometry3d(Eigen::Translation3d(c) * Eigen::AngleAxisd(-twist, *twist_axis) *
-                               Eigen::Translation3d(-c)) *
-             T;
-    };
     ASSERT_EQ(seg.key_samples_size(), fm.keys_size());
     for (int k = 0; k < fm.keys_size(); ++k) {
       if (seg.key_samples(k) < 0) continue;
@@ -156,8 +145,8 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
       auto T_ref = poses(fm.reference_part(), tick);
       ASSERT_TRUE(T_ref.ok());
       const Eigen::Isometry3d want =
-          testing::CorrectedKey(untwist(cell_->T_cell_fixture * *T_ref *
-                                        FromTransform4x4(fm.keys(k).t_ref_palm()) * g->T_palm_tcp),
+          testing::CorrectedKey(cell_->T_cell_fixture * *T_ref *
+                                    FromTransform4x4(fm.keys(k).t_ref_palm()) * g->T_palm_tcp,
                                 seg, k);
       const Eigen::Isometry3d got = robot.Fk(Q(track.samples(seg.key_samples(k))));
       EXPECT_LT((got.translation() - want.translation()).norm(), 1e-4)
@@ -170,8 +159,7 @@ TEST_F(CompileAirplane, TrajectoryPassesThroughEveryKeyWithinLimits) {
     auto via = [&](const v1::ViaPoint& v) {
       auto T = poses(v.reference_part(), v.reference_tick());
       EXPECT_TRUE(T.ok());
-      return untwist(cell_->T_cell_fixture * *T * FromTransform4x4(v.t_part_palm()) *
-                     g->T_palm_tcp);
+      return cell_->T_cell_fixture * *T * FromTransform4x4(v.t_part_palm()) * g->T_palm_tcp;
     };
     const Eigen::Isometry3d start = robot.Fk(Q(track.samples(seg.first_sample() - 1)));
     const Eigen::Isometry3d end = robot.Fk(Q(track.samples(seg.last_sample())));
@@ -283,9 +271,18 @@ TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
       if (in.step() == step.index() && in.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE)
         close = in.sample();
     ASSERT_GE(close, 0);
+    // A threaded part: from its kit pose; after the insertion the snap
+    // seats it in the grip (compile_threaded.cc): as at the screwing's start.
+    const bool threaded_step = step.screws_size() > 0;
     const Eigen::Isometry3d T_tcp_part =
         robot.Fk(Q(track.samples(static_cast<int>(close)))).inverse() *
-        world(step.moving_part(), step.grasp().tick());
+        world(step.moving_part(),
+              threaded_step ? KitTickOf(track, step.index()) : step.grasp().tick());
+    Eigen::Isometry3d T_tcp_seated = T_tcp_part;
+    for (const auto& seg : track.segments())
+      if (threaded_step && seg.step() == step.index() && seg.kind() == v1::SEGMENT_KIND_FINE)
+        T_tcp_seated = robot.Fk(Q(track.samples(static_cast<int>(seg.last_sample())))).inverse() *
+                       world(step.moving_part(), step.screws(0).start_tick());
     const bool moving_is_b = step.moving_part() == mate->part_b();
     const auto miss = [&](const Eigen::Isometry3d& moving, const Eigen::Isometry3d& mating) {
       const Eigen::Isometry3d rel =
@@ -320,7 +317,9 @@ TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
         ++pinch;
       }
       if (mate->kind() == v1::MateSpec::KIND_THREADED && seg.kind() == v1::SEGMENT_KIND_SCREW) {
-        const auto [d, a] = miss(carried, world(step.mating_part(), step.screws(0).start_tick()));
+        const Eigen::Isometry3d seated =
+            robot.Fk(Q(track.samples(static_cast<int>(seg.last_sample())))) * T_tcp_seated;
+        const auto [d, a] = miss(seated, world(step.mating_part(), step.screws(0).start_tick()));
         std::printf("%s: seated %.4f mm / %.4f deg off its CAD pose after the screwing\n",
                     step.mate().c_str(), d * 1e3, a * 180 / M_PI);
         EXPECT_LT(d, 1e-4) << step.mate();  // the robot's own motion (compile_threaded.cc)
@@ -337,8 +336,8 @@ TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
 // steps"), not the demonstrator's hand (which drove the bolt with a
 // screwdriver): gross to a pre-grasp pose, straight in along the TCP's
 // approach axis, close, straight up, gross to the screw axis, straight in
-// along it until the carried bolt is at its entry pose (the stored pose at
-// the screwing's start), the spindle while the arm advances pitch × turns,
+// along it until the carried bolt is 6.5 mm short of its entry pose (the
+// stored pose at the screwing's start; the snap seats it), the spindle while the arm advances pitch × turns,
 // open, straight back out along the axis. Every straight segment's TCP
 // stays on its line (0.1 mm) with a constant orientation (0.1 deg).
 TEST_F(CompileAirplane, ThreadedStepIsTheRobotsOwnMotion) {
@@ -391,13 +390,18 @@ TEST_F(CompileAirplane, ThreadedStepIsTheRobotsOwnMotion) {
   EXPECT_NEAR(l_up, 0.05, 1e-4);
   auto [d_ins, l_ins] = straight(*segs[4]);
   EXPECT_GT(d_ins.dot(axis), std::cos(M_PI / 180));  // in along the screw axis
-  // The carried bolt (as the gripper closed on it) ends at its entry pose.
-  const Eigen::Isometry3d T_tcp_bolt = grasp.inverse() * cell_->T_cell_fixture *
-                                       *poses(step.moving_part(), step.approach_a().tick());
+  // The carried bolt (as the gripper closed on it at its kit pose) ends
+  // kThreadedSnapLeadM back out along the axis from its entry pose, for
+  // the snap to seat it.
+  const int64_t kit_tick = KitTickOf(track, 3);
+  ASSERT_GE(kit_tick, 0) << segs[1]->note();
+  const Eigen::Isometry3d T_tcp_bolt =
+      grasp.inverse() * cell_->T_cell_fixture * *poses(step.moving_part(), kit_tick);
   const Eigen::Isometry3d entry =
       cell_->T_cell_fixture * *poses(step.moving_part(), op.start_tick());
   const Eigen::Isometry3d carried = tcp(segs[4]->last_sample()) * T_tcp_bolt;
-  EXPECT_LT((carried.translation() - entry.translation()).norm(), 1e-4);
+  EXPECT_LT((carried.translation() - (entry.translation() - kThreadedSnapLeadM * axis)).norm(),
+            1e-4);
   EXPECT_LT(AngleBetween(carried, entry), 0.1 * M_PI / 180);
   auto [d_screw, l_screw] = straight(*segs[5]);
   EXPECT_GT(d_screw.dot(axis), std::cos(M_PI / 180));

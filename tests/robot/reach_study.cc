@@ -4,13 +4,22 @@
 // the KR5 given on the command line, reports each capture's reach margin
 // (tests/robot/reach_margin.h) over every set point a compile solves: the
 // approach and departure points and the keys of every fine motion, the
-// pick poses and the final poses among them; optionally compiles each
-// capture. Not a ctest test: a tool for choosing the placement.
+// pick poses and the final poses among them (a threaded step has none: its
+// motion is the robot's own); optionally compiles each capture with the
+// catalog's part meshes and reports the margin over every sample of its
+// threaded steps, and the compile's wall and CPU time. Not a ctest test: a
+// tool for choosing the placement.
 //
 //   robot_reach_study record DIR ASSEMBLY SEED...
 //       DIR/ASSEMBLY-SEED.plan.pb and .frames.pb (length-delimited Frames)
+//   robot_reach_study run DIR ASSEMBLY SEED...
+//       the same, and each program run in kr5-cell: its report, and its
+//       frames in DIR/ASSEMBLY-SEED.run.frames.pb (the server's database
+//       kept in DIR/server)
+//   robot_reach_study rerun DIR SESSION STEM
+//       session SESSION of that database run again (DIR/STEM.run.frames.pb)
 //   robot_reach_study margin DIR [--base x,y,z] [--yaw deg] [--home q1,..,q6]
-//                           [--compile] [--ik] [--worst N] [--quiet]
+//                           [--compile] [--no-threaded] [--ik] [--worst N] [--quiet]
 //       the shipped kr5-cell, its base_pose / yaw about y / home_rad
 //       replaced when given; one line per capture, then the minimum.
 #include <google/protobuf/util/delimited_message_util.h>
@@ -19,6 +28,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -30,6 +40,7 @@
 
 #include "clients/synthetic/demonstrator.h"
 #include "democap/v1/archive.grpc.pb.h"
+#include "democap/v1/robot_program.grpc.pb.h"
 #include "democap/v1/session.grpc.pb.h"
 #include "server/analysis/assembly_plan.h"
 #include "server/robot/compile.h"
@@ -39,6 +50,7 @@
 #include "server/robot/workcell_spec.h"
 #include "server/rpc/capture_server.h"
 #include "server/rpc/stored_plan.h"
+#include "server/scene/assembly_loader.h"
 #include "tests/robot/reach_margin.h"
 
 namespace democap::robot {
@@ -50,7 +62,58 @@ using analysis::FromTransform4x4;
 
 constexpr double kTickS = 0.02;
 
-int Record(const fs::path& dir, const std::string& assembly, const std::vector<uint64_t>& seeds) {
+// Frames of a stored session, length-delimited into `path`; their count.
+int SaveFrames(v1::ArchiveService::Stub* archive, const std::string& session,
+               const fs::path& path) {
+  std::ofstream out(path, std::ios::binary);
+  int frames = 0;
+  v1::GetFramesRequest req;
+  req.set_session_id(session);
+  grpc::ClientContext ctx;
+  auto reader = archive->GetFrames(&ctx, req);
+  v1::Frame f;
+  while (reader->Read(&f)) {
+    google::protobuf::util::SerializeDelimitedToOstream(f, &out);
+    ++frames;
+  }
+  reader->Finish();
+  return frames;
+}
+
+// The stored session's program run in kr5-cell: its report printed, the
+// run's frames kept as STEM.run.frames.pb.
+void RunProgram(v1::WorkcellService::Stub* workcells, v1::ArchiveService::Stub* archive,
+                const std::string& session, const fs::path& stem) {
+  v1::RunRobotProgramRequest req;
+  req.set_session_id(session);
+  req.set_workcell("kr5-cell");
+  v1::RobotRunReport r;
+  grpc::ClientContext ctx;
+  const auto st = workcells->RunRobotProgram(&ctx, req, &r);
+  if (!st.ok()) {
+    std::printf("  run: %s\n", st.error_message().c_str());
+    return;
+  }
+  std::printf("  run: session %s, %lld ticks, compile %.2f s, run %.2f s, all assembled %d\n",
+              r.session_id().c_str(), static_cast<long long>(r.ticks()), r.compile_wall_s(),
+              r.run_wall_s(), r.all_assembled());
+  for (const auto& rs : r.steps())
+    std::printf("  step %d %s: %s (tick %lld) %s\n", rs.step(), rs.mate().c_str(),
+                v1::RunStepOutcome_Name(rs.outcome()).c_str(), static_cast<long long>(rs.tick()),
+                rs.detail().c_str());
+  for (const auto& c : r.collisions())
+    std::printf("  collision tick %lld link %s part %s step %d %.2f mm\n",
+                static_cast<long long>(c.tick()), c.link().c_str(), c.part().c_str(), c.step(),
+                c.depth_m() * 1e3);
+  SaveFrames(archive, r.session_id(), fs::path(stem.string() + ".run.frames.pb"));
+  std::fflush(stdout);
+}
+
+// `run`: each capture's program also run in the shipped kr5-cell
+// (RunRobotProgram), its report printed and its frames kept as
+// DIR/STEM.run.frames.pb.
+int Record(const fs::path& dir, const std::string& assembly, const std::vector<uint64_t>& seeds,
+           bool run_program) {
   fs::create_directories(dir);
   const fs::path tmp = dir / "server";
   fs::create_directories(tmp);
@@ -58,6 +121,7 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
   config.listen = "127.0.0.1:0";
   config.db_path = (tmp / "democap.db").string();
   config.catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
+  config.workcells_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells";
   auto server = rpc::CaptureServer::Start(config);
   if (!server.ok()) {
     std::fprintf(stderr, "server: %s\n", server.status().ToString().c_str());
@@ -69,6 +133,7 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
       grpc::CreateCustomChannel((*server)->address(), grpc::InsecureChannelCredentials(), args);
   auto sessions = v1::SessionService::NewStub(channel);
   auto archive = v1::ArchiveService::NewStub(channel);
+  auto workcells = v1::WorkcellService::NewStub(channel);
   for (uint64_t seed : seeds) {
     const auto t0 = std::chrono::steady_clock::now();
     v1::Session s;
@@ -115,26 +180,38 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
     for (int again = 2; fs::exists(dir / (stem + ".plan.pb")); ++again)
       stem = assembly + "-" + std::to_string(seed) + "." + std::to_string(again);
     std::ofstream(dir / (stem + ".plan.pb"), std::ios::binary) << plan.SerializeAsString();
-    std::ofstream frames_out(dir / (stem + ".frames.pb"), std::ios::binary);
-    int frames = 0;
-    {
-      v1::GetFramesRequest req;
-      req.set_session_id(s.id());
-      grpc::ClientContext ctx;
-      auto reader = archive->GetFrames(&ctx, req);
-      v1::Frame f;
-      while (reader->Read(&f)) {
-        google::protobuf::util::SerializeDelimitedToOstream(f, &frames_out);
-        ++frames;
-      }
-      reader->Finish();
-    }
+    const int frames = SaveFrames(archive.get(), s.id(), dir / (stem + ".frames.pb"));
     std::printf("%s: %d steps, %d frames, %.1f s\n", stem.c_str(), plan.steps_size(), frames,
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     std::fflush(stdout);
+    if (run_program) RunProgram(workcells.get(), archive.get(), s.id(), dir / stem);
   }
   server->reset();
-  fs::remove_all(tmp);
+  if (!run_program) fs::remove_all(tmp);  // `rerun` runs its sessions again
+  return 0;
+}
+
+// `rerun DIR SESSION STEM`: a session `run` recorded (its server's database
+// kept in DIR/server) run again, e.g. after a change to the compile.
+int Rerun(const fs::path& dir, const std::string& session, const std::string& stem) {
+  rpc::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  config.db_path = (dir / "server" / "democap.db").string();
+  config.catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
+  config.workcells_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells";
+  auto server = rpc::CaptureServer::Start(config);
+  if (!server.ok()) {
+    std::fprintf(stderr, "server: %s\n", server.status().ToString().c_str());
+    return 1;
+  }
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(256 << 20);
+  auto channel =
+      grpc::CreateCustomChannel((*server)->address(), grpc::InsecureChannelCredentials(), args);
+  auto archive = v1::ArchiveService::NewStub(channel);
+  auto workcells = v1::WorkcellService::NewStub(channel);
+  RunProgram(workcells.get(), archive.get(), session, dir / stem);
+  server->reset();
   return 0;
 }
 
@@ -176,75 +253,41 @@ struct Target {
   Eigen::Isometry3d T_cell_tcp;
 };
 
-// compile.cc's T without its twist about the line (c, a) relative to R_ref;
-// like the compile, about the set point's own position.
-Eigen::Isometry3d RemoveTwist(const Eigen::Isometry3d& T, const Eigen::Matrix3d& R_ref,
-                              const Eigen::Vector3d& c, const Eigen::Vector3d& a) {
-  const Eigen::Quaterniond rel(T.linear() * R_ref.transpose());
-  const double twist = 2 * std::atan2(rel.vec().dot(a), rel.w());
-  return Eigen::Isometry3d(Eigen::Translation3d(c) * Eigen::AngleAxisd(-twist, a) *
-                           Eigen::Translation3d(-c)) *
-         T;
-}
-
-// Every set point of the plan: per step the approach point A, fine 0's
-// keys (to the grasp: the pick pose), the departure point, approach point
-// B, fine 2's keys (to the mate: the final pose), fine 3's, the departure.
-// After a spindle's screwing the twist about its axis is removed as the
-// compile does (docs/robot.md "Screwing"), relative to the last set point
-// before the screw's start (where the compile's screw begins).
+// Every set point of the plan the compile solves from the plan's poses:
+// per step the approach point A, fine 0's keys (to the grasp: the pick
+// pose), the departure point, approach point B, fine 2's keys (to the
+// mate: the final pose), fine 3's, the departure. A threaded step has none:
+// its motion is the robot's own, from the part's kit and entry poses and a
+// grip of its head (docs/robot.md "Threaded steps"); with --compile its
+// samples' margins are reported instead.
 Result<std::vector<Target>> Targets(const v1::AssemblyPlan& plan, const WorkcellModel& cell,
                                     const PartPoseAt& poses) {
   std::vector<Target> out;
   for (const auto& step : plan.steps()) {
+    if (step.screws_size() > 0) continue;
     auto g = GraspToGripper(step.grasp(), cell.spec.robots(0).gripper(), step.index());
     if (!g.ok()) return g.status();
-    std::optional<Eigen::Vector3d> axis;
-    Eigen::Isometry3d T0 = Eigen::Isometry3d::Identity();
-    double t0 = 1e300, t1 = 1e300;
-    if (step.screws_size() > 0) {
-      t0 = step.screws(0).start_tick() * kTickS;
-      t1 = step.screws(0).end_tick() * kTickS;
-    }
     auto add = [&](int fine, const std::string& what, const std::string& part, int64_t tick,
                    const Eigen::Isometry3d& T_part_palm) -> Status {
       auto T = poses(part, tick);
       if (!T.ok()) return T.status();
-      Eigen::Isometry3d tcp = cell.T_cell_fixture * *T * T_part_palm * g->T_palm_tcp;
-      if (axis) tcp = RemoveTwist(tcp, T0.linear(), tcp.translation(), *axis);
-      out.push_back({step.index(), fine, what, tcp});
+      out.push_back(
+          {step.index(), fine, what, cell.T_cell_fixture * *T * T_part_palm * g->T_palm_tcp});
       return Status::Ok();
     };
     auto via = [&](int fine, const std::string& what, const v1::ViaPoint& v) {
       return add(fine, what, v.reference_part(), v.reference_tick(),
                  FromTransform4x4(v.t_part_palm()));
     };
-    // The spindle's twist removal (wrist_roll turns at most ±358°: more
-    // turns than one go to the spindle), from the last set point before it.
-    const bool spindle = step.screws_size() > 0 && std::abs(step.screws(0).turns()) * 360 > 358;
-    Eigen::Isometry3d last_before = Eigen::Isometry3d::Identity();
-    auto untwist_from_here = [&]() -> Status {
-      if (!spindle || axis) return Status::Ok();
-      auto Ta = poses(step.part_a(), step.screws(0).start_tick());
-      if (!Ta.ok()) return Ta.status();
-      const auto& s = step.screws(0);
-      axis = (Ta->linear() * Eigen::Vector3d(s.axis_x(), s.axis_y(), s.axis_z())).normalized();
-      T0 = last_before;
-      return Status::Ok();
-    };
     auto keys = [&](int fi) -> Status {
       const auto& fm = step.fine(fi);
       for (int k = 0; k < fm.keys_size(); ++k) {
         const double t = fm.keys(k).t_s();
-        if (fi == 2 && t >= t0 && t <= t1) continue;  // during the screwing: not followed
-        if (fi == 2 && t > t1) DEMOCAP_RETURN_IF_ERROR(untwist_from_here());
         const int64_t tick = fm.reference_fixed() ? fm.reference_tick() : std::llround(t / kTickS);
         DEMOCAP_RETURN_IF_ERROR(
             add(fi, "key " + std::to_string(k) + " of " + std::to_string(fm.keys_size()),
                 fm.reference_part(), tick, FromTransform4x4(fm.keys(k).t_ref_palm())));
-        if (fi == 2 && t < t0) last_before = out.back().T_cell_tcp;
       }
-      if (fi == 2 && step.screws_size() > 0) DEMOCAP_RETURN_IF_ERROR(untwist_from_here());
       return Status::Ok();
     };
     if (step.fine_size() != 4) return InvalidArgument("a step without 4 fine motions");
@@ -253,12 +296,40 @@ Result<std::vector<Target>> Targets(const v1::AssemblyPlan& plan, const Workcell
     DEMOCAP_RETURN_IF_ERROR(keys(1));
     DEMOCAP_RETURN_IF_ERROR(via(1, "departure point", step.depart_a()));
     DEMOCAP_RETURN_IF_ERROR(via(2, "approach point", step.approach_b()));
-    last_before = out.back().T_cell_tcp;
     DEMOCAP_RETURN_IF_ERROR(keys(2));
     DEMOCAP_RETURN_IF_ERROR(keys(3));
     DEMOCAP_RETURN_IF_ERROR(via(3, "departure point", step.depart_assembly()));
   }
   return out;
+}
+
+// The assembly's part meshes from the catalog (what the compile's gross
+// motion must not hit), colliders cached under DIR/colliders.
+Result<PartMeshes> CatalogMeshes(const fs::path& dir, const std::string& assembly) {
+  static std::map<std::string, PartMeshes> loaded;
+  if (auto it = loaded.find(assembly); it != loaded.end()) return it->second;
+  auto cache = std::make_shared<geometry::PointColliderCache>(dir / "colliders");
+  auto model = scene::LoadAssemblyFolder(
+      std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/" + assembly, cache);
+  if (!model.ok()) return model.status();
+  PartMeshes m;
+  for (const auto& inst : (*model)->instances)
+    m[inst.name] = (*model)->classes[inst.part_class].mesh;
+  return loaded[assembly] = m;
+}
+
+// A key's position moved by its segment's mate correction times the key's
+// weight, as the compile moves it (docs/robot.md "The mate's CAD pose").
+Eigen::Vector3d Corrected(const Eigen::Isometry3d& T, const v1::ProgramSegment& seg, int k) {
+  if (k >= seg.key_correction_weight_size()) return T.translation();
+  const auto& c = seg.mate_correction().position_m();
+  return T.translation() + seg.key_correction_weight(k) * Eigen::Vector3d(c.x(), c.y(), c.z());
+}
+
+double CpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 std::vector<double> Numbers(const std::string& s) {
@@ -325,7 +396,7 @@ int Margin(const fs::path& dir, int argc, char** argv) {
     return 1;
   }
   v1::RobotSpec& r = *spec->mutable_robots(0);
-  bool compile = false, ik = false, quiet = false;
+  bool compile = false, ik = false, quiet = false, no_threaded = false;
   std::vector<double> pose;  // x, y, z m, rpy deg: print its IK branches instead
   int worst = 3;
   for (int i = 0; i < argc; ++i) {
@@ -352,6 +423,8 @@ int Margin(const fs::path& dir, int argc, char** argv) {
       ++i;
     } else if (a == "--compile") {
       compile = true;
+    } else if (a == "--no-threaded") {
+      no_threaded = true;
     } else if (a == "--quiet") {
       quiet = true;
     } else if (a == "--ik") {
@@ -390,9 +463,16 @@ int Margin(const fs::path& dir, int argc, char** argv) {
   std::printf("home: %.1f mm from the table\n", 1e3 * TableClearanceAtHome(**cell));
   double min_all = 1e9;
   int compiled = 0, tried = 0;
-  for (const Capture& c : LoadCaptures(dir)) {
+  for (Capture& c : LoadCaptures(dir)) {
     const rpc::StoredPartPoses stored(c.frames);
     const PartPoseAt poses = [&stored](const std::string& p, int64_t t) { return stored(p, t); };
+    if (no_threaded) {  // the plan without its threaded steps (to time them)
+      auto* steps = c.plan.mutable_steps();
+      steps->erase(
+          std::remove_if(steps->begin(), steps->end(),
+                         [](const v1::PlanStepRecord& st) { return st.screws_size() > 0; }),
+          steps->end());
+    }
     auto targets = Targets(c.plan, **cell, poses);
     if (!targets.ok()) {
       std::printf("%s: %s\n", c.name.c_str(), targets.status().ToString().c_str());
@@ -401,16 +481,25 @@ int Margin(const fs::path& dir, int argc, char** argv) {
     std::vector<std::pair<double, const Target*>> m;
     for (const Target& t : *targets) m.push_back({testing::ReachMargin(arm, t.T_cell_tcp), &t});
     std::sort(m.begin(), m.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    if (m.empty()) m.push_back({1e9, nullptr});  // only threaded steps
     min_all = std::min(min_all, m.front().first);
     char line[512];
     std::snprintf(line, sizeof line, "%s: %zu set points, margin min %.1f mm", c.name.c_str(),
                   m.size(), 1e3 * m.front().first);
     std::string out = line;
     bool failed = false;
+    std::string grips;  // the threaded steps' grips
     if (compile) {
+      auto meshes = CatalogMeshes(dir, c.plan.assembly());
+      if (!meshes.ok()) {
+        std::fprintf(stderr, "%s\n", meshes.status().ToString().c_str());
+        return 1;
+      }
       const auto t0 = std::chrono::steady_clock::now();
-      auto p = CompileRobotProgram(c.plan, **cell, poses, {});
+      const double c0 = CpuSeconds();
+      auto p = CompileRobotProgram(c.plan, **cell, poses, *meshes, {});
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double cpu = CpuSeconds() - c0;
       ++tried;
       if (p.ok()) {
         ++compiled;
@@ -430,15 +519,39 @@ int Margin(const fs::path& dir, int argc, char** argv) {
                 prefix + std::to_string(key) + " of " + std::to_string(seg.key_samples_size());
             for (const Target& t : *targets)
               if (t.step == seg.step() && t.fine == seg.fine_motion() && t.what == what)
-                worst_gap = std::max(worst_gap,
-                                     (k.Fk(q).translation() - t.T_cell_tcp.translation()).norm());
+                worst_gap = std::max(
+                    worst_gap, (k.Fk(q).translation() - Corrected(t.T_cell_tcp, seg, key)).norm());
           }
         }
         std::snprintf(line, sizeof line, "; set points vs FK at key samples within %.3f mm",
                       1e3 * worst_gap);
         out += line;
-        std::snprintf(line, sizeof line, "; compiled in %.2f s, tracking max %.4f mm %.4f deg", s,
-                      1e3 * p->tracking().max_position_error_m(),
+        // A threaded step's samples (its motion is the robot's own).
+        double threaded = 1e9;
+        for (const auto& seg : track.segments()) {
+          if (seg.step() < 0 || c.plan.steps(seg.step()).screws_size() == 0) continue;
+          for (int64_t i = seg.first_sample(); i <= seg.last_sample(); ++i) {
+            const auto& smp = track.samples(static_cast<int>(i));
+            Eigen::VectorXd q(smp.position_size());
+            for (int j = 0; j < q.size(); ++j) q[j] = smp.position(j);
+            threaded = std::min(threaded, testing::ReachMargin(arm, k.Fk(q)));
+          }
+        }
+        for (const auto& seg : track.segments())
+          if (seg.kind() == v1::SEGMENT_KIND_APPROACH && seg.step() >= 0 &&
+              c.plan.steps(seg.step()).screws_size() > 0)
+            grips += "  step " + std::to_string(seg.step()) + " (" +
+                     c.plan.steps(seg.step()).mate() + "): " + seg.note() + "\n";
+        if (threaded < 1e9) {
+          std::snprintf(line, sizeof line, "; threaded steps' samples margin min %.1f mm",
+                        1e3 * threaded);
+          out += line;
+          min_all = std::min(min_all, threaded);
+        }
+        std::snprintf(line, sizeof line,
+                      "; compiled in %.2f s wall, %.2f s CPU, %d samples, tracking max %.4f mm "
+                      "%.4f deg",
+                      s, cpu, track.samples_size(), 1e3 * p->tracking().max_position_error_m(),
                       p->tracking().max_orientation_error_deg());
         out += line;
       } else {
@@ -447,9 +560,9 @@ int Margin(const fs::path& dir, int argc, char** argv) {
       }
     }
     if (quiet && !failed) continue;
-    std::printf("%s\n", out.c_str());
+    std::printf("%s\n%s", out.c_str(), grips.c_str());
     if (quiet) continue;
-    for (int i = 0; i < worst && i < static_cast<int>(m.size()); ++i) {
+    for (int i = 0; i < worst && i < static_cast<int>(m.size()) && m[i].second; ++i) {
       const Target& t = *m[i].second;
       const Eigen::Vector3d w = testing::WristCentre(arm, t.T_cell_tcp);
       std::printf("  %6.1f mm  step %d (%s) fine %d %s: TCP %s, W (%.3f, %.3f, %.3f)",
@@ -590,8 +703,9 @@ int Grid(const fs::path& dir, int argc, char** argv) {
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   const std::string usage =
-      "usage: robot_reach_study record DIR ASSEMBLY SEED... | margin DIR [--base x,y,z] "
-      "[--yaw deg] [--home q1,..] [--compile] [--ik] [--worst N] [--quiet] [--pose x,y,z,r,p,y] | "
+      "usage: robot_reach_study record|run DIR ASSEMBLY SEED... | margin DIR [--base x,y,z] "
+      "[--yaw deg] [--home q1,..] [--compile] [--no-threaded] [--ik] [--worst N] [--quiet] [--pose "
+      "x,y,z,r,p,y] | "
       "grid DIR [--x "
       "lo:hi:step] [--y ..] [--z ..] [--nearest m] [--top N]\n";
   if (argc < 3) {
@@ -599,11 +713,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string cmd = argv[1];
-  if (cmd == "record" && argc >= 5) {
+  if ((cmd == "record" || cmd == "run") && argc >= 5) {
     std::vector<uint64_t> seeds;
     for (int i = 4; i < argc; ++i) seeds.push_back(std::stoull(argv[i]));
-    return democap::robot::Record(fs::path(argv[2]), argv[3], seeds);
+    return democap::robot::Record(fs::path(argv[2]), argv[3], seeds, cmd == "run");
   }
+  if (cmd == "rerun" && argc == 5)
+    return democap::robot::Rerun(fs::path(argv[2]), argv[3], argv[4]);
   if (cmd == "grid") return democap::robot::Grid(fs::path(argv[2]), argc - 3, argv + 3);
   if (cmd == "margin") return democap::robot::Margin(fs::path(argv[2]), argc - 3, argv + 3);
   std::fputs(usage.c_str(), stderr);
