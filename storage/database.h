@@ -71,6 +71,7 @@ struct SessionRecord {
   // Distinct mates of the session's stored kAssembledKind events, maintained by the writer in
   // the transaction that stores them.
   int64_t mates_assembled = 0;
+  int64_t deleted_us = 0;  // Unix time DeleteSession removed its data; 0 if not deleted
 };
 
 // EventRecord.kind of an event that assembles EventRecord.mate (democap.v1.EVENT_KIND_ASSEMBLED):
@@ -87,10 +88,11 @@ struct SessionFilter {
   std::string assembly_hash{};
   bool complete = false;  // only mates_total > 0 and mates_assembled = mates_total
   int64_t min_mates_assembled = 0;
-  int64_t min_frames = 0;  // only frame_count >= min_frames
-  int64_t max_frames = 0;  // only frame_count <= max_frames; 0: unbounded
-  int limit = 50;          // at least 1
-  int64_t before_id = 0;   // paging: only ids < before_id (the last id of the previous page)
+  int64_t min_frames = 0;        // only frame_count >= min_frames
+  int64_t max_frames = 0;        // only frame_count <= max_frames; 0: unbounded
+  int limit = 50;                // at least 1
+  int64_t before_id = 0;         // paging: only ids < before_id (the last id of the previous page)
+  bool include_deleted = false;  // false: only deleted_us = 0 (sessions not deleted)
 };
 
 struct FrameRecord {

@@ -28,7 +28,7 @@ constexpr size_t kMaxIdleReaders = 4;
 constexpr const char* kSessionColumns =
     "id, assembly, name, operator, status, created_us, ended_us, frame_count, last_tick, "
     "settings, stats, resimulated_from, robot_run_of, workcell, assembly_hash, server_version, "
-    "mates_total, mates_assembled";
+    "mates_total, mates_assembled, deleted_us";
 
 int64_t UpperBound(int64_t to) { return to < 0 ? std::numeric_limits<int64_t>::max() : to; }
 
@@ -51,6 +51,7 @@ bool ReadSessionRow(const PGresult* r, int row, SessionRecord* s) {
   PgBytes(r, row, 15, &s->server_version);
   s->mates_total = PgInt64(r, row, 16);
   s->mates_assembled = PgInt64(r, row, 17);
+  s->deleted_us = PgInt64(r, row, 18);
   return internal::ParseStatusText(status, &s->status);
 }
 
@@ -295,6 +296,7 @@ Result<std::vector<SessionRecord>> PgDatabase::ListSessions(const SessionFilter&
   number("mates_assembled >= $", filter.min_mates_assembled);
   number("frame_count >= $", filter.min_frames);
   number("frame_count <= $", filter.max_frames);
+  if (!filter.include_deleted) sql += " AND deleted_us = 0";
   sql += " ORDER BY id DESC LIMIT " + std::to_string(filter.limit);
   std::vector<SessionRecord> sessions;
   bool parsed = true;

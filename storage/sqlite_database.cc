@@ -165,7 +165,8 @@ Result<std::vector<SessionRecord>> SqliteDatabase::ListSessions(const SessionFil
              sqlite3_bind_int(stmt, 9, filter.complete ? 1 : 0),
              sqlite3_bind_int64(stmt, 10, filter.min_mates_assembled),
              sqlite3_bind_int64(stmt, 11, filter.min_frames),
-             sqlite3_bind_int64(stmt, 12, filter.max_frames)});
+             sqlite3_bind_int64(stmt, 12, filter.max_frames),
+             sqlite3_bind_int(stmt, 13, filter.include_deleted ? 1 : 0)});
       },
       [&](sqlite3_stmt* row) {
         parsed &= internal::ReadSessionRow(row, &sessions.emplace_back());

@@ -38,18 +38,18 @@ inline const char* Sql(Query query) {
     case kGetSession:
       return "SELECT id, assembly, name, operator, status, created_us, ended_us, frame_count, "
              "last_tick, settings, stats, resimulated_from, robot_run_of, workcell, assembly_hash, "
-             "server_version, mates_total, mates_assembled FROM sessions "
+             "server_version, mates_total, mates_assembled, deleted_us FROM sessions "
              "WHERE id = ?1";
     case kListSessions:
       return "SELECT id, assembly, name, operator, status, created_us, ended_us, frame_count, "
              "last_tick, settings, stats, resimulated_from, robot_run_of, workcell, assembly_hash, "
-             "server_version, mates_total, mates_assembled FROM sessions "
+             "server_version, mates_total, mates_assembled, deleted_us FROM sessions "
              "WHERE id < ?1 AND (?2 IS NULL OR status = ?2) AND (?3 = '' OR assembly = ?3) "
              "AND (?4 = '' OR operator = ?4) AND (?5 = 0 OR created_us > ?5) "
              "AND (?6 = 0 OR created_us < ?6) AND (?8 = '' OR assembly_hash = ?8) "
              "AND (?9 = 0 OR (mates_total > 0 AND mates_assembled = mates_total)) "
              "AND mates_assembled >= ?10 AND frame_count >= ?11 AND (?12 = 0 OR frame_count <= "
-             "?12) "
+             "?12) AND (?13 = 1 OR deleted_us = 0) "
              "ORDER BY id DESC LIMIT ?7";
     case kGetAssembly:
       return "SELECT name, spec, content_hash, updated_us FROM assemblies WHERE name = ?1";
@@ -102,6 +102,7 @@ inline bool ReadSessionRow(sqlite3_stmt* stmt, SessionRecord* s) {
   ColumnBytes(stmt, 15, &s->server_version);
   s->mates_total = sqlite3_column_int64(stmt, 16);
   s->mates_assembled = sqlite3_column_int64(stmt, 17);
+  s->deleted_us = sqlite3_column_int64(stmt, 18);
   return status && ParseStatusText(status, &s->status);
 }
 
