@@ -34,6 +34,9 @@ void PrintSession(const democap::v1::Session& s) {
   std::printf("operator:   %s\n", s.operator_().c_str());
   std::printf("created:    %s\n", FormatTime(ToUs(s.created())).c_str());
   std::printf("ended:      %s\n", s.has_ended() ? FormatTime(ToUs(s.ended())).c_str() : "-");
+  if (s.has_deleted())
+    std::printf("deleted:    %s (frames, inputs and events removed)\n",
+                FormatTime(ToUs(s.deleted())).c_str());
   std::printf("frames:     %lld (%.2f s at 50 Hz)\n", static_cast<long long>(s.frame_count()),
               s.frame_count() * 0.02);
   if (s.has_tick_stats()) {
@@ -92,8 +95,9 @@ int New(int argc, char** argv) {
 int List(int argc, char** argv) {
   Flags f(
       "democap session list [--status S] [--assembly NAME] [--operator WHO] [--since DATE] "
-      "[--complete] [--min-mates N] [--min-duration S] [--max-duration S] [--hash H]",
-      "Lists stored and live sessions, newest first. Every filter is ANDed.");
+      "[--complete] [--min-mates N] [--min-duration S] [--max-duration S] [--hash H] [--deleted]",
+      "Lists stored and live sessions, newest first. Every filter is ANDed. Deleted sessions "
+      "(democap session delete) are left out unless --deleted.");
   AddServerFlag(&f);
   f.Add("status", "S", "", "live, ended, interrupted or failed");
   f.Add("assembly", "NAME", "", "only this assembly");
@@ -106,6 +110,7 @@ int List(int argc, char** argv) {
   f.Add("min-duration", "S", "0", "only sessions of at least S seconds (frames x 20 ms)");
   f.Add("max-duration", "S", "0", "only sessions of at most S seconds (0: no bound)");
   f.Add("hash", "H", "", "only sessions captured with this assembly content hash");
+  f.Add("deleted", "", "", "also deleted sessions (marked [deleted DATE])");
   if (int rc = ParseOrExit("session list", &f, argc, argv, 3); rc >= 0) return rc;
   democap::v1::ListSessionsRequest req;
   if (!f.Get("status").empty()) {
@@ -132,6 +137,7 @@ int List(int argc, char** argv) {
   }
   req.set_complete(f.GetBool("complete"));
   req.set_assembly_hash(f.Get("hash"));
+  req.set_include_deleted(f.GetBool("deleted"));
   auto mates = f.GetInt("min-mates");
   if (!mates.ok() || *mates < 0 || *mates > 1'000'000)
     return Fail("session list",
@@ -169,9 +175,11 @@ int List(int argc, char** argv) {
         StatusName(s.status()).c_str(), s.assembly().c_str(), FormatTime(ToUs(s.created())).c_str(),
         s.operator_().c_str(), static_cast<long long>(s.frame_count()),
         (std::to_string(s.mates_assembled()) + "/" + std::to_string(s.mates_total())).c_str(),
-        (s.name() + (s.robot_run_of().empty()
-                         ? ""
-                         : " [robot run of " + s.robot_run_of() + " in " + s.workcell() + "]"))
+        (s.name() +
+         (s.robot_run_of().empty()
+              ? ""
+              : " [robot run of " + s.robot_run_of() + " in " + s.workcell() + "]") +
+         (s.has_deleted() ? " [deleted " + FormatTime(ToUs(s.deleted())) + "]" : ""))
             .c_str());
   return kExitOk;
 }

@@ -286,6 +286,7 @@ Result<democap::v1::ListSessionsResponse> SessionManager::List(
   DEMOCAP_RETURN_IF_ERROR(CheckText(req.assembly_hash(), "assembly_hash"));
   f.assembly_hash = req.assembly_hash();
   f.complete = req.complete();
+  f.include_deleted = req.include_deleted();
   if (req.min_mates_assembled() < 0)
     return InvalidArgument("min_mates_assembled: " + std::to_string(req.min_mates_assembled()) +
                            " < 0");
@@ -396,6 +397,7 @@ democap::v1::Session SessionManager::ToProto(const storage::SessionRecord& r) {
   *s.mutable_created() = ToTimestamp(r.created_us);
   if (r.ended_us) *s.mutable_ended() = ToTimestamp(r.ended_us);
   s.set_frame_count(r.frame_count);
+  if (r.deleted_us) *s.mutable_deleted() = ToTimestamp(r.deleted_us);
   s.set_resimulated_from(r.resimulated_from);
   s.set_robot_run_of(r.robot_run_of);
   s.set_workcell(r.workcell);
