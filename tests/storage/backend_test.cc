@@ -339,6 +339,11 @@ TEST_P(BackendTest, AuditAndDelete) {
   EXPECT_EQ(report->frames, 20);
   EXPECT_EQ(report->inputs, 20);
   EXPECT_EQ(db->GetSession(gone)->frame_count, 0);
+  EXPECT_EQ(db->GetSession(gone)->deleted_us, 9);
+  EXPECT_EQ(db->GetSession(keep)->deleted_us, 0);
+  // A deleted session is left out of lists unless asked for (Session.deleted).
+  EXPECT_THAT(List(*db, {}), ElementsAre(keep));
+  EXPECT_THAT(List(*db, {.include_deleted = true}), ElementsAre(gone, keep));
   EXPECT_TRUE(Frames(*db, gone).empty());
   EXPECT_EQ(Frames(*db, keep).size(), 20u);
   EXPECT_EQ(db->DeleteSession(gone, 9).status().code(), Code::kFailedPrecondition);
