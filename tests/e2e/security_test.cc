@@ -268,6 +268,60 @@ TEST_F(Security, AuditAndDelete) {
                                             "delete " + id + " adm"}));
 }
 
+// Session.deleted: a deleted session is left out of ListSessions unless
+// include_deleted, and GetSession shows it with deleted set and 0 frames.
+TEST_F(Security, DeletedSessionIsListedOnlyWhenAsked) {
+  Start(Config());
+  const auto op = Channel(tokens_["op"]), view = Channel(tokens_["view"]),
+             adm = Channel(tokens_["adm"]);
+  v1::Session gone, kept;
+  ASSERT_TRUE(Create(op, &gone).ok());
+  ASSERT_TRUE(Create(op, &kept).ok());
+  ASSERT_TRUE(End(op, gone.id()).ok());
+  ASSERT_TRUE(End(op, kept.id()).ok());
+  const int64_t before_us = std::chrono::duration_cast<std::chrono::microseconds>(
+                                std::chrono::system_clock::now().time_since_epoch())
+                                .count();
+  {
+    v1::DeleteSessionRequest del;
+    del.set_id(gone.id());
+    v1::DeleteSessionResponse resp;
+    grpc::ClientContext ctx;
+    Deadline(&ctx);
+    auto st = v1::SessionService::NewStub(adm)->DeleteSession(&ctx, del, &resp);
+    ASSERT_TRUE(st.ok()) << client::DescribeStatus(st);
+  }
+  const auto list = [&](bool include_deleted) {
+    v1::ListSessionsRequest req;
+    req.set_include_deleted(include_deleted);
+    v1::ListSessionsResponse out;
+    grpc::ClientContext ctx;
+    Deadline(&ctx);
+    auto st = v1::SessionService::NewStub(view)->ListSessions(&ctx, req, &out);
+    EXPECT_TRUE(st.ok()) << client::DescribeStatus(st);
+    std::vector<std::string> seen;  // "ID deleted|-", newest first
+    for (const auto& s : out.sessions())
+      seen.push_back(s.id() + (s.has_deleted() ? " deleted" : " -"));
+    return seen;
+  };
+  EXPECT_EQ(list(false), std::vector<std::string>{kept.id() + " -"});
+  EXPECT_EQ(list(true), (std::vector<std::string>{kept.id() + " -", gone.id() + " deleted"}));
+
+  v1::GetSessionRequest get;
+  get.set_id(gone.id());
+  v1::Session shown;
+  grpc::ClientContext ctx;
+  Deadline(&ctx);
+  auto st = v1::SessionService::NewStub(view)->GetSession(&ctx, get, &shown);
+  ASSERT_TRUE(st.ok()) << client::DescribeStatus(st);
+  ASSERT_TRUE(shown.has_deleted());
+  const int64_t deleted_us = shown.deleted().seconds() * 1'000'000 + shown.deleted().nanos() / 1000;
+  EXPECT_GE(deleted_us, before_us);
+  EXPECT_LE(deleted_us, before_us + 60'000'000);
+  EXPECT_EQ(shown.frame_count(), 0);
+  EXPECT_EQ(shown.status(), v1::SESSION_STATUS_ENDED);
+}
+
 TEST_F(Security, DatabaseFilesAreMode600) {
   Start(Config());
   v1::Session s;

@@ -78,6 +78,13 @@ def test_cli_roles_audit_and_delete(secure):
     assert r.returncode == 1 and "needs role admin" in r.stderr, r.stderr
     r = cli(secure, "session", "delete", sid, token=t["admin"])
     assert r.returncode == 0 and f"session {sid} deleted" in r.stdout, r.stderr
+    # Deleted: left out of the list unless --deleted; show says when.
+    r = cli(secure, "session", "list", token=t["viewer"])
+    assert r.returncode == 0 and f"\n{sid} " not in r.stdout, r.stdout
+    r = cli(secure, "session", "list", "--deleted", token=t["viewer"])
+    assert r.returncode == 0 and f"\n{sid} " in r.stdout and "[deleted 20" in r.stdout, r.stdout
+    r = cli(secure, "session", "show", sid, token=t["viewer"])
+    assert r.returncode == 0 and "\ndeleted:    20" in r.stdout and "frames:     0 " in r.stdout, r.stdout
     r = cli(secure, "audit", "--json", token=t["admin"])
     assert r.returncode == 0, r.stderr
     actions = r.stdout.splitlines()
