@@ -94,19 +94,29 @@ int RunWeb(const Flags& f) {
       return Fail("view", "no web viewer assets next to this binary (looked in " + looked +
                               "); pass --web-root DIR");
   }
-  // Block the stop signals before any thread starts, so sigwait() gets them.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
+  // Block the signals before any thread starts, so sigwait() gets them: SIGINT
+  // and SIGTERM stop the bridge, SIGHUP reads --web-tokens again (as
+  // democap-server does its --tokens; docs/security.md).
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGHUP);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
   auto bridge = web::WebBridge::Start(config);
   if (!bridge.ok()) return Fail("view", "--web: " + bridge.status().message());
   std::printf("web viewer at %s (capture server %s, assets %s)\n", (*bridge)->url().c_str(),
               config.capture_server.c_str(), config.web_root.c_str());
   std::fflush(stdout);
   int sig = 0;
-  sigwait(&stop_signals, &sig);
+  while (sigwait(&signals, &sig) == 0 && sig == SIGHUP) {
+    if (auto n = (*bridge)->ReloadTokens(); n.ok())
+      std::printf("SIGHUP: web tokens reloaded: %zu from %s\n", *n, config.tokens_file.c_str());
+    else
+      std::fprintf(stderr, "democap view: SIGHUP: web tokens not reloaded: %s\n",
+                   n.status().message().c_str());
+    std::fflush(stdout);
+  }
   (*bridge)->Stop();
   return kExitOk;
 }

@@ -46,24 +46,40 @@ std::string TokenFromSubprotocols(std::string_view header, bool* offers_v1) {
   return token;
 }
 
-const auth::TokenEntry* PageAuth::Verify(std::string_view token) {
+void PageAuth::Replace(std::vector<auth::TokenEntry> tokens) {
+  auto fresh = std::make_shared<const std::vector<auth::TokenEntry>>(std::move(tokens));
+  std::lock_guard lock(mu_);
+  tokens_ = std::move(fresh);
+  ++generation_;
+  verified_.clear();
+}
+
+std::optional<auth::TokenEntry> PageAuth::Verify(std::string_view token) {
   const std::string key = auth::Sha256(token);
+  std::shared_ptr<const std::vector<auth::TokenEntry>> tokens;
+  uint64_t generation = 0;
   {
     std::lock_guard lock(mu_);
     if (auto it = verified_.find(key); it != verified_.end()) return it->second;
+    tokens = tokens_;
+    generation = generation_;
   }
   const size_t dot = token.find('.');
-  if (dot == std::string_view::npos) return nullptr;
+  if (dot == std::string_view::npos) return std::nullopt;
   const std::string_view name = token.substr(0, dot), secret = token.substr(dot + 1);
-  for (const auto& e : tokens_) {
+  for (const auto& e : *tokens) {
     if (e.name != name) continue;
-    if (!auth::VerifySecret(e, secret)) return nullptr;
+    if (!auth::VerifySecret(e, secret)) return std::nullopt;
     std::lock_guard lock(mu_);
-    if (verified_.size() >= 4096) verified_.clear();  // bounded: a cache, not a store
-    verified_.emplace(key, &e);
-    return &e;
+    // Not cached when the tokens were replaced meanwhile (a removed token must not stay
+    // valid); this check still used the list it started with.
+    if (generation == generation_) {
+      if (verified_.size() >= 4096) verified_.clear();  // bounded: a cache, not a store
+      verified_.emplace(key, e);
+    }
+    return e;
   }
-  return nullptr;
+  return std::nullopt;
 }
 
 std::optional<Reply> PageAuth::Check(std::string_view token) {
@@ -72,8 +88,8 @@ std::optional<Reply> PageAuth::Check(std::string_view token) {
     return Refuse(401,
                   "none presented; this viewer needs a token of role viewer, operator or admin "
                   "(Authorization: Bearer NAME.SECRET)");
-  const auth::TokenEntry* e = Verify(token);
-  if (e == nullptr) {
+  const std::optional<auth::TokenEntry> e = Verify(token);
+  if (!e) {
     const std::string_view name = token.substr(0, std::min(token.find('.'), token.size()));
     return Refuse(401, QuoteInput(name) + " is unknown or its secret is wrong");
   }

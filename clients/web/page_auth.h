@@ -10,6 +10,8 @@
 // `democap.v1` (the one the bridge answers with). Internal to clients/web.
 #pragma once
 
+#include <cstdint>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -36,8 +38,15 @@ class PageAuth {
   // No tokens: every request is allowed (a bridge on loopback, as before).
   PageAuth() = default;
   explicit PageAuth(std::vector<rpc::auth::TokenEntry> tokens)
-      : enabled_(true), tokens_(std::move(tokens)) {}
+      : enabled_(true),
+        tokens_(std::make_shared<const std::vector<rpc::auth::TokenEntry>>(std::move(tokens))) {}
   bool enabled() const { return enabled_; }
+
+  // Replaces the tokens (`democap view --web` on SIGHUP, as the server's
+  // TokenAuthorizer::Replace): every check after it sees only these, the
+  // cache of verified tokens is emptied, so a removed token is refused even
+  // if it was verified before. A PageAuth without tokens stays open.
+  void Replace(std::vector<rpc::auth::TokenEntry> tokens);
 
   // nullopt when `token` may use the viewer; else 401 (none, unknown name,
   // wrong secret) or 403 (a tracker token), JSON naming the cause with
@@ -46,12 +55,15 @@ class PageAuth {
   std::optional<Reply> Check(std::string_view token);
 
  private:
-  const rpc::auth::TokenEntry* Verify(std::string_view token);
+  std::optional<rpc::auth::TokenEntry> Verify(std::string_view token);
 
-  bool enabled_ = false;
-  const std::vector<rpc::auth::TokenEntry> tokens_{};
+  const bool enabled_ = false;
   std::mutex mu_;
-  std::unordered_map<std::string, const rpc::auth::TokenEntry*> verified_;  // SHA-256 key
+  // Guarded by mu_; a check holds its own reference while it runs PBKDF2 outside the lock.
+  std::shared_ptr<const std::vector<rpc::auth::TokenEntry>> tokens_ =
+      std::make_shared<const std::vector<rpc::auth::TokenEntry>>();
+  uint64_t generation_ = 0;  // guarded by mu_; ++ on Replace
+  std::unordered_map<std::string, rpc::auth::TokenEntry> verified_;  // guarded by mu_; SHA-256 key
 };
 
 }  // namespace democap::web::internal

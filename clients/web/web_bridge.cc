@@ -344,6 +344,18 @@ Result<std::unique_ptr<WebBridge>> WebBridge::Start(const WebBridgeConfig& confi
   return std::unique_ptr<WebBridge>(new WebBridge(std::move(impl)));
 }
 
+Result<size_t> WebBridge::ReloadTokens() {
+  const std::string& file = impl_->config.tokens_file;
+  if (file.empty()) return FailedPrecondition("no --web-tokens file: nothing to reload");
+  auto tokens = rpc::auth::LoadTokens(file);
+  if (!tokens.ok()) return InvalidArgument(tokens.status().message() + "; the old tokens stay");
+  if (tokens->empty())
+    return InvalidArgument("--web-tokens " + file + ": no tokens; the old ones stay");
+  const size_t n = tokens->size();
+  impl_->auth->Replace(std::move(tokens).value());
+  return n;
+}
+
 int WebBridge::port() const { return impl_->port; }
 
 std::string WebBridge::url() const {

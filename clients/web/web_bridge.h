@@ -51,6 +51,13 @@ class WebBridge {
   int port() const;  // the bound port
   std::string url() const;
 
+  // Reads `tokens_file` again (`democap view --web` on SIGHUP): checks after
+  // it see only the file's tokens, a removed one is refused even if it was
+  // verified before. The number of tokens now in force; FAILED_PRECONDITION
+  // without a tokens file, INVALID_ARGUMENT (naming file:line) for a file
+  // that does not load or has no tokens: then the tokens in force stay.
+  Result<size_t> ReloadTokens();
+
   // Closes the listener and every socket, cancels the gRPC calls and joins
   // the threads. Idempotent; call from any thread but the bridge's own.
   void Stop();

@@ -116,5 +116,33 @@ TEST(PageAuth, ViewerOperatorAdminPassTrackerIs403OthersAre401) {
   EXPECT_FALSE(PageAuth().Check("").has_value());  // no tokens file: open
 }
 
+// What SIGHUP does to the bridge (WebBridge::ReloadTokens): a token verified
+// (and cached) before is refused once the list no longer has it; a new one
+// is accepted.
+TEST(PageAuth, ReplaceDropsRemovedTokensEvenWhenCached) {
+  auto mint = [](const char* name, std::string* token) {
+    rpc::auth::TokenEntry e;
+    e.name = name;
+    e.role = rpc::auth::Role::kViewer;
+    auto t = rpc::auth::MintToken(&e, 1000);  // few rounds: a test
+    EXPECT_TRUE(t.ok());
+    *token = t.ok() ? *t : "";
+    return e;
+  };
+  std::string old_token, new_token;
+  const auto old_entry = mint("old", &old_token), new_entry = mint("new", &new_token);
+  PageAuth auth({old_entry});
+  EXPECT_FALSE(auth.Check(old_token).has_value());  // verified, cached
+  ASSERT_TRUE(auth.Check(new_token).has_value());
+  auth.Replace({new_entry});
+  auto refused = auth.Check(old_token);
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 401);
+  EXPECT_FALSE(auth.Check(new_token).has_value());
+  PageAuth open;
+  open.Replace({old_entry});
+  EXPECT_FALSE(open.Check("").has_value());  // started without tokens: stays open
+}
+
 }  // namespace
 }  // namespace democap::web::internal

@@ -14,7 +14,7 @@ import https from 'node:https';
 import path from 'node:path';
 import { SRC, freePort, launchBrowser, run, startBridge, startServer, tempDir, until } from './harness.mjs';
 
-let dir, tls, server, bridge, browser, base, serverPort, session;
+let dir, tls, server, bridge, browser, base, serverPort, session, file;
 const tokens = {};
 const client = () => ['--server', `127.0.0.1:${serverPort}`, '--tls-ca', path.join(tls, 'ca.pem')];
 
@@ -22,8 +22,9 @@ before(async () => {
   dir = tempDir('tls');
   tls = path.join(dir, 'tls');
   execFileSync('bash', [path.join(SRC, 'deploy/make-lab-ca.sh'), tls], { stdio: 'ignore' });
-  const file = path.join(dir, 'tokens');
-  for (const [name, role] of [['view', 'viewer'], ['trk', 'tracker'], ['op', 'operator'], ['adm', 'admin']])
+  file = path.join(dir, 'tokens');
+  for (const [name, role] of [['view', 'viewer'], ['trk', 'tracker'], ['op', 'operator'], ['adm', 'admin'],
+    ['gone', 'viewer']])
     tokens[name] = (await run('server', ['token', 'add', name, '--role', role, '--tokens', file])).trim();
   serverPort = await freePort();
   server = await startServer(dir, serverPort, ['--tls-cert', path.join(tls, 'server.pem'),
@@ -130,4 +131,35 @@ test('the audit lists the operator\'s create and end only: nothing of the refuse
   const lines = (await run('democap', ['audit', '--json', ...client(), '--token', tokens.adm])).trim().split('\n');
   const rows = lines.filter(Boolean).map((l) => JSON.parse(l)).reverse();
   assert.deepEqual(rows.map((r) => [r.action, r.session_id, r.principal]), [['create', session, 'op'], ['end', session, 'op']]);
+});
+
+// SIGHUP makes the bridge read --web-tokens again (as democap-server does its
+// --tokens): a token added to the file is accepted, a removed one refused even
+// though it was verified (and cached) before; a broken file keeps the tokens
+// in force. The server is not signalled: only the bridge's check changes.
+test('SIGHUP reloads --web-tokens: an added token is accepted, a removed one refused', async () => {
+  const auth = (token) => ({ Authorization: `Bearer ${token}` });
+  assert.equal((await get('api/sessions', auth(tokens.gone))).status, 200);
+  const fresh = (await run('server', ['token', 'add', 'fresh', '--role', 'viewer', '--tokens', file])).trim();
+  assert.equal((await get('api/sessions', auth(fresh))).status, 401, 'not before the reload');
+  const lines = fs.readFileSync(file, 'utf8').split('\n');
+  assert.ok(lines.some((l) => l.startsWith('gone ')));
+  fs.writeFileSync(file, lines.filter((l) => !l.startsWith('gone ')).join('\n'));
+  const reloads = (bridge.out.match(/web tokens reloaded/g) || []).length;
+  bridge.child.kill('SIGHUP');
+  await until('the bridge\'s reload', () => (bridge.out.match(/web tokens reloaded: 5 from /g) || []).length > reloads);
+  assert.equal((await get('api/sessions', auth(fresh))).status, 200);
+  const r = await get('api/sessions', auth(tokens.gone));
+  assert.equal(r.status, 401);
+  assert.match(r.body.error, /'gone' is unknown or its secret is wrong/);
+  assert.equal((await get('api/sessions', auth(tokens.view))).status, 200);
+
+  const good = fs.readFileSync(file, 'utf8');
+  fs.writeFileSync(file, good + 'broken line\n');
+  bridge.child.kill('SIGHUP');
+  await until('the refused reload', () => bridge.out.includes('web tokens not reloaded'));
+  assert.match(bridge.out, /SIGHUP: web tokens not reloaded: .*tokens:[0-9]+: .*the old tokens stay/);
+  assert.equal((await get('api/sessions', auth(fresh))).status, 200, 'the tokens in force stay');
+  assert.equal(bridge.child.exitCode, null, 'SIGHUP does not stop the bridge');
+  fs.writeFileSync(file, good);
 });
