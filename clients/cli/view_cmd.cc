@@ -21,7 +21,8 @@ std::string KindName(democap::v1::EventKind k) {
   return n;
 }
 
-// `democap view --web [ADDR]`: serves the browser viewer until SIGINT/SIGTERM.
+// `democap view --web [ADDR]`: serves the browser viewer until SIGINT/SIGTERM;
+// SIGHUP reloads --web-tokens.
 int RunWeb(const Flags& f) {
   std::string addr = f.positionals().empty() ? "127.0.0.1" : f.positionals()[0];
   if (f.positionals().size() > 1)
