@@ -18,6 +18,7 @@ if [ ${#tests[@]} -eq 0 ]; then
          admission_test)
 fi
 out="$PWD/$dir/tsan"
+supp="$PWD/tests/fuzz/tsan.supp"
 mkdir -p "$out"
 total=0
 for t in "${tests[@]}"; do
@@ -29,10 +30,11 @@ for t in "${tests[@]}"; do
   rm -f "$out/$t".*
   start=$(date +%s)
   (cd "$(dirname "$bin")" &&
-   TSAN_OPTIONS="suppressions=$PWD/tests/fuzz/tsan.supp second_deadlock_stack=1 log_path=$out/$t" \
+   TSAN_OPTIONS="suppressions=$supp second_deadlock_stack=1 log_path=$out/$t" \
      timeout 1800 "./$t" --gtest_brief=1 >"$out/$t.log" 2>&1)
   rc=$?
   reports=$(cat "$out/$t".[0-9]* 2>/dev/null | grep -c 'WARNING: ThreadSanitizer')
+  grep -l 'ThreadSanitizer: failed\|FATAL: ThreadSanitizer' "$out/$t".[0-9]* 2>/dev/null && rc="$rc (TSan failed)"
   total=$((total + reports))
   echo "$t: rc $rc, $(($(date +%s) - start)) s, $reports TSan reports ($(uptime | sed 's/.*load/load/'))"
 done
