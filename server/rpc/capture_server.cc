@@ -269,6 +269,11 @@ Status CaptureServer::ReloadTokens() {
 
 CaptureServer::~CaptureServer() {
   if (server_) Shutdown();
+  // The authorizer's last Process() ran on one of gRPC's auth threads, ordered before this by
+  // the server's Shutdown inside gRPC, where ThreadSanitizer cannot see it (Debian's gRPC is
+  // not instrumented: 25 reports in security_test, docs/security.md "ThreadSanitizer").
+  // Emptying it under its lock makes that order visible; no call is checked after Shutdown.
+  if (authorizer_) authorizer_->Replace({});
 }
 
 }  // namespace democap::rpc
