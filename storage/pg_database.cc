@@ -28,7 +28,7 @@ constexpr size_t kMaxIdleReaders = 4;
 constexpr const char* kSessionColumns =
     "id, assembly, name, operator, status, created_us, ended_us, frame_count, last_tick, "
     "settings, stats, resimulated_from, robot_run_of, workcell, assembly_hash, server_version, "
-    "mates_total, mates_assembled, station, station_session_id";
+    "mates_total, mates_assembled, station, station_session_id, deleted_us";
 
 int64_t UpperBound(int64_t to) { return to < 0 ? std::numeric_limits<int64_t>::max() : to; }
 
@@ -53,6 +53,7 @@ bool ReadSessionRow(const PGresult* r, int row, SessionRecord* s) {
   s->mates_assembled = PgInt64(r, row, 17);
   PgBytes(r, row, 18, &s->station);
   s->station_session_id = PgInt64(r, row, 19);
+  s->deleted_us = PgInt64(r, row, 20);
   return internal::ParseStatusText(status, &s->status);
 }
 
@@ -298,6 +299,7 @@ Result<std::vector<SessionRecord>> PgDatabase::ListSessions(const SessionFilter&
   number("frame_count >= $", filter.min_frames);
   number("frame_count <= $", filter.max_frames);
   text("station = $", filter.station);
+  if (!filter.include_deleted) sql += " AND deleted_us = 0";
   sql += " ORDER BY id DESC LIMIT " + std::to_string(filter.limit);
   std::vector<SessionRecord> sessions;
   bool parsed = true;
