@@ -65,4 +65,11 @@ Result<democap::v1::RobotProgram> CompileRobotProgram(const democap::v1::Assembl
                                                       const democap::v1::CompileOptions& options,
                                                       const GrossCompileOptions& gross = {});
 
+// The tick of the stored pose a threaded step of `plan` picks its part from
+// (its kit pose, compile_threaded.cc): the part's first tick at rest in the
+// capture, unless an earlier step moved it (then the step's approach tick).
+// The run's insertion references (server/rpc/robot_run.h) use the same.
+int64_t ThreadedKitTick(const democap::v1::AssemblyPlan& plan, int step_index,
+                        const PartPoseAt& part_pose);
+
 }  // namespace democap::robot

@@ -20,6 +20,7 @@
 #include <cstdio>
 #include <limits>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -144,15 +145,17 @@ Status ProgramBuilder::Straight(const v1::PlanStepRecord& step, int fi, v1::Segm
 // captures screw_2 lay 14 mm from its rest pose at its approach tick, and a
 // run, with no hand to push it, found it there: NOT_GRASPED). A part an
 // earlier step moved: its pose at the approach tick.
-int64_t ProgramBuilder::KitTick(const v1::PlanStepRecord& step) const {
+namespace {
+
+int64_t RestTick(const v1::PlanStepRecord& step, bool moved_before, const PartPoseAt& part_pose) {
   constexpr double kRestM = 5e-5, kRestDeg = 0.05;
   constexpr int64_t kScanTicks = 500;  // the capture's first ticks looked at
   const int64_t approach = step.approach_a().tick();
   const std::string& part = step.moving_part();
-  if (moved_.count(part)) return approach;
+  if (moved_before) return approach;
   std::optional<Eigen::Isometry3d> before;
   for (int64_t t = 0; t < std::min(approach, kScanTicks); ++t) {
-    Result<Eigen::Isometry3d> T = part_pose_(part, t);
+    Result<Eigen::Isometry3d> T = part_pose(part, t);
     if (!T.ok()) {
       before.reset();
       continue;
@@ -164,6 +167,23 @@ int64_t ProgramBuilder::KitTick(const v1::PlanStepRecord& step) const {
     before = *T;
   }
   return approach;
+}
+
+}  // namespace
+
+int64_t ProgramBuilder::KitTick(const v1::PlanStepRecord& step) const {
+  return RestTick(step, moved_.count(step.moving_part()) > 0, part_pose_);
+}
+
+int64_t ThreadedKitTick(const v1::AssemblyPlan& plan, int step_index, const PartPoseAt& part_pose) {
+  std::set<std::string> moved;  // as ProgramBuilder::moved_ (compile.cc)
+  for (const v1::PlanStepRecord& step : plan.steps()) {
+    if (step.index() == step_index)
+      return RestTick(step, moved.count(step.moving_part()) > 0, part_pose);
+    moved.insert(step.moving_part());
+    moved.insert(step.moving_parts().begin(), step.moving_parts().end());
+  }
+  return 0;
 }
 
 Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const GripperGrasp& g,

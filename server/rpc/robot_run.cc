@@ -12,6 +12,7 @@
 #include "server/assembly/mate_condition.h"
 #include "server/common/clock.h"
 #include "server/core/transforms.h"
+#include "server/robot/compile.h"
 #include "server/rpc/robot_run_internal.h"
 #include "server/scene/physics_scene.h"
 #include "server/scene/scene_robots.h"
@@ -56,7 +57,8 @@ std::map<int, InsertionReference> InsertionReferences(
     const std::string& mating = threaded ? step.part_a() : step.mating_part();
     auto a = threaded ? poses(mating, step.screws(0).start_tick())
                       : poses(mating, std::max<int64_t>(0, step.assembled_tick() - 1));
-    auto b = poses(step.moving_part(), threaded ? step.approach_a().tick() : step.grasp().tick());
+    auto b = poses(step.moving_part(), threaded ? robot::ThreadedKitTick(plan, step.index(), poses)
+                                                : step.grasp().tick());
     if (a.ok() && b.ok())
       out[step.index()] = InsertionReference{mating, step.moving_part(), *a, *b};
   }

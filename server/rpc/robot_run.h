@@ -24,7 +24,7 @@ namespace democap::rpc {
 // (world frame): the mating part where the program's motion into the mate
 // aims, and the moving part where the program's grasp took it. A threaded
 // step: the mate's part A at the screwing's first tick, the moving part in
-// its kit at the approach's tick (compile_threaded.cc); any other: the
+// its kit at robot::ThreadedKitTick (compile_threaded.cc); any other: the
 // mating part on the tick before the mate was made (compile_fine.cc
 // EndAtMate), the moving part at the grasp's tick (compile.cc Hold). A
 // run's controller compares the run's parts with them (scene_robots.h
