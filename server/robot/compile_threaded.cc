@@ -175,17 +175,6 @@ int64_t ProgramBuilder::KitTick(const v1::PlanStepRecord& step) const {
   return RestTick(step, moved_.count(step.moving_part()) > 0, part_pose_);
 }
 
-int64_t ThreadedKitTick(const v1::AssemblyPlan& plan, int step_index, const PartPoseAt& part_pose) {
-  std::set<std::string> moved;  // as ProgramBuilder::moved_ (compile.cc)
-  for (const v1::PlanStepRecord& step : plan.steps()) {
-    if (step.index() == step_index)
-      return RestTick(step, moved.count(step.moving_part()) > 0, part_pose);
-    moved.insert(step.moving_part());
-    moved.insert(step.moving_parts().begin(), step.moving_parts().end());
-  }
-  return 0;
-}
-
 Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const GripperGrasp& g,
                                     const v1::GripperSpec& gripper) {
   const v1::ScrewOperation& screw = step.screws(0);
@@ -347,3 +336,19 @@ Status ProgramBuilder::RunGrip(const v1::PlanStepRecord& step, const Grip& grip,
 }
 
 }  // namespace democap::robot::internal
+
+namespace democap::robot {
+
+int64_t ThreadedKitTick(const democap::v1::AssemblyPlan& plan, int step_index,
+                        const PartPoseAt& part_pose) {
+  std::set<std::string> moved;  // as ProgramBuilder::moved_ (compile.cc)
+  for (const democap::v1::PlanStepRecord& step : plan.steps()) {
+    if (step.index() == step_index)
+      return internal::RestTick(step, moved.count(step.moving_part()) > 0, part_pose);
+    moved.insert(step.moving_part());
+    moved.insert(step.moving_parts().begin(), step.moving_parts().end());
+  }
+  return 0;
+}
+
+}  // namespace democap::robot
