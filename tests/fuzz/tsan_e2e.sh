@@ -18,7 +18,7 @@ if [ ${#tests[@]} -eq 0 ]; then
          admission_test)
 fi
 out="$PWD/$dir/tsan"
-supp="$PWD/tests/fuzz/tsan.supp"
+supp=${DEMOCAP_TSAN_SUPP:-$PWD/tests/fuzz/tsan.supp}  # another file (e.g. /dev/null): see what it hides
 mkdir -p "$out"
 total=0
 for t in "${tests[@]}"; do
