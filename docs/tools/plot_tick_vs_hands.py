@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 
 def main(src, out):
-    rows = sorted(json.load(open(src))["benchmarks"], key=lambda b: b["hands"])
+    rows = sorted((b for b in json.load(open(src))["benchmarks"] if "hands" in b), key=lambda b: b["hands"])
     n = [int(b["hands"]) for b in rows]
     fig, ax = plt.subplots(figsize=(6, 3.8))
     ax.plot(n, [b["tick_cpu_mean_ms"] for b in rows], "o-", label="tick mean")
