@@ -25,6 +25,7 @@
 #include "democap/v1/robot_program.grpc.pb.h"
 #include "server/robot/workcell_loader.h"
 #include "tests/e2e/e2e_util.h"
+#include "tests/robot/corrected_ranges.h"
 #include "tests/robot/workcell_copy.h"
 
 namespace democap::e2e {
@@ -240,6 +241,8 @@ class RobotDualE2e : public ServerFixture {
     const auto frames = Frames(report.session_id());
     ASSERT_EQ(static_cast<int64_t>(frames.size()), report.ticks());
     std::vector<int64_t> previous(2, 0);
+    const std::vector<std::vector<std::pair<int64_t, int64_t>>> ranges = {
+        CorrectedRanges(program.robots(0)), CorrectedRanges(program.robots(1))};
     std::vector<std::set<std::vector<double>>> configurations(2);
     for (const auto& f : frames) {
       ASSERT_EQ(f.robots_size(), 2) << "tick " << f.tick();
@@ -252,9 +255,19 @@ class RobotDualE2e : public ServerFixture {
         previous[r] = j.program_sample();
         const auto& sample = track.samples(static_cast<int>(j.program_sample()));
         ASSERT_EQ(j.position_size(), sample.position_size());
-        for (int k = 0; k < j.position_size(); ++k)
-          ASSERT_EQ(j.position(k), sample.position(k))
-              << "tick " << f.tick() << " " << j.robot() << " joint " << k;
+        // Exactly the program's, except inside the insertions the run's
+        // controller corrects (closed loop: within 0.02 rad there).
+        const bool inside = std::any_of(ranges[r].begin(), ranges[r].end(), [&](const auto& x) {
+          return j.program_sample() >= x.first && j.program_sample() <= x.second;
+        });
+        for (int k = 0; k < j.position_size(); ++k) {
+          if (inside)
+            ASSERT_NEAR(j.position(k), sample.position(k), 0.02)
+                << "tick " << f.tick() << " " << j.robot() << " joint " << k;
+          else
+            ASSERT_EQ(j.position(k), sample.position(k))
+                << "tick " << f.tick() << " " << j.robot() << " joint " << k;
+        }
         configurations[r].insert({j.position().begin(), j.position().end()});
       }
       // The tracks are time-aligned: both robots at the same sample.

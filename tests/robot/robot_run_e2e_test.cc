@@ -27,6 +27,7 @@
 #include "democap/v1/robot_program.grpc.pb.h"
 #include "server/robot/workcell_spec.h"
 #include "tests/e2e/e2e_util.h"
+#include "tests/robot/corrected_ranges.h"
 
 namespace democap::e2e {
 namespace {
@@ -132,33 +133,6 @@ class RobotRunE2e : public ServerFixture {
       ADD_FAILURE() << "collision outside an unchecked gross segment\n" << Describe(r);
     }
     EXPECT_EQ(r.all_assembled(), unchecked == 0) << Describe(r);
-  }
-
-  // The samples the run's controller corrects (docs/robot-run.md "The
-  // insertion: closed loop"), per step: the last FINE segment after the
-  // step's GRIPPER_CLOSE through the DEPART after it.
-  static std::vector<std::pair<int64_t, int64_t>> CorrectedRanges(const v1::RobotTrack& track) {
-    std::vector<std::pair<int64_t, int64_t>> out;
-    std::set<int> steps;
-    for (const auto& s : track.segments())
-      if (s.step() >= 0) steps.insert(s.step());
-    for (int step : steps) {
-      int64_t close = -1;
-      for (const auto& i : track.instructions())
-        if (close < 0 && i.step() == step && i.kind() == v1::INSTRUCTION_KIND_GRIPPER_CLOSE)
-          close = i.sample();
-      if (close < 0) continue;
-      const v1::ProgramSegment* fine = nullptr;
-      for (const auto& s : track.segments()) {
-        if (s.step() != step || s.first_sample() < close) continue;
-        if (s.kind() == v1::SEGMENT_KIND_FINE) fine = &s;
-        if (fine && s.kind() == v1::SEGMENT_KIND_DEPART) {
-          out.emplace_back(fine->first_sample(), s.last_sample());
-          break;
-        }
-      }
-    }
-    return out;
   }
 
   // "insertion corrected by X mm / Y deg" in a step's detail: X (mm), or -1.
@@ -409,11 +383,24 @@ TEST_F(RobotRunE2e, WholeAirplaneRunAssemblesEveryStep) {
                 radius > 0 ? " (2 mm / 5 deg)" : "", report.compile_wall_s(), report.run_wall_s(),
                 static_cast<long long>(report.ticks()), report.tick_p99_ms(),
                 Describe(report).c_str());
-    ExpectEveryStepAssembled(report, 4);
     for (const auto& s : report.steps()) {
       EXPECT_GE(CorrectionMm(s), 0) << s.detail();
       EXPECT_LT(CorrectionMm(s), 5) << s.detail();
     }
+    if (radius == 0) {
+      ExpectEveryStepAssembled(report, 4);
+      continue;
+    }
+    // 2 mm / 5 deg: the pinch steps assemble; the bolt's insertion stops
+    // kThreadedSnapLeadM (6.5 mm) short of its entry for the assembly's
+    // 1 cm snap to seat it (docs/robot.md "Threaded steps"), which a 2 mm
+    // judge does not make: by design not ASSEMBLED (docs/robot-run.md
+    // "Limits"), and never a collision.
+    ASSERT_EQ(report.steps_size(), 4) << Describe(report);
+    for (int i = 0; i < 3; ++i)
+      EXPECT_EQ(report.steps(i).outcome(), v1::RUN_STEP_OUTCOME_ASSEMBLED) << Describe(report);
+    EXPECT_EQ(report.steps(3).mate(), "bolt");
+    EXPECT_EQ(report.collisions_size(), 0) << Describe(report);
   }
 }
 
