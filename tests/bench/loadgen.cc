@@ -53,8 +53,7 @@ int main(int argc, char** argv) {
   flags.Add("sessions", "N", "1", "concurrent live sessions");
   flags.Add("seconds", "S", "10", "how long to stream (bounded: at most 120)");
   flags.Add("server", "ADDR", "", "use this server instead of starting one in-process");
-  flags.Add("recording", "FILE",
-            std::string(DEMOCAP_SOURCE_DIR) + "/tests/data/leap/pinch.json",
+  flags.Add("recording", "FILE", std::string(DEMOCAP_SOURCE_DIR) + "/tests/data/leap/pinch.json",
             "Leap JSON recording, looped");
   flags.Add("replay", "DB", "", "replay captures stored in this SQLite file (read from a copy)");
   flags.Add("ids", "ID,...", "", "with --replay: the sessions to replay, taken in turn");

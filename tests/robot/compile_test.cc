@@ -337,9 +337,9 @@ TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
 // screwdriver): gross to a pre-grasp pose, straight in along the TCP's
 // approach axis, close, straight up, gross to the screw axis, straight in
 // along it until the carried bolt is 6.5 mm short of its entry pose (the
-// stored pose at the screwing's start; the snap seats it), the spindle while the arm advances pitch × turns,
-// open, straight back out along the axis. Every straight segment's TCP
-// stays on its line (0.1 mm) with a constant orientation (0.1 deg).
+// stored pose at the screwing's start; the snap seats it), the spindle while the arm advances pitch
+// × turns, open, straight back out along the axis. Every straight segment's TCP stays on its line
+// (0.1 mm) with a constant orientation (0.1 deg).
 TEST_F(CompileAirplane, ThreadedStepIsTheRobotsOwnMotion) {
   const v1::AssemblyPlan& plan = capture_->plan;
   const auto poses = capture_->PartPoses();
