@@ -1,22 +1,22 @@
 // The whole airplane, bolt included (turned home by the scripted hand),
 // assembled by scripted hands through the real server on loopback: the
 // stored events, frames and CSV agree, and re-simulating the session gives
-// identical frames.
-#include "e2e_util.h"
+// identical frames. On both backends (backend_fixture.h).
 #include "server/scene/assembly_loader.h"
+#include "tests/e2e/backend_fixture.h"
 #include "tests/scene/airplane_script.h"
 
 namespace democap::e2e {
 namespace {
 
-class AirplaneThroughServer : public ServerFixture {
+class AirplaneThroughServer : public BackendFixture {
  protected:
   void ConfigHook(rpc::ServerConfig* c) override {
     c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
   }
 };
 
-TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates) {
+TEST_P(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates) {
   auto model =
       scene::LoadAssemblyFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog/airplane",
                                 std::make_shared<geometry::PointColliderCache>());
@@ -138,6 +138,8 @@ TEST_F(AirplaneThroughServer, AssembledSessionAgreesWithItsRecordAndResimulates)
   for (const auto& step : plan.steps())
     EXPECT_EQ(step.hand(), democap::v1::HAND_SIDE_RIGHT) << step.mate();
 }
+
+DEMOCAP_ON_BOTH_BACKENDS(AirplaneThroughServer);
 
 }  // namespace
 }  // namespace democap::e2e

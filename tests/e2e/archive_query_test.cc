@@ -1,5 +1,6 @@
 // Which assembly exactly, and queries over the archive (issue 16), through a real server, its
-// SQLite file and the real `democap` CLI:
+// database (both backends, backend_fixture.h: an SQLite file, a PostgreSQL database) and the
+// real `democap` CLI:
 // - a session stores its assembly's content hash and the server version; after the airplane's
 //   spec is edited (in a temporary copy of the catalog) `democap resim` and ExtractPlan refuse
 //   with both hashes named, --allow-changed goes on, undoing the edit makes resim pass again;
@@ -15,7 +16,7 @@
 #include <sstream>
 #include <string>
 
-#include "e2e_util.h"
+#include "tests/e2e/backend_fixture.h"
 
 namespace democap::e2e {
 namespace {
@@ -27,9 +28,11 @@ struct CliRun {
   std::string output;  // stdout and stderr
 };
 
-class ArchiveQuery : public ServerFixture {
+class ArchiveQuery : public BackendFixture {
  protected:
   void SetUp() override {
+    ChooseBackend();
+    if (IsSkipped() || HasFatalFailure()) return;
     dir_ = MakeTempDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
     // The server reads a copy, so the test may edit it; never the repository's catalog.
     fs::create_directories(Spec().parent_path());
@@ -91,7 +94,7 @@ class ArchiveQuery : public ServerFixture {
   }
 };
 
-TEST_F(ArchiveQuery, AChangedAssemblyRefusesResimAndPlanNamingBothHashesUntilUndone) {
+TEST_P(ArchiveQuery, AChangedAssemblyRefusesResimAndPlanNamingBothHashesUntilUndone) {
   const std::string hash = AssemblyHash();
   ASSERT_EQ(hash.size(), 16u);
   democap::v1::CreateSessionRequest req;
@@ -174,7 +177,7 @@ TEST_F(ArchiveQuery, AChangedAssemblyRefusesResimAndPlanNamingBothHashesUntilUnd
   EXPECT_NE(passes.output.find("identical to the original"), std::string::npos) << passes.output;
 }
 
-TEST_F(ArchiveQuery, CompleteListsExactlyTheCompleteCaptureAndEventsSpanSessions) {
+TEST_P(ArchiveQuery, CompleteListsExactlyTheCompleteCaptureAndEventsSpanSessions) {
   const CliRun complete =
       Democap("record --assembly airplane --source synthetic:airplane --speed 3 --operator ann");
   ASSERT_EQ(complete.exit_code, 0) << complete.output;
@@ -286,6 +289,8 @@ TEST_F(ArchiveQuery, CompleteListsExactlyTheCompleteCaptureAndEventsSpanSessions
     EXPECT_EQ(st.error_message().rfind("before: ", 0), 0u) << st.error_message();
   }
 }
+
+DEMOCAP_ON_BOTH_BACKENDS(ArchiveQuery);
 
 }  // namespace
 }  // namespace democap::e2e

@@ -1,12 +1,13 @@
 // The whole capture path through a real server on loopback and a real
-// SQLite file: tracker stream -> 50 Hz ticks -> viewers -> storage -> export.
+// database: tracker stream -> 50 Hz ticks -> viewers -> storage -> export. On both backends
+// (backend_fixture.h): an SQLite file and a PostgreSQL database.
 #include <algorithm>
 #include <cmath>
 #include <future>
 #include <map>
 #include <set>
 
-#include "e2e_util.h"
+#include "tests/e2e/backend_fixture.h"
 
 namespace democap::e2e {
 namespace {
@@ -25,7 +26,7 @@ std::pair<int64_t, int64_t> AppliedTicks(const std::vector<democap::v1::HandAck>
   return {first, last};
 }
 
-class CapturePath : public ServerFixture {
+class CapturePath : public BackendFixture {
  protected:
   std::pair<int64_t, int64_t> AppliedTickRange() const { return AppliedTicks(acks_); }
 };
@@ -33,7 +34,7 @@ class CapturePath : public ServerFixture {
 // The alignment test is about ticks and storage, not the silent-tracker
 // timeout (tested below): a 1 s timeout keeps a client thread stalled by a
 // loaded machine from dropping the hand for a tick.
-class CapturePathPatient : public ServerFixture {
+class CapturePathPatient : public BackendFixture {
  protected:
   std::pair<int64_t, int64_t> AppliedTickRange() const { return AppliedTicks(acks_); }
   void ConfigHook(rpc::ServerConfig* c) override { c->session.hand_timeout_us = 1'000'000; }
@@ -45,7 +46,7 @@ const democap::v1::HandState* HandOf(const democap::v1::Frame& f, democap::v1::H
   return nullptr;
 }
 
-TEST_F(CapturePathPatient, PinchAtSpeedOneStoresEveryTickWithTheRightHand) {
+TEST_P(CapturePathPatient, PinchAtSpeedOneStoresEveryTickWithTheRightHand) {
   auto rec = leap::LoadLeapJson(LeapFile("pinch.json"));
   ASSERT_TRUE(rec.ok()) << rec.status().ToString();
   auto s = NewSession();
@@ -104,7 +105,7 @@ TEST_F(CapturePathPatient, PinchAtSpeedOneStoresEveryTickWithTheRightHand) {
   EXPECT_GE(applied_tick.size(), 100u) << "most ticks get a new sample";
 }
 
-TEST_F(CapturePath, Confidence2GivesLeftAndRightInEveryFrame) {
+TEST_P(CapturePath, Confidence2GivesLeftAndRightInEveryFrame) {
   auto rec = leap::LoadLeapJson(LeapFile("confidence2.json"));
   ASSERT_TRUE(rec.ok()) << rec.status().ToString();
   auto s = NewSession();
@@ -134,7 +135,7 @@ TEST_F(CapturePath, Confidence2GivesLeftAndRightInEveryFrame) {
   EXPECT_EQ(last - first + 1, tracked) << "the tracked frames are consecutive";
 }
 
-TEST_F(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
+TEST_P(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
   auto s = NewSession();
   std::promise<void> fast_subscribed, slow_subscribed;
   auto watch = [&](int delay_ms, int queue, std::vector<democap::v1::SceneUpdate>* out,
@@ -200,7 +201,7 @@ TEST_F(CapturePath, FastViewerGetsEveryTickSlowViewerIsToldWhatItMissed) {
   EXPECT_EQ(static_cast<int64_t>(slow.size()) + dropped - slow.front().dropped_since_last(), span);
 }
 
-TEST_F(CapturePath, CsvHasOneRowPerFrameAndAHeaderNamingEveryColumn) {
+TEST_P(CapturePath, CsvHasOneRowPerFrameAndAHeaderNamingEveryColumn) {
   auto rec = leap::LoadLeapJson(LeapFile("wave.json"));
   ASSERT_TRUE(rec.ok());
   auto s = NewSession();
@@ -253,7 +254,7 @@ TEST_F(CapturePath, CsvHasOneRowPerFrameAndAHeaderNamingEveryColumn) {
   EXPECT_GT(right_rows, 0);
 }
 
-TEST_F(CapturePath, SilentTrackerLosesItsHandsAfterTheTimeout) {
+TEST_P(CapturePath, SilentTrackerLosesItsHandsAfterTheTimeout) {
   auto rec = leap::LoadLeapJson(LeapFile("pinch.json"));
   ASSERT_TRUE(rec.ok());
   auto s = NewSession();
@@ -295,7 +296,7 @@ TEST_F(CapturePath, SilentTrackerLosesItsHandsAfterTheTimeout) {
   EXPECT_EQ(ended.frame_count(), static_cast<int64_t>(frames.size()));
 }
 
-TEST_F(CapturePath, SessionsAreListedFilteredAndEndingTwiceIsHarmless) {
+TEST_P(CapturePath, SessionsAreListedFilteredAndEndingTwiceIsHarmless) {
   auto a = NewSession();
   auto b = NewSession();
   auto ended = EndSession(a.id());
@@ -317,6 +318,9 @@ TEST_F(CapturePath, SessionsAreListedFilteredAndEndingTwiceIsHarmless) {
   EXPECT_EQ(live.status(), democap::v1::SESSION_STATUS_LIVE);
   EXPECT_GT(live.tick_stats().ticks(), 0);
 }
+
+DEMOCAP_ON_BOTH_BACKENDS(CapturePath);
+DEMOCAP_ON_BOTH_BACKENDS(CapturePathPatient);
 
 }  // namespace
 }  // namespace democap::e2e

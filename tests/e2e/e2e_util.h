@@ -5,6 +5,7 @@
 #include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <functional>
@@ -28,7 +29,8 @@ inline std::string LeapFile(const std::string& name) {
   return std::string(DEMOCAP_SOURCE_DIR) + "/tests/data/leap/" + name;
 }
 
-inline std::filesystem::path MakeTempDir(const std::string& tag) {
+inline std::filesystem::path MakeTempDir(std::string tag) {
+  std::replace(tag.begin(), tag.end(), '/', '_');  // a parametrised test's name: Case/param
   auto base = std::filesystem::temp_directory_path();
   std::mt19937_64 rng(std::hash<std::string>{}(tag) ^ static_cast<uint64_t>(::getpid()));
   auto dir = base / ("democap-" + tag + "-" + std::to_string(rng() % 1000000000));
@@ -109,7 +111,7 @@ class ServerFixture : public ::testing::Test {
   void StartServer() {
     rpc::ServerConfig config;
     config.listen = "127.0.0.1:0";
-    config.db_path = (dir_ / "democap.db").string();
+    config.db_path = db_url_.empty() ? (dir_ / "democap.db").string() : db_url_;
     ConfigHook(&config);
     auto s = rpc::CaptureServer::Start(config);
     ASSERT_TRUE(s.ok()) << s.status().ToString();
@@ -201,6 +203,9 @@ class ServerFixture : public ::testing::Test {
   }
 
   std::filesystem::path dir_;
+  // A postgresql:// URL for the server's --db (tests/e2e/backend_fixture.h); "": an SQLite file
+  // democap.db in dir_.
+  std::string db_url_;
   std::unique_ptr<rpc::CaptureServer> server_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<democap::v1::SessionService::Stub> sessions_;

@@ -1,20 +1,20 @@
 // The physical scene through the real server: a scripted hand streamed over
 // gRPC grasps and carries the catalog's cube; events, stored frames and the
-// CSV agree.
-#include "e2e_util.h"
+// CSV agree. On both backends (backend_fixture.h).
+#include "tests/e2e/backend_fixture.h"
 #include "tests/scene/scripted_hand.h"
 
 namespace democap::e2e {
 namespace {
 
-class SceneThroughServer : public ServerFixture {
+class SceneThroughServer : public BackendFixture {
  protected:
   void ConfigHook(rpc::ServerConfig* c) override {
     c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
   }
 };
 
-TEST_F(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
+TEST_P(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
   democap::v1::GetAssemblyRequest ga;
   ga.set_name("cube");
   democap::v1::Assembly assembly;
@@ -141,6 +141,8 @@ TEST_F(SceneThroughServer, ScriptedHandGraspsCarriesAndReleasesTheCube) {
   EXPECT_EQ(resimulated.resimulated_from(), s.id());
   EXPECT_EQ(resimulated.status(), democap::v1::SESSION_STATUS_ENDED);
 }
+
+DEMOCAP_ON_BOTH_BACKENDS(SceneThroughServer);
 
 }  // namespace
 }  // namespace democap::e2e
