@@ -15,6 +15,11 @@ Database::~Database() = default;
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path,
                                                  const DatabaseOptions& options) {
   if (IsPostgresUrl(path)) return PgDatabase::Open(path, options);
+  if (options.read_only) {
+    return InvalidArgument(path +
+                           ": read_only: for a postgresql:// archive (a replica or a SELECT-only "
+                           "role), not an SQLite file");
+  }
   return SqliteDatabase::Open(path, options);
 }
 

@@ -178,6 +178,12 @@ struct DatabaseOptions {
   // 0: unlimited. Otherwise writes that would grow the database past this many bytes fail as
   // on a full disk (SQLite's max_page_count), for quotas and for testing that failure.
   int64_t max_file_bytes = 0;
+  // PostgreSQL only (an archive's read replica, or a role with only SELECT; docs/scale-out.md):
+  // Open checks that the schema is this build's without migrating it, marks nothing
+  // interrupted and starts no writer; every write (CreateSession, FinishSession,
+  // UpsertAssembly, AddAudit, DeleteSession) is kFailedPrecondition naming --read-only, and
+  // Enqueue*() return false. An SQLite path with it is kInvalidArgument.
+  bool read_only = false;
 };
 
 // Counters since Open(); *_written count committed records only.
@@ -309,6 +315,8 @@ class Database {
   virtual Result<DeleteReport> DeleteSession(int64_t id, int64_t deleted_us) = 0;
 
   virtual WriterStats writer_stats() const = 0;
+  // Opened with DatabaseOptions::read_only.
+  virtual bool read_only() const { return false; }
   const std::string& path() const { return path_; }
 
  protected:

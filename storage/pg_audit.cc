@@ -13,6 +13,7 @@ using internal::PgInt64;
 using internal::PgParams;
 
 Status PgDatabase::AddAudit(AuditRecord r) {
+  if (!writer_) return ReadOnly("AddAudit");
   if (r.time_us == 0) r.time_us = WallNowUs();
   return writer_->Call([&](PGconn* conn) -> Status {
     return PgExec(conn, path() + ": add audit",
@@ -57,6 +58,7 @@ Result<std::vector<AuditRecord>> PgDatabase::ListAudit(int64_t session, int limi
 }
 
 Result<DeleteReport> PgDatabase::DeleteSession(int64_t id, int64_t deleted_us) {
+  if (!writer_) return ReadOnly("DeleteSession");
   DeleteReport report{.reclaim = "delete"};
   Status st = writer_->Call([&](PGconn* conn) -> Status {
     const std::string what = path() + ": session " + std::to_string(id);

@@ -91,6 +91,7 @@ Result<std::unique_ptr<Database>> PgDatabase::Open(const std::string& url,
   }
   auto conn = internal::PgConnect(url, where, kConnectTimeoutS);
   if (!conn.ok()) return conn.status();
+  if (options.read_only) return OpenReadOnly(url, where, conn->get());
   DEMOCAP_RETURN_IF_ERROR(internal::PgMigrate(conn->get(), where));
   // Like SQLite's synchronous=NORMAL: a crash of this process loses nothing committed; a crash
   // of the PostgreSQL server (or the machine) may lose the last commits, never consistency.
@@ -113,6 +114,27 @@ Result<std::unique_ptr<Database>> PgDatabase::Open(const std::string& url,
       "interrupted",
       where, internal::PgMigrations().size(), interrupted);
   return std::unique_ptr<Database>(std::move(db));
+}
+
+// A replica or a SELECT-only role: nothing is written, not even the interrupted marks; the
+// connection that checked the schema is closed (no writer).
+Result<std::unique_ptr<Database>> PgDatabase::OpenReadOnly(const std::string& url,
+                                                           const std::string& where, PGconn* conn) {
+  DEMOCAP_RETURN_IF_ERROR(internal::PgCheckSchema(conn, where));
+  std::unique_ptr<PgDatabase> db(new PgDatabase(url, where, 0, nullptr));
+  {
+    auto probe = db->Acquire();
+    if (!probe.ok()) return probe.status();
+  }
+  spdlog::info("storage {}: open read-only, PostgreSQL schema version {}", where,
+               internal::PgMigrations().size());
+  return std::unique_ptr<Database>(std::move(db));
+}
+
+Status PgDatabase::ReadOnly(std::string_view what) const {
+  return FailedPrecondition(path() + ": " + std::string(what) +
+                            ": refused, the database is open read-only (democap-server "
+                            "--read-only: an archive replica or a SELECT-only role)");
 }
 
 PgDatabase::PgDatabase(std::string url, std::string redacted, int interrupted_on_open,
@@ -181,6 +203,7 @@ Status PgDatabase::StreamForSession(int64_t session, std::string_view what, cons
 }
 
 Result<int64_t> PgDatabase::CreateSession(const NewSession& s) {
+  if (!writer_) return ReadOnly("CreateSession");
   int64_t id = 0;
   Status status = writer_->Call([&](PGconn* conn) -> Status {
     auto inserted =
@@ -217,6 +240,7 @@ Status PgDatabase::FinishSession(int64_t id, SessionStatus status, int64_t ended
     return InvalidArgument(path() + ": session " + std::to_string(id) +
                            ": cannot finish as status " + std::to_string(static_cast<int>(status)));
   }
+  if (!writer_) return ReadOnly("FinishSession");
   return writer_->Call([&](PGconn* conn) -> Status {
     auto updated = PgExec(
         conn, path(), "UPDATE sessions SET status = $2, ended_us = $3, stats = $4 WHERE id = $1",
@@ -230,6 +254,7 @@ Status PgDatabase::FinishSession(int64_t id, SessionStatus status, int64_t ended
 
 Status PgDatabase::UpsertAssembly(const std::string& name, const std::string& spec,
                                   const std::string& content_hash) {
+  if (!writer_) return ReadOnly("UpsertAssembly");
   return writer_->Call([&](PGconn* conn) -> Status {
     return PgExec(conn, path(),
                   "INSERT INTO assemblies (name, spec, content_hash, updated_us) "
@@ -240,11 +265,18 @@ Status PgDatabase::UpsertAssembly(const std::string& name, const std::string& sp
   });
 }
 
-Status PgDatabase::Flush() { return writer_->Flush(); }
-bool PgDatabase::EnqueueFrame(FrameRecord frame) { return writer_->Enqueue(std::move(frame)); }
-bool PgDatabase::EnqueueInput(InputRecord input) { return writer_->Enqueue(std::move(input)); }
-bool PgDatabase::EnqueueEvent(EventRecord event) { return writer_->Enqueue(std::move(event)); }
-WriterStats PgDatabase::writer_stats() const { return writer_->stats(); }
+// Read-only: nothing can be queued, so there is nothing to flush and nothing was written.
+Status PgDatabase::Flush() { return writer_ ? writer_->Flush() : Status::Ok(); }
+bool PgDatabase::EnqueueFrame(FrameRecord frame) {
+  return writer_ && writer_->Enqueue(std::move(frame));
+}
+bool PgDatabase::EnqueueInput(InputRecord input) {
+  return writer_ && writer_->Enqueue(std::move(input));
+}
+bool PgDatabase::EnqueueEvent(EventRecord event) {
+  return writer_ && writer_->Enqueue(std::move(event));
+}
+WriterStats PgDatabase::writer_stats() const { return writer_ ? writer_->stats() : WriterStats{}; }
 
 Result<SessionRecord> PgDatabase::GetSession(int64_t id) {
   std::optional<SessionRecord> found;

@@ -48,13 +48,19 @@ class PgDatabase final : public Database {
                                              int64_t before_id = 0) override;
   Result<DeleteReport> DeleteSession(int64_t id, int64_t deleted_us) override;
   WriterStats writer_stats() const override;
+  bool read_only() const override { return !writer_; }
 
  private:
   // A pooled read connection, returned to the pool when the lease goes.
   class Lease;
 
+  // writer nullptr: open read-only (DatabaseOptions::read_only).
   PgDatabase(std::string url, std::string redacted, int interrupted_on_open,
              std::unique_ptr<internal::PgWriter> writer);
+  static Result<std::unique_ptr<Database>> OpenReadOnly(const std::string& url,
+                                                        const std::string& where, PGconn* conn);
+  // kFailedPrecondition: `what` refused on a read-only open.
+  Status ReadOnly(std::string_view what) const;
   Result<Lease> Acquire();
   void Release(internal::PgConn conn);
   // Streams the rows of `sql` on a pooled connection: row(result, 0) per row.

@@ -153,6 +153,29 @@ Status PgMigrate(PGconn* conn, const std::string& where) {
   }
 }
 
+Status PgCheckSchema(PGconn* conn, const std::string& where) {
+  const int target = static_cast<int>(kPgMigrations.size());
+  // to_regclass: no error (and no aborted transaction) when the table is missing.
+  auto exists = PgExec(conn, where, "SELECT to_regclass('schema_version') IS NOT NULL");
+  if (!exists.ok()) return exists.status();
+  if (!PgBool(exists->get(), 0, 0)) {
+    return FailedPrecondition(where +
+                              ": read-only: no democap schema here; open it once without "
+                              "--read-only (on the primary) to create it");
+  }
+  auto version = PgExec(conn, where, "SELECT version FROM schema_version WHERE id = 1");
+  if (!version.ok()) return version.status();
+  const int current = PQntuples(version->get()) ? PgInt32(version->get(), 0, 0) : 0;
+  if (current != target) {
+    return FailedPrecondition(where + ": read-only: schema version " + std::to_string(current) +
+                              ", this build's is " + std::to_string(target) +
+                              (current < target ? "; migrate it by opening it once without "
+                                                  "--read-only (on the primary)"
+                                                : ""));
+  }
+  return Status::Ok();
+}
+
 Status PgEnsurePartition(PGconn* conn, const std::string& where, int64_t session) {
   const int64_t n = session / kSessionsPerPartition;
   const std::string name = "frames_p" + std::to_string(n);

@@ -25,6 +25,11 @@ std::span<const std::string_view> PgMigrations();
 // schema_version update. kFailedPrecondition for a newer schema.
 Status PgMigrate(PGconn* conn, const std::string& where);
 
+// For a read-only open: OK if the database's schema is exactly PgMigrations().size(), which it
+// checks without writing; kFailedPrecondition naming both versions (or the missing schema)
+// otherwise.
+Status PgCheckSchema(PGconn* conn, const std::string& where);
+
 // Creates the frames partition holding `session` if it does not exist yet (idempotent, safe
 // against another server doing the same).
 Status PgEnsurePartition(PGconn* conn, const std::string& where, int64_t session);

@@ -18,6 +18,13 @@ void RecordAudit(core::SessionManager* m, const grpc::ServerContext& ctx, const 
   r.action = action;
   if (auto id = ParseSessionId(session_id, "session_id"); id.ok()) r.session = *id;
   r.detail = std::move(detail);
+  // A read-only archive server (--read-only, a replica) cannot store it: the primary's servers
+  // audit what is written; reads on a replica are not audited.
+  if (m->db().read_only()) {
+    SPDLOG_DEBUG("audit of {} {} by '{}' ({}) not stored: read-only", action, session_id,
+                 r.principal, r.peer);
+    return;
+  }
   // The action is done: a failed audit write is logged, not the caller's error.
   if (Status s = m->db().AddAudit(r); !s.ok())
     SPDLOG_ERROR("audit of {} {} by '{}' ({}) not stored: {}", action, session_id, r.principal,

@@ -161,7 +161,9 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
   auto catalog = scene::LoadCatalog(config.catalog_dir);
   if (!catalog.ok()) return catalog.status();
   s->catalog_ = std::move(catalog).value();
+  // A read-only archive server (--read-only) writes nothing: its catalog stays in memory only.
   for (const auto& model : s->catalog_->All()) {
+    if (s->db_->read_only()) break;
     if (Status st = s->db_->UpsertAssembly(model->name, model->proto.SerializeAsString(),
                                            model->proto.content_hash());
         !st.ok())
@@ -199,8 +201,8 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
     return Unavailable("--listen " + config.listen +
                        ": cannot listen there (address in use or invalid)");
   if (auto* health = s->server_->GetHealthCheckService()) health->SetServingStatus(true);
-  SPDLOG_INFO("democap-server listening on {} (database {}, {} tick threads)", s->address(),
-              config.db_path, config.tick_threads);
+  SPDLOG_INFO("democap-server listening on {} (database {}{}, {} tick threads)", s->address(),
+              s->db_->path(), s->db_->read_only() ? ", read-only" : "", config.tick_threads);
   s->trimmer_ = std::thread([p = s.get()] { p->TrimLoop(); });
   return s;
 }

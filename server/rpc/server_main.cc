@@ -39,6 +39,11 @@ int main(int argc, char** argv) {
             "push finished sessions of the SQLite --db to this PostgreSQL archive "
             "(postgresql://...) in a background thread, retried with back-off while it is down "
             "(docs/storage.md \"Sync\"); '' for none");
+  flags.Add("read-only", "", "",
+            "open the postgresql:// --db read-only (an archive's read replica, or a role with "
+            "only SELECT): serve queries and exports; no migration, nothing marked "
+            "interrupted, no audit rows; CreateSession and every other write are "
+            "FAILED_PRECONDITION");
   flags.Add("station", "NAME", "", "this station's name in the --archive (default: the host name)");
   flags.Add("catalog", "DIR", "server/catalog",
             "folder of assembly folders; if the default is missing, the installed one, "
@@ -211,6 +216,14 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "democap-server: %s\n", bad);
       return 2;
     }
+  }
+  config.storage.read_only = flags.GetBool("read-only");
+  if (config.storage.read_only &&
+      (!democap::storage::IsPostgresUrl(config.db_path) || !archive.empty())) {
+    std::fprintf(stderr, "democap-server: %s\n",
+                 !archive.empty() ? "--read-only: a read-only server cannot push to an --archive"
+                                  : "--read-only: needs a postgresql:// --db (an archive)");
+    return 2;
   }
   config.session.max_sessions = static_cast<int>(*max_sessions);
   config.session.tick_budget_fraction = *budget;
