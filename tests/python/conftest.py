@@ -24,13 +24,14 @@ def run_cli(addr, *args, check=True):
     return r
 
 
-def start_server(d, env=None):
-    """A democap-server on a free loopback port with a fresh database in `d`;
-    returns (process, address) once it says it is listening."""
+def start_server(d, env=None, db=None, extra=()):
+    """A democap-server on a free loopback port with a fresh database in `d`
+    (or `db`: a path or a postgresql:// URL) and `extra` flags; returns
+    (process, address) once it says it is listening."""
     proc = subprocess.Popen(
-        [SERVER, "--listen", "127.0.0.1:0", "--db", str(d / "democap.db"), "--catalog",
+        [SERVER, "--listen", "127.0.0.1:0", "--db", db or str(d / "democap.db"), "--catalog",
          os.path.join(SOURCE, "server/catalog"), "--workcells",
-         os.path.join(SOURCE, "server/workcells")],
+         os.path.join(SOURCE, "server/workcells"), *extra],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
     addr = None
     for line in proc.stdout:  # waits on the server's own "listening on" line
