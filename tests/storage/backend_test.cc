@@ -379,6 +379,62 @@ TEST(PgRestart, WriterAndReadersReconnect) {
   EXPECT_EQ((*db)->writer_stats().records_dropped, 0);
 }
 
+// PostgreSQL only: a read-only open (an archive replica's server, DatabaseOptions::read_only)
+// reads what a read-write one committed, writes nothing, marks nothing interrupted.
+TEST(PgReadOnly, ReadsWhatIsCommittedRefusesEveryWriteAndMarksNothing) {
+  std::string why;
+  auto* server = democap::testing::PgServer::Shared(&why);
+  if (!server && why.starts_with("SKIP")) GTEST_SKIP() << why;
+  ASSERT_TRUE(server) << why;
+  const std::string url = server->NewDatabase();
+  auto rw = Database::Open(url);
+  ASSERT_TRUE(rw.ok()) << rw.status().ToString();
+  const int64_t id = (*rw)->CreateSession({.assembly = "a"}).value();
+  for (int t = 0; t < 30; ++t) ASSERT_TRUE((*rw)->EnqueueFrame({id, t, t * kTickUs, Blob(t, 64)}));
+  ASSERT_TRUE((*rw)->Flush().ok());  // the session stays live
+  auto ro = Database::Open(url, {.read_only = true});
+  ASSERT_TRUE(ro.ok()) << ro.status().ToString();
+  EXPECT_TRUE((*ro)->read_only());
+  EXPECT_FALSE((*rw)->read_only());
+  EXPECT_EQ((*ro)->interrupted_on_open(), 0);
+  auto s = (*ro)->GetSession(id);
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->status, SessionStatus::kLive);
+  EXPECT_EQ(s->frame_count, 30);
+  int64_t frames = 0;
+  ASSERT_TRUE((*ro)
+                  ->ReadFrames(id, 0, -1,
+                               [&](const FrameRecord& f) {
+                                 EXPECT_EQ(f.data, Blob(f.tick, 64));
+                                 return ++frames > 0;
+                               })
+                  .ok());
+  EXPECT_EQ(frames, 30);
+  const auto refused = [](const Status& st, const char* what) {
+    EXPECT_EQ(st.code(), Code::kFailedPrecondition) << what;
+    EXPECT_THAT(st.message(), HasSubstr(std::string(what) + ": refused")) << st.ToString();
+    EXPECT_THAT(st.message(), HasSubstr("--read-only")) << what;
+  };
+  refused((*ro)->CreateSession({.assembly = "a"}).status(), "CreateSession");
+  refused((*ro)->FinishSession(id, SessionStatus::kEnded, 1, ""), "FinishSession");
+  refused((*ro)->UpsertAssembly("a", "spec", "h"), "UpsertAssembly");
+  refused((*ro)->AddAudit({.action = "x"}), "AddAudit");
+  refused((*ro)->DeleteSession(id, 1).status(), "DeleteSession");
+  EXPECT_FALSE((*ro)->EnqueueFrame({id, 30, 30 * kTickUs, Blob(30, 64)}));
+  EXPECT_FALSE((*ro)->EnqueueInput({.session_id = id}));
+  EXPECT_FALSE((*ro)->EnqueueEvent({.session_id = id}));
+  EXPECT_TRUE((*ro)->Flush().ok());
+  EXPECT_EQ((*ro)->writer_stats().batches, 0);
+  ro->reset();
+  // The read-write database saw none of it: still live, 30 frames, no audit row.
+  EXPECT_EQ((*rw)->GetSession(id)->status, SessionStatus::kLive);
+  EXPECT_EQ((*rw)->GetSession(id)->frame_count, 30);
+  EXPECT_TRUE((*rw)->ListAudit(0, 10).value().empty());
+  // SQLite has no read-only open.
+  EXPECT_EQ(Database::Open("unused.db", {.read_only = true}).status().code(),
+            Code::kInvalidArgument);
+}
+
 // --- Bad URLs (issue 18 item 1): a clear error at Open, within seconds, naming the host.
 
 class BadUrlTest : public ::testing::Test {
