@@ -115,8 +115,9 @@ class ReadOnlyArchive : public ServerFixture {
     return out;
   }
 
+  // Read-only itself: a read-write open would mark the live session interrupted.
   int64_t AuditRows() {
-    auto db = storage::Database::Open(db_url_);
+    auto db = storage::Database::Open(db_url_, {.read_only = true});
     EXPECT_TRUE(db.ok()) << db.status().ToString();
     if (!db.ok()) return -1;
     auto rows = (*db)->ListAudit(0, 10000);
