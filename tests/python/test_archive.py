@@ -66,8 +66,8 @@ def same_session(station, archived, archive_id):
     a = type(archived)()
     a.CopyFrom(archived)
     a.id = station.id
-    a.station = ""
-    a.station_session_id = 0
+    a.ClearField("station")
+    a.ClearField("station_session_id")
     assert a == station
 
 
