@@ -28,6 +28,9 @@
 #include <thread>
 #include <vector>
 
+#include <grpcpp/grpcpp.h>
+
+#include "democap/v1/session.grpc.pb.h"
 #include "storage/database.h"
 #include "tests/pg/pg_server.h"
 
@@ -75,8 +78,8 @@ bool Fill(const std::string& url, int sessions) {
       "SELECT (ARRAY['airplane','cassette','cube','gearbox'])[1 + g % 4], 'demo ' || g, "
       "(ARRAY['ann','bob','cy'])[1 + g % 3], CASE WHEN g % 10 = 0 THEN 'interrupted' ELSE "
       "'ended' END, 1796083200000000 + g * 60000000::bigint, CASE WHEN g % 10 = 0 THEN 0 ELSE "
-      "1796083200000000 + g * 60000000::bigint + 50000000 END, 1000 + g % 29000, "
-      "999 + g % 29000, ''::bytea, '0123456789abcdef', '0.1.0', 4, g % 5, "
+      "1796083200000000 + g * 60000000::bigint + 50000000 END, 1000 + (g * 7919) % 29000, "
+      "999 + (g * 7919) % 29000, ''::bytea, '0123456789abcdef', '0.1.0', 4, g % 5, "
       "'station-' || (g % 20), g FROM generate_series(1, " +
       std::to_string(sessions) + ") g";
   PGresult* r = PQexec(conn, sql.c_str());
@@ -180,6 +183,50 @@ int main(int argc, char** argv) {
     std::sort(ms.begin(), ms.end());
     std::printf("| %s | `%s` | %d | %.1f | %.1f | %.1f |\n", label.c_str(), args.c_str(), rows,
                 ms[ms.size() / 2], ms[std::min(ms.size() - 1, ms.size() * 9 / 10)], ms[0]);
+  }
+  // The same lists as one ListSessions call each on one open channel: the server's part
+  // (loopback, the query, the reply) without the CLI's process start and connect.
+  auto stub = democap::v1::SessionService::NewStub(
+      grpc::CreateChannel(addr, grpc::InsecureChannelCredentials()));
+  std::printf("\nListSessions RPC alone (one channel, %d calls each):\n\n", runs);
+  std::printf("| filter | rows | median ms | p90 ms | min ms |\n|---|---|---|---|---|\n");
+  const auto request = [](int i) {
+    democap::v1::ListSessionsRequest r;
+    if (i == 1) {
+      r.set_status(democap::v1::SESSION_STATUS_ENDED);
+      r.set_assembly("cube");
+      r.set_operator_("bob");
+    } else if (i == 2) {
+      r.set_station("station-7");
+    } else if (i == 3) {
+      r.set_complete(true);
+      r.set_min_duration_s(300);
+    } else if (i >= 4) {
+      // 2026-12-03 .. 2026-12-04 UTC, as the CLI's --since/--until above.
+      r.mutable_created_after()->set_seconds(1796083200 + 2 * 86400);
+      r.mutable_created_before()->set_seconds(1796083200 + 3 * 86400);
+      if (i == 5) r.set_page_size(1000);
+    }
+    return r;
+  };
+  const char* labels[] = {"newest 50",   "status, assembly, operator",
+                          "one station", "complete, >= 5 min",
+                          "one day",     "one day, 1000 rows"};
+  for (int c = 0; c < 6; ++c) {
+    std::vector<double> ms;
+    int rows = 0;
+    for (int i = 0; i < runs; ++i) {
+      grpc::ClientContext ctx;
+      democap::v1::ListSessionsResponse resp;
+      const auto t0 = std::chrono::steady_clock::now();
+      if (!stub->ListSessions(&ctx, request(c), &resp).ok()) ++failed;
+      ms.push_back(
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+      rows = resp.sessions_size();
+    }
+    std::sort(ms.begin(), ms.end());
+    std::printf("| %s | %d | %.2f | %.2f | %.2f |\n", labels[c], rows, ms[ms.size() / 2],
+                ms[std::min(ms.size() - 1, ms.size() * 9 / 10)], ms[0]);
   }
   kill(server, SIGTERM);
   int status = 0;
