@@ -24,7 +24,7 @@ add_executable(robot_run_fixture robot_run_fixture.cc)
 target_link_libraries(robot_run_fixture PRIVATE democap_workcells democap_storage democap_proto)
 democap_warnings(robot_run_fixture)
 
-foreach(t viewer bad_input firefox robot follow tls)
+foreach(t viewer bad_input firefox robot follow tls archive_replay)
   add_test(NAME web_${t} COMMAND ${DEMOCAP_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/${t}.test.mjs)
   set_tests_properties(web_${t} PROPERTIES LABELS web TIMEOUT 300
     ENVIRONMENT "DEMOCAP_SOURCE_DIR=${PROJECT_SOURCE_DIR};DEMOCAP_BINARY_DIR=${PROJECT_BINARY_DIR};DEMOCAP_NODE_MODULES=${DEMOCAP_WEB_NPM_DIR}/node_modules;DEMOCAP_CHROMIUM=${DEMOCAP_CHROMIUM};DEMOCAP_FIREFOX=${DEMOCAP_FIREFOX}")
