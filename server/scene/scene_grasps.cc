@@ -4,6 +4,7 @@
 
 #include "server/common/clock.h"
 #include "server/scene/scene_events.h"
+#include "server/scene/scene_robots.h"
 
 namespace democap::scene {
 namespace {
@@ -75,7 +76,11 @@ void UpdateGrasps(const PartContacts& contacts, const PhysicsAssemblyModel& mode
             c.touching[f] = true;
             c.normal[f] += contacts[p][side].normal[f];
           }
-      const bool computed = state->hands[side] && ComputedAsGrasping(c);
+      // A robot run's closed gripper keeps its hold across a threaded snap of
+      // the part it holds until the arm has finished the insertion
+      // (scene_robots.h HoldsAcrossSnap); false in a capture.
+      const bool computed =
+          state->hands[side] && (ComputedAsGrasping(c) || HoldsAcrossSnap(*state, side, body));
       if (!b.grasp[side].Update(computed)) continue;
       const std::string& root = model.instances[b.parts[0]].name;
       if (b.grasp[side].grasped()) {

@@ -309,6 +309,24 @@ void SceneRobots::SetJoints(int r, SceneState* state) {
   }
 }
 
+// Closed, not waiting, its side driving a grasped body a threaded snap
+// inserted, and the arm in a FINE segment (HoldsAcrossSnap).
+bool SceneRobots::HoldsInserted(int r, const SceneState& state) const {
+  const RobotState& rs = state.robots[static_cast<size_t>(r)];
+  const bool closed = rs.pad_target_m < rs.pad_m[0] || rs.pad_target_m < rs.pad_m[1];
+  if (!closed || rs.waiting) return false;
+  const bool inserted =
+      std::any_of(state.bodies.begin(), state.bodies.end(), [&](const BodyState& b) {
+        return b.alive() && b.constrained && b.driver == rs.side &&
+               b.grasp[static_cast<size_t>(rs.side)].grasped();
+      });
+  if (!inserted) return false;
+  for (const v1::ProgramSegment& seg : model_.robots[static_cast<size_t>(r)].track->segments())
+    if (seg.first_sample() <= rs.sample && rs.sample <= seg.last_sample())
+      return seg.kind() == v1::SEGMENT_KIND_FINE;
+  return false;
+}
+
 void SceneRobots::BeginTick(SceneState* state) {
   contacts_.clear();
   for (size_t r = 0; r < model_.robots.size(); ++r) {
@@ -318,9 +336,15 @@ void SceneRobots::BeginTick(SceneState* state) {
     // closed gripper goes on closing on what it holds, as a force-controlled
     // one does: a pad stays 0.3 mm off the part while the part stays, and
     // follows it when the part moves in the grip (an inserted bolt the
-    // mate's snap moved along its axis). An open one stays open.
+    // mate's snap moved across its axis). An open one stays open. While it
+    // holds a part across its snap (HoldsAcrossSnap) the pads keep their
+    // width: the snap set the part, fixed, up to the mate radius ahead of
+    // the arm along its axis, and closing on what lies between the pads
+    // then would close them onto the shank, narrower than the head the arm
+    // is bringing them back to.
+    rs.holds_inserted = HoldsInserted(static_cast<int>(r), *state);
     const bool closed = rs.pad_target_m < rs.pad_m[0] || rs.pad_target_m < rs.pad_m[1];
-    if (rs.waiting || closed) MoveFingers(static_cast<int>(r), state);
+    if (rs.waiting || (closed && !rs.holds_inserted)) MoveFingers(static_cast<int>(r), state);
     if (rs.waiting) {
       const bool stopped =
           std::abs(rs.pad_m[0] - before[0]) < 1e-7 && std::abs(rs.pad_m[1] - before[1]) < 1e-7;
@@ -343,9 +367,11 @@ void SceneRobots::BeginTick(SceneState* state) {
     for (size_t r = 0; r < model_.robots.size(); ++r) Cycle(static_cast<int>(r), hold, state);
   }
   // Each gripper as its side's hand at the tick's end: pads as thumb and
-  // index, no palm box.
+  // index, no palm box; its hold across a snap as of the tick's sample
+  // (which this tick's grasps read).
   for (size_t r = 0; r < model_.robots.size(); ++r) {
     const SceneRobotModel& rm = model_.robots[r];
+    state->robots[r].holds_inserted = HoldsInserted(static_cast<int>(r), *state);
     const RobotState& rs = state->robots[r];
     HandGeometry g;
     g.T_world_palm = model_.T_world_cell * rm.kinematics->Fk(JointsOf(rs));
@@ -466,6 +492,15 @@ std::optional<Eigen::Quaterniond> SpindleTurn(const SceneState& state, int side,
     if (r.side == side)
       return Eigen::Quaterniond(Eigen::AngleAxisd(r.spindle_deg * M_PI / 180, advance_axis));
   return std::nullopt;
+}
+
+bool HoldsAcrossSnap(const SceneState& state, int side, int body) {
+  const BodyState& b = state.bodies[static_cast<size_t>(body)];
+  if (!b.alive() || !b.constrained || b.driver != side ||
+      !b.grasp[static_cast<size_t>(side)].grasped())
+    return false;
+  return std::any_of(state.robots.begin(), state.robots.end(),
+                     [&](const RobotState& r) { return r.side == side && r.holds_inserted; });
 }
 
 }  // namespace democap::scene

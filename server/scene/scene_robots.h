@@ -184,6 +184,8 @@ class SceneRobots {
     std::vector<Eigen::VectorXd> q;
   };
   void MoveFingers(int r, SceneState* state) const;
+  // RobotState::holds_inserted of robot r now (HoldsAcrossSnap below).
+  bool HoldsInserted(int r, const SceneState& state) const;
   // At an insertion's first sample: measure, solve its samples (scene_robots_insertion.cc).
   void MeasureInsertion(int r, int insertion, const SceneState& state);
   // The joints of robot r at its current sample: the track's, or the corrected ones.
@@ -212,5 +214,19 @@ class SceneRobots {
 // drives a bolt, scene_screws).
 std::optional<Eigen::Quaterniond> SpindleTurn(const SceneState& state, int side,
                                               const Eigen::Vector3d& advance_axis);
+
+// The run's one exception to the contact rule of a grasp (docs/robot-run.md
+// "The gripper: a snap of the held part"): whether the closed gripper of
+// the robot on `side` keeps its hold on `body` whatever its pads touch this
+// tick. True while the robot's RobotState::holds_inserted is set: its
+// gripper closed and not waiting, its side driving a grasped body that a
+// threaded mate's snap has set on its entry pose (constrained, its screw
+// not done), and the arm still in a FINE segment (the motion into that
+// mate). The snap moved the part up to the mate radius along its axis in
+// the grip, ahead of the decelerating arm; the hold lasts until the arm has
+// finished the insertion to the entry, where the part sits in the grip as
+// compiled, and from then the contact rule decides again (a pad off the
+// part for 5 ticks releases it: SLIPPED). False without robots (a capture).
+bool HoldsAcrossSnap(const SceneState& state, int side, int body);
 
 }  // namespace democap::scene

@@ -129,6 +129,7 @@ std::string SceneState::Encode() const {
       e.Int(r.settle_ticks);
       e.Double(r.spindle_deg);
       e.Double(r.spindle_left_deg);
+      e.Bool(r.holds_inserted);
     }
   }
   std::string out = e.Take();

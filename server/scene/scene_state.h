@@ -110,6 +110,9 @@ struct RobotState {
   int settle_ticks = -1;          // ticks still waited once the fingers stopped; -1 while they move
   double spindle_deg = 0;         // turned since the run began, signed
   double spindle_left_deg = 0;    // still to turn, signed
+  // The gripper holds a part a threaded mate's snap inserted, across the
+  // rest of the insertion (scene_robots.h HoldsAcrossSnap).
+  bool holds_inserted = false;
 };
 
 struct SceneState {
