@@ -12,9 +12,10 @@
 // checked gross move to a pre-entry pose on the screw axis, a straight
 // insertion, the spindle's turns while the arm advances pitch × turns, open,
 // a straight departure back along the axis. The insertion ends with the
-// part a little above its entry pose, for the scene's snap to seat it. The grip (turned about the
-// bolt's axis × tilted about the closing line) is searched: the first whose
-// poses IK reaches and FCL finds free, and whose straight lines track.
+// part at its entry pose, held in the grip it was picked with. The grip
+// (turned about the bolt's axis × tilted about the closing line) is
+// searched: the first whose poses IK reaches and FCL finds free, and whose
+// straight lines track.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -80,9 +81,8 @@ Eigen::Isometry3d Shifted(const Eigen::Isometry3d& T, const Eigen::Vector3d& d) 
 struct ProgramBuilder::Grip {
   double phi_deg = 0, psi_deg = 0;
   int64_t kit_tick = 0;
-  Eigen::Isometry3d T_part_tcp = Eigen::Isometry3d::Identity();        // from the entry on
-  Eigen::Isometry3d T_part_tcp_carry = Eigen::Isometry3d::Identity();  // pick and carry
-  Eigen::Isometry3d pre, grasp, lift, pre_entry, entry, depart;        // TCP, cell frame
+  Eigen::Isometry3d T_part_tcp = Eigen::Isometry3d::Identity();  // the grip, pick to open
+  Eigen::Isometry3d pre, grasp, lift, pre_entry, entry, depart;  // TCP, cell frame
   Eigen::VectorXd q_pre, q_pre_entry;
 };
 
@@ -208,15 +208,15 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
   // sphere) moves an inserted bolt up to 1 cm along its axis towards its
   // hole at once; the 5-tick grasp rule lets go of it unless the pads still
   // touch it. So the pads are placed to cover the head and the shank below
-  // it by that much (below, per grip). And the snap comes ahead of the
-  // gripper: at up to 1 cm from the entry, when the decelerating insertion
-  // (1 m/s^2) still needs 7 ticks to get there, beyond the 5-tick release.
-  // So the pick grips the part kThreadedSnapLeadM lower on its axis than
-  // that, and the insertion ends with the part that far above its entry
-  // pose: the snap then comes when the gripper is about 3.5 mm from its
-  // end and seats the part in the grip above (the cassette's screws
-  // SLIPPED without it). `inset`: the pad line's inset from the finger's
-  // edge (the run's pad capsules, docs/robot-run.md "The gripper").
+  // it by that much (below, per grip). The snap comes ahead of the
+  // gripper (at up to 1 cm from the entry, when the decelerating insertion
+  // still needs 7 ticks to get there); the run's closed gripper keeps its
+  // hold across it until the arm reaches the entry (docs/robot-run.md "The
+  // gripper: a snap of the held part"), so the insertion ends at the entry
+  // pose with the part in the grip it was picked with, and a mate stricter
+  // than the snap's radius is met too. `inset`: the pad line's inset from
+  // the finger's edge (the run's pad capsules, docs/robot-run.md "The
+  // gripper").
   const double inset = std::max(0.0, gripper.finger_width_m() / 2 - kPadRadiusM);
   GrossMoment at_kit, at_entry;
   at_kit.tick = step.approach_a().tick();
@@ -248,9 +248,7 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
       const double bottom = 0.5 * (top - kCoverBelowM) - 0.5 * band;
       grip.T_part_tcp.translation() =
           bottom * Eigen::Vector3d::UnitY() + kWindowM * radial + inset * x;
-      grip.T_part_tcp_carry = grip.T_part_tcp;
-      grip.T_part_tcp_carry.translation().y() -= kThreadedSnapLeadM;
-      grip.grasp = *kit * grip.T_part_tcp_carry;
+      grip.grasp = *kit * grip.T_part_tcp;
       grip.pre = Shifted(grip.grasp, -kStandOffM * grip.grasp.linear().col(2));
       grip.lift = Shifted(grip.grasp, kStandOffM * Eigen::Vector3d::UnitY());
       grip.entry = *entry * grip.T_part_tcp;
@@ -278,7 +276,7 @@ Status ProgramBuilder::ThreadedStep(const v1::PlanStepRecord& step, const Grippe
       // Free in the scene of its moment: the kit, carrying the part, the
       // assembly at the screwing.
       GrossMoment carrying = at_entry;
-      carrying.held[r_] = {{part, grip.T_part_tcp_carry.inverse()}};
+      carrying.held[r_] = {{part, grip.T_part_tcp.inverse()}};
       const GrossMoment* moment[] = {&at_kit, &carrying, &at_entry};
       bool clear = true;
       for (int m = 0; m < 3 && clear; ++m) {
@@ -319,13 +317,12 @@ Status ProgramBuilder::RunGrip(const v1::PlanStepRecord& step, const Grip& grip,
   DEMOCAP_RETURN_IF_ERROR(Straight(step, 0, v1::SEGMENT_KIND_APPROACH, {grip.grasp},
                                    std::string(note) + ": straight approach"));
   Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_CLOSE, step.moving_part(), g.width_m);
-  held_[r_] = {{step.moving_part(), grip.T_part_tcp_carry.inverse()}};
+  held_[r_] = {{step.moving_part(), grip.T_part_tcp.inverse()}};
   DEMOCAP_RETURN_IF_ERROR(Straight(step, 1, v1::SEGMENT_KIND_DEPART, {grip.lift}, "straight lift"));
   DEMOCAP_RETURN_IF_ERROR(
       Gross(grip.q_pre_entry, step.index(), v1::PLAN_STEP_APPROACH_A_TO_B, screw.start_tick()));
   DEMOCAP_RETURN_IF_ERROR(Straight(step, 2, v1::SEGMENT_KIND_FINE, {grip.entry},
                                    "straight insertion along the screw axis"));
-  held_[r_] = {{step.moving_part(), grip.T_part_tcp.inverse()}};  // the snap seated it
   DEMOCAP_RETURN_IF_ERROR(Screw(step, screw, gripper));
   Instruct(step, v1::INSTRUCTION_KIND_GRIPPER_OPEN, step.moving_part(), gripper.stroke_m());
   held_[r_].clear();

@@ -21,10 +21,6 @@ namespace democap::robot {
 
 inline constexpr double kSpindleTurnsPerS = 2.0;   // a small nutrunner's rate
 inline constexpr double kScrewWaypointDeg = 10.0;  // path points along a last-joint screw
-// A threaded step's insertion ends with the part this far back out along
-// its axis from its entry pose, inside the scene's 1 cm snap, which seats
-// it in the grip (compile_threaded.cc, docs/robot.md "Threaded steps").
-inline constexpr double kThreadedSnapLeadM = 0.0065;
 
 struct ScrewMotion {
   bool by_last_joint = false;

@@ -17,7 +17,6 @@
 #include "democap/v1/assembly_spec.pb.h"
 #include "server/core/transforms.h"
 #include "server/robot/gripper.h"
-#include "server/robot/screwing.h"
 #include "tests/robot/robot_test_plan.h"
 #include "tests/robot/robot_test_util.h"
 
@@ -336,10 +335,10 @@ TEST_F(CompileAirplane, AssemblingMotionEndsAtTheMatesCadPose) {
 // steps"), not the demonstrator's hand (which drove the bolt with a
 // screwdriver): gross to a pre-grasp pose, straight in along the TCP's
 // approach axis, close, straight up, gross to the screw axis, straight in
-// along it until the carried bolt is 6.5 mm short of its entry pose (the
-// stored pose at the screwing's start; the snap seats it), the spindle while the arm advances pitch
-// × turns, open, straight back out along the axis. Every straight segment's TCP stays on its line
-// (0.1 mm) with a constant orientation (0.1 deg).
+// along it until the carried bolt is at its entry pose (the stored pose at
+// the screwing's start), the spindle while the arm advances pitch × turns,
+// open, straight back out along the axis. Every straight segment's TCP
+// stays on its line (0.1 mm) with a constant orientation (0.1 deg).
 TEST_F(CompileAirplane, ThreadedStepIsTheRobotsOwnMotion) {
   const v1::AssemblyPlan& plan = capture_->plan;
   const auto poses = capture_->PartPoses();
@@ -391,8 +390,8 @@ TEST_F(CompileAirplane, ThreadedStepIsTheRobotsOwnMotion) {
   auto [d_ins, l_ins] = straight(*segs[4]);
   EXPECT_GT(d_ins.dot(axis), std::cos(M_PI / 180));  // in along the screw axis
   // The carried bolt (as the gripper closed on it at its kit pose) ends
-  // kThreadedSnapLeadM back out along the axis from its entry pose, for
-  // the snap to seat it.
+  // the insertion at its entry pose: no lead for the snap (the run's
+  // gripper keeps its hold across it, docs/robot-run.md "The gripper").
   const int64_t kit_tick = KitTickOf(track, 3);
   ASSERT_GE(kit_tick, 0) << segs[1]->note();
   const Eigen::Isometry3d T_tcp_bolt =
@@ -400,8 +399,7 @@ TEST_F(CompileAirplane, ThreadedStepIsTheRobotsOwnMotion) {
   const Eigen::Isometry3d entry =
       cell_->T_cell_fixture * *poses(step.moving_part(), op.start_tick());
   const Eigen::Isometry3d carried = tcp(segs[4]->last_sample()) * T_tcp_bolt;
-  EXPECT_LT((carried.translation() - (entry.translation() - kThreadedSnapLeadM * axis)).norm(),
-            1e-4);
+  EXPECT_LT((carried.translation() - entry.translation()).norm(), 1e-4);
   EXPECT_LT(AngleBetween(carried, entry), 0.1 * M_PI / 180);
   auto [d_screw, l_screw] = straight(*segs[5]);
   EXPECT_GT(d_screw.dot(axis), std::cos(M_PI / 180));

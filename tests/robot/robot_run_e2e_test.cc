@@ -7,7 +7,8 @@
 // each at the CAD pose, the run's controller corrects each motion into a
 // mate by the parts' measured offsets) and the test hook that moves one
 // step's fine segment by 5 mm makes that step MISSED by about 5 mm; the
-// whole airplane, bolt included, assembles; `democap robot run` prints the
+// whole airplane, bolt included, and the cassette, screws included,
+// assemble with the shipped and the strict mate; `democap robot run` prints the
 // report.
 #include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
@@ -387,18 +388,12 @@ TEST_F(RobotRunE2e, WholeAirplaneRunAssemblesEveryStep) {
       EXPECT_GE(CorrectionMm(s), 0) << s.detail();
       EXPECT_LT(CorrectionMm(s), 5) << s.detail();
     }
-    if (radius == 0) {
-      ExpectEveryStepAssembled(report, 4);
-      continue;
-    }
-    // 2 mm / 5 deg: the pinch steps assemble; the bolt's insertion stops
-    // kThreadedSnapLeadM (6.5 mm) short of its entry for the assembly's
-    // 1 cm snap to seat it (docs/robot.md "Threaded steps"), which a 2 mm
-    // judge does not make: by design not ASSEMBLED (docs/robot-run.md
-    // "Limits"), and never a collision.
+    // Both mates, the strict one too: the insertion ends at the bolt's
+    // entry pose (no lead for the snap), and the run's closed gripper keeps
+    // its hold across the snap its bolt made (docs/robot-run.md "The
+    // gripper: a snap of the held part").
     ASSERT_EQ(report.steps_size(), 4) << Describe(report);
-    for (int i = 0; i < 3; ++i)
-      EXPECT_EQ(report.steps(i).outcome(), v1::RUN_STEP_OUTCOME_ASSEMBLED) << Describe(report);
+    ExpectEveryStepAssembled(report, 4);
     EXPECT_EQ(report.steps(3).mate(), "bolt");
     EXPECT_EQ(report.collisions_size(), 0) << Describe(report);
   }
@@ -409,9 +404,10 @@ TEST_F(RobotRunE2e, WholeAirplaneRunAssemblesEveryStep) {
 // steps"): picked by the head where it rests on its side in the kit (the
 // kit's rest pose: at its approach tick the demonstrator's hand had pushed
 // screw_2 14 mm, and a run found it NOT_GRASPED), turned upright onto its
-// hole, inserted to 6.5 mm short of its entry so that the 1 cm snap seats
-// it in the grip (inserted to the entry, the snap came 7 ticks ahead of
-// the gripper and the screws SLIPPED), and driven home by the spindle.
+// hole, inserted straight to its entry (the 1 cm snap comes 7 ticks ahead
+// of the decelerating gripper; the closed gripper keeps its hold across it,
+// docs/robot-run.md "The gripper: a snap of the held part"), and driven
+// home by the spindle.
 TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
   const std::string session = Capture("cassette");
   v1::AssemblyPlan plan;
@@ -425,15 +421,18 @@ TEST_F(RobotRunE2e, CassetteRunAssemblesEveryStep) {
   int threaded = 0;
   for (const auto& step : plan.steps()) threaded += step.screws_size() > 0;
   EXPECT_EQ(threaded, 3);
-  v1::RobotRunReport report;
-  auto st = Run(session, &report);
-  ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
-  EXPECT_EQ(plan.steps_size(), 7);
-  ExpectEveryStepAssembled(report, static_cast<size_t>(plan.steps_size()));
-  EXPECT_EQ(report.collisions_size(), 0) << Describe(report);
-  std::printf("cassette: %d steps, compile %.3f s, run %.3f s, tick p99 %.3f ms\n%s",
-              report.steps_size(), report.compile_wall_s(), report.run_wall_s(),
-              report.tick_p99_ms(), Describe(report).c_str());
+  // The shipped mate and a strict 2 mm / 5 deg one: each screw's insertion
+  // ends at its entry pose, so the strict judge is met too.
+  for (const double radius : {0.0, 0.002}) {
+    v1::RobotRunReport report;
+    auto st = Run(session, &report, nullptr, radius, radius > 0 ? 5 : 0);
+    ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
+    std::printf("cassette%s: %d steps, compile %.3f s, run %.3f s, tick p99 %.3f ms\n%s",
+                radius > 0 ? " (2 mm / 5 deg)" : "", report.steps_size(), report.compile_wall_s(),
+                report.run_wall_s(), report.tick_p99_ms(), Describe(report).c_str());
+    ExpectEveryStepAssembled(report, static_cast<size_t>(plan.steps_size()));
+    EXPECT_EQ(report.collisions_size(), 0) << Describe(report);
+  }
 }
 
 TEST_F(RobotRunE2e, BadRequestsAreRefused) {
