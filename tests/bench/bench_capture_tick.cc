@@ -58,14 +58,16 @@ double Percentile(std::vector<double> v, double p) {
 }
 
 int Usage(const char* why) {
-  std::fprintf(stderr,
-               "bench_capture_tick: %s\n"
-               "usage: bench_capture_tick DB SESSION [--catalog DIR] [--repeat N]\n"
-               "  Replays stored session SESSION of the SQLite file DB (copied first) through a\n"
-               "  fresh scene of its assembly from DIR (default server/catalog) and prints the\n"
-               "  CPU and wall time per tick (p50, p99, max, mean) and whether the stored state\n"
-               "  hashes were reproduced. --repeat runs the whole replay N times (default 1).\n",
-               why);
+  std::fprintf(
+      stderr,
+      "bench_capture_tick: %s\n"
+      "usage: bench_capture_tick DB SESSION [--catalog DIR] [--repeat N] [--ticks-csv FILE]\n"
+      "  Replays stored session SESSION of the SQLite file DB (copied first) through a\n"
+      "  fresh scene of its assembly from DIR (default server/catalog) and prints the\n"
+      "  CPU and wall time per tick (p50, p99, max, mean) and whether the stored state\n"
+      "  hashes were reproduced. --repeat runs the whole replay N times (default 1).\n"
+      "  --ticks-csv writes the last run's ticks to FILE: tick,cpu_ms,wall_ms,events.\n",
+      why);
   return 2;
 }
 
@@ -75,6 +77,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> positional;
   std::string catalog_dir = "server/catalog";
   int repeat = 1;
+  std::string ticks_csv;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") return Usage("replays a stored capture's ticks"), 0;
@@ -83,6 +86,8 @@ int main(int argc, char** argv) {
     } else if (a == "--repeat" && i + 1 < argc) {
       repeat = std::atoi(argv[++i]);
       if (repeat < 1) return Usage("--repeat: want a positive integer");
+    } else if (a == "--ticks-csv" && i + 1 < argc) {
+      ticks_csv = argv[++i];
     } else if (!a.empty() && a[0] == '-') {
       return Usage(("unknown flag " + a).c_str());
     } else {
@@ -167,6 +172,7 @@ int main(int argc, char** argv) {
     wall_ms.reserve(ticks.size());
     int64_t first_differing = -1;
     int assembled = 0;
+    std::vector<int> events;
     for (const Tick& t : ticks) {
       if (t.mapping) scene->SetHandMapping(*t.mapping);
       democap::v1::Frame frame = t.frame;
@@ -180,6 +186,20 @@ int main(int argc, char** argv) {
         first_differing = frame.tick();
       for (const auto& e : frame.events())
         assembled += e.kind() == democap::v1::EVENT_KIND_ASSEMBLED;
+      events.push_back(frame.events_size());
+    }
+    if (!ticks_csv.empty() && r + 1 == repeat) {
+      std::FILE* out = std::fopen(ticks_csv.c_str(), "w");
+      if (!out) {
+        std::fprintf(stderr, "bench_capture_tick: --ticks-csv: cannot write %s\n",
+                     ticks_csv.c_str());
+        return 1;
+      }
+      std::fputs("tick,cpu_ms,wall_ms,events\n", out);
+      for (size_t i = 0; i < ticks.size(); ++i)
+        std::fprintf(out, "%lld,%.4f,%.4f,%d\n", static_cast<long long>(ticks[i].frame.tick()),
+                     cpu_ms[i], wall_ms[i], events[i]);
+      std::fclose(out);
     }
     double cpu_sum = 0;
     for (double c : cpu_ms) cpu_sum += c;
