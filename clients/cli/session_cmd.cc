@@ -46,14 +46,15 @@ void PrintSession(const democap::v1::Session& s) {
     const auto& t = s.tick_stats();
     std::printf(
         "ticks:      %lld, late %lld, rebased %lld, lateness mean %.3f p99 %.3f max %.3f ms, "
-        "tick p50 %.3f p99 %.3f max %.3f ms\n",
+        "tick p50 %.3f p99 %.3f max %.3f ms, CPU p50 %.3f p99 %.3f mean %.3f ms\n",
         static_cast<long long>(t.ticks()), static_cast<long long>(t.late_ticks()),
         static_cast<long long>(t.rebased()), t.lateness_mean_ms(), t.lateness_p99_ms(),
         t.lateness_max_ms(), t.tick_duration_p50_ms(), t.tick_duration_p99_ms(),
-        t.tick_duration_max_ms());
+        t.tick_duration_max_ms(), t.tick_cpu_p50_ms(), t.tick_cpu_p99_ms(), t.tick_cpu_mean_ms());
   }
   if (s.tick_cost_ms() > 0)
-    std::printf("tick cost:  %.3f ms per 20 ms tick (what admission counts)\n", s.tick_cost_ms());
+    std::printf("tick cost:  %.3f ms of CPU per 20 ms tick (what admission counts)\n",
+                s.tick_cost_ms());
   if (!s.robot_run_of().empty())
     std::printf("robot run:  of session %s in workcell %s\n", s.robot_run_of().c_str(),
                 s.workcell().c_str());

@@ -1,6 +1,7 @@
 #include "server/core/session.h"
 
 #include <spdlog/spdlog.h>
+#include <time.h>
 
 #include "server/common/clock.h"
 #include "server/core/transforms.h"
@@ -14,6 +15,13 @@ using democap::v1::HandAck;
 using democap::v1::HandSide;
 
 constexpr uint32_t SideBit(HandSide side) { return side == democap::v1::HAND_SIDE_LEFT ? 1u : 2u; }
+
+// This thread's CPU time: what a tick costs, however busy the machine is.
+int64_t ThreadCpuUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000 + ts.tv_nsec / 1000;
+}
 
 const char* SideName(HandSide side) {
   return side == democap::v1::HAND_SIDE_LEFT ? "left" : "right";
@@ -201,6 +209,7 @@ void Session::CollectInputs(int64_t tick, int64_t now_us, TickHands* hands,
 
 bool Session::Tick(int64_t deadline_us) {
   const int64_t start_us = clock_->SteadyUs();
+  const int64_t start_cpu_us = ThreadCpuUs();
   const int64_t tick = next_tick_++;
   auto frame = std::make_shared<democap::v1::Frame>();
   frame->set_tick(tick);
@@ -245,7 +254,7 @@ bool Session::Tick(int64_t deadline_us) {
     if (e.kind() == democap::v1::EVENT_KIND_ASSEMBLED && !e.mate().empty())
       assembled_mates_.insert(e.mate());
   for (const auto& q : subscribers_) q->Push(frame);
-  stats_.Add(start_us - deadline_us, clock_->SteadyUs() - start_us);
+  stats_.Add(start_us - deadline_us, clock_->SteadyUs() - start_us, ThreadCpuUs() - start_cpu_us);
   if (final_tick) {
     for (const auto& q : subscribers_) q->Close();
     subscribers_.clear();

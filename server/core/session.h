@@ -40,15 +40,20 @@ struct SessionOptions {
   // 50 Hz). Live sessions at once; 0: no cap.
   int max_sessions = 64;
   // The tick CPU the live sessions may use together: this fraction of
-  // tick_threads × 20 ms per tick. A session costs its measured tick
-  // duration p99 once it has run 50 ticks, before that its assembly's last
-  // measured p99 in this process, or the estimates below.
+  // min(tick_threads, cores) × 20 ms per tick (more threads than cores add
+  // no CPU). A session costs its tick thread's CPU p99 (TickStats
+  // tick_cpu_p99_ms) once it has run 50 ticks, before that its assembly's
+  // last measured one in this process, or the estimates below. CPU time, not
+  // wall time: on a busy machine a tick's wall time counts the other
+  // processes too (a loaded machine measured 80-195 ms "per airplane tick").
   double tick_budget_fraction = 0.8;
   int tick_threads = 2;  // the scheduler's threads (--tick-threads)
-  // Estimates for an assembly not measured yet: the airplane's live tick p99
-  // was 4.6 ms (issue 17), a hands-only session's 0.50-0.71 ms
+  int cores = 0;         // CPUs the ticks may use; 0: std::thread::hardware_concurrency()
+  // Estimates for an assembly not measured yet: the airplane's tick CPU p99
+  // was 1.2-1.4 ms without the server (bench_capture_tick), its live tick
+  // p99 2.05 ms on a quiet machine; a hands-only session's 0.50-0.71 ms
   // (docs/benchmarks.md, democap-loadgen).
-  double physics_cost_ms = 5.0;
+  double physics_cost_ms = 3.0;
   double hands_only_cost_ms = 0.7;
 };
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
 
 #include "server/common/clock.h"
 #include "server/common/input_text.h"
@@ -166,6 +167,13 @@ Result<democap::v1::Session> SessionManager::Start(const democap::v1::CreateSess
   return session->Describe();
 }
 
+int SessionManager::Cores() const {
+  return options_.cores > 0 ? options_.cores
+                            : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+int SessionManager::TickCores() const { return std::min(options_.tick_threads, Cores()); }
+
 double SessionManager::CostMs(const std::string& assembly) const {
   if (auto it = measured_cost_ms_.find(assembly); it != measured_cost_ms_.end()) return it->second;
   return assembly == kHandsOnlyAssembly ? options_.hands_only_cost_ms : options_.physics_cost_ms;
@@ -174,13 +182,13 @@ double SessionManager::CostMs(const std::string& assembly) const {
 double SessionManager::LiveCostMs(const Session& s, const democap::v1::TickStats& st) {
   constexpr int64_t kMeasuredAfterTicks = 50;
   if (st.ticks() < kMeasuredAfterTicks) return CostMs(s.info().assembly);
-  measured_cost_ms_[s.info().assembly] = st.tick_duration_p99_ms();
-  return st.tick_duration_p99_ms();
+  measured_cost_ms_[s.info().assembly] = st.tick_cpu_p99_ms();
+  return st.tick_cpu_p99_ms();
 }
 
 democap::v1::TickCapacity SessionManager::CapacityLocked() {
   democap::v1::TickCapacity c;
-  c.set_budget_ms(options_.tick_budget_fraction * options_.tick_threads * 20.0);
+  c.set_budget_ms(options_.tick_budget_fraction * TickCores() * 20.0);
   c.set_max_sessions(options_.max_sessions);
   c.set_tick_threads(options_.tick_threads);
   c.set_physics_estimate_ms(options_.physics_cost_ms);
@@ -216,12 +224,13 @@ Status SessionManager::Admit(const AssemblyModel& model) {
   const double budget_ms = c.budget_ms();
   const double need_ms = CostMs(model.name);
   if (load_ms + need_ms > budget_ms) {
-    char m[320];
+    char m[360];
     std::snprintf(m, sizeof m,
-                  "tick budget: %d live sessions use %.2f ms of the %.2f ms per 20 ms tick "
-                  "(--tick-threads %d x 20 ms x %.2f); a '%s' session needs ~%.2f ms more",
-                  live, load_ms, budget_ms, options_.tick_threads, options_.tick_budget_fraction,
-                  model.name.c_str(), need_ms);
+                  "tick budget: %d live sessions use %.2f ms of tick CPU of the %.2f ms per 20 ms "
+                  "tick (min(--tick-threads %d, %d cores) x 20 ms x %.2f); a '%s' session needs "
+                  "~%.2f ms more",
+                  live, load_ms, budget_ms, options_.tick_threads, Cores(),
+                  options_.tick_budget_fraction, model.name.c_str(), need_ms);
     return ResourceExhausted(m);
   }
   return Status::Ok();

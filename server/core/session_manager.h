@@ -73,6 +73,8 @@ class SessionManager {
   // RESOURCE_EXHAUSTED when one more session of `model` would pass a limit.
   Status Admit(const AssemblyModel& model);          // mu_ held
   double CostMs(const std::string& assembly) const;  // mu_ held
+  int Cores() const;                                 // options_.cores, else the machine's
+  int TickCores() const;  // min(tick_threads, Cores()): the threads the budget counts
   // A live session's cost: its tick p99 once measured (remembered for its
   // assembly), else CostMs. mu_ held.
   double LiveCostMs(const Session& s, const democap::v1::TickStats& stats);

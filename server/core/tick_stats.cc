@@ -15,16 +15,19 @@ double PercentileMs(std::vector<int64_t> v, size_t percent) {
 
 }  // namespace
 
-void TickStatsAccumulator::Add(int64_t lateness_us, int64_t duration_us) {
+void TickStatsAccumulator::Add(int64_t lateness_us, int64_t duration_us, int64_t cpu_us) {
   if (lateness_us < 0) lateness_us = 0;
   const size_t slot = static_cast<size_t>(ticks_) % kWindow;
   if (lateness_window_.size() < kWindow) {
     lateness_window_.push_back(lateness_us);
     duration_window_.push_back(duration_us);
+    cpu_window_.push_back(cpu_us);
   } else {
     lateness_window_[slot] = lateness_us;
     duration_window_[slot] = duration_us;
+    cpu_window_[slot] = cpu_us;
   }
+  cpu_sum_us_ += cpu_us;
   ++ticks_;
   if (lateness_us > kLateUs) ++late_;
   lateness_sum_us_ += lateness_us;
@@ -45,6 +48,9 @@ democap::v1::TickStats TickStatsAccumulator::ToProto() const {
   s.set_tick_duration_p99_ms(PercentileMs(duration_window_, 99));
   s.set_tick_duration_p50_ms(PercentileMs(duration_window_, 50));
   s.set_tick_duration_max_ms(PercentileMs(duration_window_, 100));
+  s.set_tick_cpu_p50_ms(PercentileMs(cpu_window_, 50));
+  s.set_tick_cpu_p99_ms(PercentileMs(cpu_window_, 99));
+  s.set_tick_cpu_mean_ms(ticks_ ? cpu_sum_us_ / ticks_ / 1000.0 : 0);
   return s;
 }
 

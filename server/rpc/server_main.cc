@@ -52,8 +52,9 @@ int main(int argc, char** argv) {
   flags.Add("max-sessions", "N", "64",
             "live sessions at once (0: no cap); past it RESOURCE_EXHAUSTED");
   flags.Add("tick-budget", "FRACTION", "0.8",
-            "share of --tick-threads x 20 ms the live sessions' ticks may use; a session that "
-            "would pass it is refused (RESOURCE_EXHAUSTED)");
+            "share of min(--tick-threads, cores) x 20 ms of CPU the live sessions' ticks may use "
+            "(each its measured tick CPU p99); a session that would pass it is refused "
+            "(RESOURCE_EXHAUSTED)");
   flags.Add("max-viewers-per-session", "N", "32",
             "Subscribe calls at once per live session (0: no cap); past it RESOURCE_EXHAUSTED");
   flags.Add("max-streams-per-peer", "N", "256",

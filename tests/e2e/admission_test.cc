@@ -103,10 +103,11 @@ namespace {
 
 // The figures admission uses are what GetSession and ListSessions show
 // (issue 17 item 4): a hands-only session costs the estimate until it has run
-// 50 ticks, then its own tick p99; the capacity sums the live ones.
+// 50 ticks, then its own tick CPU p99; the capacity sums the live ones.
 class Capacity : public Admission {
   void ConfigHook(rpc::ServerConfig* c) override {
     c->tick_threads = 2;
+    c->session.cores = 2;  // whatever this machine has
     c->session.max_sessions = 5;
   }
 
@@ -136,7 +137,17 @@ TEST_F(Capacity, SessionsShowTheCostAdmissionCountsAndTheServerItsBudget) {
   }
   const v1::Session measured = WaitTicks(a.id(), 60);
   ASSERT_GE(measured.tick_stats().ticks(), 60);
-  EXPECT_DOUBLE_EQ(measured.tick_cost_ms(), measured.tick_stats().tick_duration_p99_ms());
+  // Admission counts the tick thread's CPU, not the wall time a busy machine
+  // stretches: each tick's CPU is at most its wall time, so the percentiles
+  // are too (1 µs for the two clocks' rounding).
+  const v1::TickStats& ts = measured.tick_stats();
+  EXPECT_DOUBLE_EQ(measured.tick_cost_ms(), ts.tick_cpu_p99_ms());
+  EXPECT_GT(ts.tick_cpu_p99_ms(), 0);
+  EXPECT_LE(ts.tick_cpu_p50_ms(), ts.tick_cpu_p99_ms());
+  EXPECT_LE(ts.tick_cpu_p50_ms(), ts.tick_duration_p50_ms() + 0.001);
+  EXPECT_LE(ts.tick_cpu_p99_ms(), ts.tick_duration_p99_ms() + 0.001);
+  EXPECT_GT(ts.tick_cpu_mean_ms(), 0);
+  EXPECT_LE(ts.tick_cpu_mean_ms(), ts.tick_duration_max_ms() + 0.001);
   EXPECT_LE(measured.tick_stats().tick_duration_p50_ms(),
             measured.tick_stats().tick_duration_p99_ms());
   EXPECT_LE(measured.tick_stats().tick_duration_p99_ms(),
@@ -153,6 +164,30 @@ TEST_F(Capacity, SessionsShowTheCostAdmissionCountsAndTheServerItsBudget) {
   c = List();
   EXPECT_EQ(c.live_sessions(), 0);
   EXPECT_EQ(c.used_ms(), 0);
+}
+
+}  // namespace
+}  // namespace democap::e2e
+
+namespace democap::e2e {
+namespace {
+
+// More tick threads than cores add no CPU: the budget counts
+// min(--tick-threads, cores) x 20 ms x --tick-budget.
+class ThreadsPastTheCores : public Admission {
+  void ConfigHook(rpc::ServerConfig* c) override {
+    c->tick_threads = 8;
+    c->session.cores = 2;
+    c->session.max_sessions = 0;
+  }
+};
+
+TEST_F(ThreadsPastTheCores, TheBudgetCountsTheCoresNotTheThreads) {
+  v1::ListSessionsResponse out;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(sessions_->ListSessions(&ctx, {}, &out).ok());
+  EXPECT_EQ(out.capacity().tick_threads(), 8);
+  EXPECT_DOUBLE_EQ(out.capacity().budget_ms(), 0.8 * 2 * 20);
 }
 
 }  // namespace
