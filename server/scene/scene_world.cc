@@ -4,6 +4,7 @@
 // Bullet shape is subclassed here (TableShape below); the code is Bullet's.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#include <BulletCollision/CollisionDispatch/btSimulationIslandManager.h>
 #include <BulletCollision/CollisionDispatch/btSphereBoxCollisionAlgorithm.h>
 #include <btBulletDynamicsCommon.h>
 #pragma GCC diagnostic pop
@@ -57,6 +58,75 @@ btSphereBoxCollisionAlgorithm::CreateFunc* SphereBoxCreateFunc(bool swapped) {
 // (docs/physics.md); a falling one keeps the full margin from 0.8 m/s on.
 constexpr btScalar kSpeculativeFloorM = 0.004f;
 constexpr btScalar kSpeculativeSafety = 2;
+
+// Bullet puts bodies whose bounding boxes overlap into one simulation island
+// (btSimulationIslandManager::findUnions walks the broadphase's pairs), and an
+// island sleeps only when all of it may: the airplane's kit lies close enough
+// that its parts' boxes chain into one island, so carrying one part kept all
+// six awake (each ~0.14 ms a tick, docs/benchmarks.md) for as long as the hand
+// moved it and 2 s after. Here two bodies share an island when a contact
+// manifold between them has points (touching, or within the contact breaking
+// threshold: what the solver couples), or when one of them is moving
+// (ACTIVE_TAG: it moved within the last 2 s, or may not sleep) and their
+// shapes' own boxes come within kWakeMarginM (the broadphase's boxes are grown
+// by the 2 cm breaking threshold, which is what chained the kit), so that a
+// moving part wakes what it is about to reach a few ticks before it gets there:
+// a grasped cube pushed at 0.1 m/s into a sleeping one went 2.27 mm into it
+// when only contacts woke it, under 2 mm with this (SceneMotion test).
+constexpr btScalar kWakeMarginM = 0.005f;
+
+class ContactIslands final : public btSimulationIslandManager {
+ public:
+  void updateActivationState(btCollisionWorld* world, btDispatcher* dispatcher) override {
+    int tags = 0;
+    btCollisionObjectArray& objects = world->getCollisionObjectArray();
+    for (int i = 0; i < objects.size(); ++i) {
+      btCollisionObject* o = objects[i];
+      if (!o->isStaticOrKinematicObject()) o->setIslandTag(tags++);
+      o->setCompanionId(-1);
+      o->setHitFraction(1);
+    }
+    initUnionFind(tags);
+    const auto merges = [](const btCollisionObject* o) {
+      return o && o->mergesSimulationIslands();
+    };
+    for (int i = 0; i < dispatcher->getNumManifolds(); ++i) {
+      const btPersistentManifold* m = dispatcher->getManifoldByIndexInternal(i);
+      if (m->getNumContacts() > 0 && merges(m->getBody0()) && merges(m->getBody1()))
+        getUnionFind().unite(m->getBody0()->getIslandTag(), m->getBody1()->getIslandTag());
+    }
+    const auto moving = [](const btCollisionObject* o) {
+      return o->getActivationState() == ACTIVE_TAG ||
+             o->getActivationState() == DISABLE_DEACTIVATION;
+    };
+    btOverlappingPairCache* pairs = world->getPairCache();
+    for (int i = 0; i < pairs->getNumOverlappingPairs(); ++i) {
+      const btBroadphasePair& p = pairs->getOverlappingPairArrayPtr()[i];
+      const auto* a = static_cast<const btCollisionObject*>(p.m_pProxy0->m_clientObject);
+      const auto* b = static_cast<const btCollisionObject*>(p.m_pProxy1->m_clientObject);
+      if (!merges(a) || !merges(b) || !(moving(a) || moving(b))) continue;
+      btVector3 a_min, a_max, b_min, b_max;
+      a->getCollisionShape()->getAabb(a->getWorldTransform(), a_min, a_max);
+      b->getCollisionShape()->getAabb(b->getWorldTransform(), b_min, b_max);
+      const btVector3 grow(kWakeMarginM, kWakeMarginM, kWakeMarginM);
+      if (TestAabbAgainstAabb2(a_min - grow, a_max + grow, b_min, b_max))
+        getUnionFind().unite(a->getIslandTag(), b->getIslandTag());
+    }
+  }
+};
+
+// btDiscreteDynamicsWorld with ContactIslands in place of its own manager
+// (which it owns and frees through the base's virtual destructor).
+class ContactIslandWorld final : public btDiscreteDynamicsWorld {
+ public:
+  ContactIslandWorld(btDispatcher* dispatcher, btBroadphaseInterface* broadphase,
+                     btConstraintSolver* solver, btCollisionConfiguration* config)
+      : btDiscreteDynamicsWorld(dispatcher, broadphase, solver, config) {
+    m_islandManager->~btSimulationIslandManager();
+    btAlignedFree(m_islandManager);
+    m_islandManager = new (btAlignedAlloc(sizeof(ContactIslands), 16)) ContactIslands();
+  }
+};
 
 // The table's broadphase AABB is grown by kTableMarginM, so every body
 // within it is paired with the table; SceneWorld::NearCallback narrows the
@@ -138,8 +208,8 @@ SceneWorld::SceneWorld(const PhysicsAssemblyModel& model, const PhysicsOptions& 
   dispatcher_->setNearCallback(&SceneWorld::NearCallback);
   broadphase_ = std::make_unique<btDbvtBroadphase>();
   solver_ = std::make_unique<btSequentialImpulseConstraintSolver>();
-  world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
-                                                     solver_.get(), config_.get());
+  world_ = std::make_unique<ContactIslandWorld>(dispatcher_.get(), broadphase_.get(), solver_.get(),
+                                                config_.get());
   world_->setGravity(btVector3(0, static_cast<btScalar>(-options_.gravity_m_s2), 0));
 
   // The table (the model's, by default 1.2 m x 0.8 m): top face at y = 0; a
