@@ -53,6 +53,7 @@ int RunRobot(int argc, char** argv);
 int RunEvents(int argc, char** argv);
 int RunAudit(int argc, char** argv);          // audit_cmd.cc
 int RunSync(int argc, char** argv);           // sync_cmd.cc
+int RunServer(int argc, char** argv);         // server_cmd.cc: democap server status
 int RunSessionDelete(int argc, char** argv);  // audit_cmd.cc, from RunSession
 
 // The hand-source options of `track` and `record` (--source, --speed, ...).

@@ -31,6 +31,7 @@ constexpr char kUsage[] =
     "session\n"
     "  audit                       who created, ended, exported, deleted which session (admin)\n"
     "  sync --db FILE --to URL     push a station's finished sessions to a PostgreSQL archive\n"
+    "  server status               tick budget, live sessions' cost, tick CPU, late ticks, health\n"
     "\n"
     "Every command takes --server ADDR (default $DEMOCAP_SERVER, else 127.0.0.1:50551),\n"
     "--token TOKEN, --tls-ca FILE, --tls-cert FILE, --tls-key FILE ($DEMOCAP_TOKEN, ...:\n"
@@ -109,6 +110,7 @@ int main(int argc, char** argv) {
   if (cmd == "events") return democap::cli::RunEvents(argc, argv);
   if (cmd == "audit") return democap::cli::RunAudit(argc, argv);
   if (cmd == "sync") return democap::cli::RunSync(argc, argv);
+  if (cmd == "server") return democap::cli::RunServer(argc, argv);
   std::fprintf(stderr, "democap: unknown command '%s' (see democap --help)\n", cmd.c_str());
   return democap::cli::kExitUsage;
 }

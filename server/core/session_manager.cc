@@ -1,9 +1,12 @@
 #include "server/core/session_manager.h"
 
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 
 #include "server/common/clock.h"
 #include "server/common/input_text.h"
@@ -32,6 +35,31 @@ Status CheckTimestamp(const google::protobuf::Timestamp& t, const char* field) {
     return InvalidArgument(std::string(field) + ".nanos: " + std::to_string(t.nanos()) +
                            " outside [0, 999999999]");
   return Status::Ok();
+}
+
+// The scheduler's figures, the live sessions' late/rebased sums and the process's CPU and RSS.
+democap::v1::TickLoad ToLoad(const TickScheduler::Load& l, int tick_threads) {
+  democap::v1::TickLoad out;
+  out.set_ticks(l.ticks);
+  out.set_late_ticks(l.late_ticks);
+  out.set_rebased(l.rebased);
+  out.set_tick_cpu_ms_total(static_cast<double>(l.tick_cpu_ns) / 1e6);
+  out.set_window_s(static_cast<double>(l.window_us) / 1e6);
+  out.set_window_ticks(l.window_ticks);
+  if (l.window_ticks > 0)
+    out.set_window_cpu_per_tick_ms(static_cast<double>(l.window_cpu_ns) / 1e6 /
+                                   static_cast<double>(l.window_ticks));
+  if (l.window_us > 0 && tick_threads > 0)
+    out.set_window_busy_fraction(static_cast<double>(l.window_cpu_ns) / 1e3 /
+                                 (static_cast<double>(l.window_us) * tick_threads));
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  out.set_process_cpu_s(static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                        1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec));
+  std::ifstream statm("/proc/self/statm");
+  int64_t pages = 0, resident = 0;
+  if (statm >> pages >> resident) out.set_rss_bytes(resident * sysconf(_SC_PAGESIZE));
+  return out;
 }
 
 int64_t FromTimestamp(const google::protobuf::Timestamp& t) {
@@ -184,11 +212,23 @@ democap::v1::TickCapacity SessionManager::CapacityLocked() {
   c.set_max_sessions(options_.max_sessions);
   c.set_tick_threads(options_.tick_threads);
   c.set_physics_estimate_ms(options_.physics_cost_ms);
+  democap::v1::TickLoad load = ToLoad(scheduler_->GetLoad(), options_.tick_threads);
   for (const auto& [id, s] : live_) {
     if (s->finished()) continue;
+    const democap::v1::TickStats st = s->Stats();
     c.set_live_sessions(c.live_sessions() + 1);
-    c.set_used_ms(c.used_ms() + LiveCostMs(*s, s->Stats()));
+    c.set_used_ms(c.used_ms() + LiveCostMs(*s, st));
+    load.set_live_late_ticks(load.live_late_ticks() + st.late_ticks());
+    load.set_live_rebased(load.live_rebased() + st.rebased());
   }
+  *c.mutable_load() = std::move(load);
+  double next_ms = 0;
+  for (const auto& model : catalog_->All())
+    if (model->name != kHandsOnlyAssembly) next_ms = std::max(next_ms, CostMs(model->name));
+  c.set_physics_next_ms(next_ms > 0 ? next_ms : options_.physics_cost_ms);
+  const bool room = options_.max_sessions <= 0 || c.live_sessions() < options_.max_sessions;
+  const bool budget = c.budget_ms() <= 0 || c.used_ms() + c.physics_next_ms() <= c.budget_ms();
+  c.set_admits_physics(room && budget);
   return c;
 }
 
@@ -215,7 +255,7 @@ Status SessionManager::Admit(const AssemblyModel& model) {
   }
   const double budget_ms = c.budget_ms();
   const double need_ms = CostMs(model.name);
-  if (load_ms + need_ms > budget_ms) {
+  if (budget_ms > 0 && load_ms + need_ms > budget_ms) {  // --tick-budget 0: no budget
     char m[320];
     std::snprintf(m, sizeof m,
                   "tick budget: %d live sessions use %.2f ms of the %.2f ms per 20 ms tick "

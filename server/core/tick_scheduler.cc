@@ -1,13 +1,24 @@
 #include "server/core/tick_scheduler.h"
 
 #include <pthread.h>
+#include <time.h>
 
 #include <algorithm>
 #include <string>
 
 #include "server/common/clock.h"
+#include "server/core/tick_stats.h"
 
 namespace democap::core {
+namespace {
+
+int64_t ThreadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
+}
+
+}  // namespace
 
 TickScheduler::TickScheduler(int threads, Clock* clock) : clock_(clock) {
   if (threads < 1) threads = 1;
@@ -72,6 +83,36 @@ size_t TickScheduler::scheduled() const {
   return heap_.size();
 }
 
+void TickScheduler::NoteLoadLocked(bool late, bool rebased, int64_t cpu_ns, int64_t now_us) {
+  ++load_.ticks;
+  load_.late_ticks += late;
+  load_.rebased += rebased;
+  load_.tick_cpu_ns += cpu_ns;
+  if (window_start_us_ < 0) window_start_us_ = now_us;
+  if (now_us - window_start_us_ >= kLoadWindowUs) {
+    load_.window_us = now_us - window_start_us_;
+    load_.window_ticks = window_ticks_;
+    load_.window_cpu_ns = window_cpu_ns_;
+    window_start_us_ = now_us;
+    window_ticks_ = window_cpu_ns_ = 0;
+  }
+  ++window_ticks_;
+  window_cpu_ns_ += cpu_ns;
+}
+
+TickScheduler::Load TickScheduler::GetLoad() const {
+  std::lock_guard lock(mu_);
+  Load l = load_;
+  const int64_t now = clock_->SteadyUs();
+  if (window_start_us_ >= 0 && now - window_start_us_ >= 2 * kLoadWindowUs) {
+    // No tick has closed a window for a while: the current one is the recent figure.
+    l.window_us = now - window_start_us_;
+    l.window_ticks = window_ticks_;
+    l.window_cpu_ns = window_cpu_ns_;
+  }
+  return l;
+}
+
 void TickScheduler::Run() {
   std::unique_lock lock(mu_);
   while (!stop_) {
@@ -86,15 +127,20 @@ void TickScheduler::Run() {
     Entry e = heap_.top();
     heap_.pop();
     lock.unlock();
+    const int64_t started = clock_->SteadyUs();
+    const int64_t cpu0 = ThreadCpuNs();
     const bool more = e.session->Tick(e.deadline_us);
+    const int64_t cpu_ns = ThreadCpuNs() - cpu0;
     int64_t next = e.deadline_us + kTickUs;
     const int64_t after = clock_->SteadyUs();
-    if (more && after - next >= kTickUs) {
+    const bool rebased = more && after - next >= kTickUs;
+    if (rebased) {
       // A whole tick behind: move the schedule on rather than spiral.
       e.session->NoteRebased();
       next = after;
     }
     lock.lock();
+    NoteLoadLocked(started - e.deadline_us > TickStatsAccumulator::kLateUs, rebased, cpu_ns, after);
     if (more) {
       phase_of_[e.session.get()] = next % kTickUs;
       heap_.push(Entry{next, order_++, std::move(e.session)});

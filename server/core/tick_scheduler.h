@@ -41,6 +41,17 @@ class TickScheduler {
   void Stop();
   size_t scheduled() const;
 
+  // What the worker threads did (issue 17 item 4): totals since construction and the last
+  // whole window of kLoadWindowUs that had ticks (the current one if that is older than two
+  // windows). CPU is each worker's thread CPU around Session::Tick. Thread-safe.
+  struct Load {
+    int64_t ticks = 0, late_ticks = 0, rebased = 0;
+    int64_t tick_cpu_ns = 0;
+    int64_t window_us = 0, window_ticks = 0, window_cpu_ns = 0;
+  };
+  static constexpr int64_t kLoadWindowUs = 1'000'000;
+  Load GetLoad() const;
+
  private:
   struct Entry {
     int64_t deadline_us;
@@ -51,6 +62,7 @@ class TickScheduler {
     }
   };
   void Run();
+  void NoteLoadLocked(bool late, bool rebased, int64_t cpu_ns, int64_t now_us);  // mu_ held
 
   Clock* const clock_;
   mutable std::mutex mu_;
@@ -59,9 +71,12 @@ class TickScheduler {
 
   std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap_;  // guarded by mu_
   // Each scheduled session's deadline modulo the tick, also while it ticks.
-  std::map<const Session*, int64_t> phase_of_;  // guarded by mu_
-  uint64_t order_ = 0;                          // guarded by mu_
-  bool stop_ = false;                           // guarded by mu_
+  std::map<const Session*, int64_t> phase_of_;    // guarded by mu_
+  uint64_t order_ = 0;                            // guarded by mu_
+  bool stop_ = false;                             // guarded by mu_
+  Load load_;                                     // guarded by mu_; window_* of the last window
+  int64_t window_start_us_ = -1;                  // guarded by mu_; the current window's
+  int64_t window_ticks_ = 0, window_cpu_ns_ = 0;  // guarded by mu_; the current window's
   std::vector<std::thread> threads_;
 };
 

@@ -199,6 +199,7 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
     return Unavailable("--listen " + config.listen +
                        ": cannot listen there (address in use or invalid)");
   if (auto* health = s->server_->GetHealthCheckService()) health->SetServingStatus(true);
+  s->UpdateAdmissionHealth(s->manager_->Capacity());
   SPDLOG_INFO("democap-server listening on {} (database {}, {} tick threads)", s->address(),
               config.db_path, config.tick_threads);
   s->trimmer_ = std::thread([p = s.get()] { p->TrimLoop(); });
@@ -211,24 +212,49 @@ Result<std::unique_ptr<CaptureServer>> CaptureServer::Start(const ServerConfig& 
 // "Memory"). When the live sessions fall, malloc_trim(0) returns the free
 // pages of every arena. Checked once a second, on this thread: never on a
 // tick, and not on each EndSession of a burst.
+// The same thread sets the admission health status (UpdateAdmissionHealth)
+// every kHealthPeriod.
 void CaptureServer::TrimLoop() {
   pthread_setname_np(pthread_self(), "democap-trim");
+  constexpr auto kHealthPeriod = std::chrono::milliseconds(500);
+  constexpr int kTrimEvery = 2;  // health periods: once a second
   int64_t last_live = 0;
   std::unique_lock lock(trim_mu_);
-  while (!trim_cv_.wait_for(lock, std::chrono::seconds(1), [this] { return trim_stop_; })) {
+  for (int round = 1; !trim_cv_.wait_for(lock, kHealthPeriod, [this] { return trim_stop_; });
+       ++round) {
     lock.unlock();
-    const int64_t live = manager_->Capacity().live_sessions();
-    if (live < last_live) {
-      const auto t0 = std::chrono::steady_clock::now();
-      malloc_trim(0);
-      SPDLOG_INFO("live sessions {} -> {}: malloc_trim in {} us", last_live, live,
-                  std::chrono::duration_cast<std::chrono::microseconds>(
-                      std::chrono::steady_clock::now() - t0)
-                      .count());
+    const democap::v1::TickCapacity capacity = manager_->Capacity();
+    UpdateAdmissionHealth(capacity);
+    if (round % kTrimEvery == 0) {
+      const int64_t live = capacity.live_sessions();
+      if (live < last_live) {
+        const auto t0 = std::chrono::steady_clock::now();
+        malloc_trim(0);
+        SPDLOG_INFO("live sessions {} -> {}: malloc_trim in {} us", last_live, live,
+                    std::chrono::duration_cast<std::chrono::microseconds>(
+                        std::chrono::steady_clock::now() - t0)
+                        .count());
+      }
+      last_live = live;
     }
-    last_live = live;
     lock.lock();
   }
+}
+
+// grpc.health.v1 service kAdmissionHealthService: SERVING while one more
+// physics session fits (TickCapacity.admits_physics), NOT_SERVING while the
+// server is at capacity. Logged when it changes.
+void CaptureServer::UpdateAdmissionHealth(const democap::v1::TickCapacity& c) {
+  grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
+  if (!health) return;
+  const int serving = c.admits_physics() ? 1 : 0;
+  if (serving == admission_serving_.exchange(serving)) return;
+  health->SetServingStatus(kAdmissionHealthService, serving == 1);
+  SPDLOG_INFO(
+      "admission health {}: {} live of {} max, {:.2f} ms used + {:.2f} ms for a physics session "
+      "of the {:.2f} ms budget",
+      serving ? "SERVING" : "NOT_SERVING", c.live_sessions(), c.max_sessions(), c.used_ms(),
+      c.physics_next_ms(), c.budget_ms());
 }
 
 std::string CaptureServer::address() const {

@@ -3,6 +3,7 @@
 // this, so tests exercise the real server on loopback.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <memory>
 #include <mutex>
@@ -29,6 +30,11 @@ class TokenAuthorizer;
 namespace democap::rpc {
 
 inline constexpr char kDefaultListen[] = "127.0.0.1:50551";
+// The grpc.health.v1 service name whose status says whether the server can
+// take one more physics session (TickCapacity.admits_physics): SERVING, or
+// NOT_SERVING while it is at capacity (--max-sessions or --tick-budget).
+// The whole server's status ("") stays SERVING until shutdown.
+inline constexpr char kAdmissionHealthService[] = "democap.v1.Admission";
 
 struct ServerConfig {
   std::string listen = kDefaultListen;  // "host:port"; port 0 picks a free one
@@ -45,7 +51,8 @@ struct ServerConfig {
   // Listening off loopback needs TLS and tokens; without them it is refused
   // unless this is set (a lab that accepts anyone on its network).
   bool insecure_remote = false;
-  // The gRPC health service (open to all: it tells only SERVING or not) and
+  // The gRPC health service (open to all: it tells only SERVING or not, for
+  // the server "" and for kAdmissionHealthService) and
   // server reflection (role viewer when tokens are on). Reflection's
   // default: on without tokens (grpcurl on loopback, as before), off with.
   bool health = true;
@@ -97,8 +104,11 @@ class CaptureServer {
   int port_ = 0;
   std::mutex shutdown_mu_;
   bool shut_down_ = false;  // guarded by shutdown_mu_
-  // Gives freed heap back to the system when sessions end (TrimLoop).
+  // Gives freed heap back to the system when sessions end, and keeps the
+  // admission health status current (TrimLoop).
   void TrimLoop();
+  void UpdateAdmissionHealth(const democap::v1::TickCapacity& capacity);
+  std::atomic<int> admission_serving_{-1};  // the status last set: -1 none, 0, 1
   std::thread trimmer_;
   std::mutex trim_mu_;
   std::condition_variable trim_cv_;

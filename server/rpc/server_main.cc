@@ -52,8 +52,9 @@ int main(int argc, char** argv) {
   flags.Add("max-sessions", "N", "64",
             "live sessions at once (0: no cap); past it RESOURCE_EXHAUSTED");
   flags.Add("tick-budget", "FRACTION", "0.8",
-            "share of --tick-threads x 20 ms the live sessions' ticks may use; a session that "
-            "would pass it is refused (RESOURCE_EXHAUSTED)");
+            "share of --tick-threads x 20 ms the live sessions' ticks may use (0: no budget); "
+            "a session that would pass it is refused (RESOURCE_EXHAUSTED), and the health "
+            "service democap.v1.Admission is NOT_SERVING while a physics session would");
   flags.Add("max-viewers-per-session", "N", "32",
             "Subscribe calls at once per live session (0: no cap); past it RESOURCE_EXHAUSTED");
   flags.Add("max-streams-per-peer", "N", "256",
@@ -176,10 +177,11 @@ int main(int argc, char** argv) {
                  (!max_sessions.ok() ? max_sessions.status() : budget.status()).message().c_str());
     return 2;
   }
-  if (*max_sessions < 0 || *max_sessions > 100000 || !(*budget > 0 && *budget <= 1)) {
+  if (*max_sessions < 0 || *max_sessions > 100000 || !(*budget >= 0 && *budget <= 1)) {
     std::fprintf(stderr, "democap-server: %s\n",
-                 *max_sessions < 0 || *max_sessions > 100000 ? "--max-sessions: must be 0..100000"
-                                                             : "--tick-budget: must be in (0, 1]");
+                 *max_sessions < 0 || *max_sessions > 100000
+                     ? "--max-sessions: must be 0..100000"
+                     : "--tick-budget: must be in [0, 1] (0: no budget)");
     return 2;
   }
   for (auto [flag, out] :

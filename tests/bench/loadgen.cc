@@ -52,7 +52,9 @@ int main(int argc, char** argv) {
       "against its original.");
   flags.Add("sessions", "N", "1", "concurrent live sessions");
   flags.Add("seconds", "S", "10", "how long to stream (bounded: at most 120)");
-  flags.Add("server", "ADDR", "", "use this server instead of starting one in-process");
+  flags.Add("server", "ADDR", "",
+            "use this server instead of starting one in-process (which has no tick budget and "
+            "no --max-sessions, as --tick-budget 0 --max-sessions 0)");
   flags.Add("recording", "FILE", std::string(DEMOCAP_SOURCE_DIR) + "/tests/data/leap/pinch.json",
             "Leap JSON recording, looped");
   flags.Add("replay", "DB", "", "replay captures stored in this SQLite file (read from a copy)");
@@ -62,6 +64,7 @@ int main(int argc, char** argv) {
   flags.Add("server-pid", "PID", "0",
             "with --server: read that process's CPU time and RSS from /proc (in-process: this "
             "process, client threads included)");
+  flags.Add("json", "FILE", "", "with --replay: also write the figures as JSON to FILE");
   if (auto s = flags.Parse(argc, argv); !s.ok() || flags.help_requested()) {
     std::fputs(s.ok() ? flags.Help().c_str() : (s.message() + "\n").c_str(),
                s.ok() ? stdout : stderr);
@@ -116,6 +119,10 @@ int main(int argc, char** argv) {
     config.listen = "127.0.0.1:0";
     config.db_path = (dir / "load.db").string();
     if (replay) config.catalog_dir = flags.Get("catalog");
+    // A load client measures what the sessions cost; admission would refuse the 7th airplane
+    // on the default budget (its estimate is 5 ms until measured). No budget, no cap.
+    config.session.tick_budget_fraction = 0;
+    config.session.max_sessions = 0;
     spdlog::set_level(spdlog::level::warn);
     auto s = democap::rpc::CaptureServer::Start(config);
     if (!s.ok()) {
@@ -131,6 +138,7 @@ int main(int argc, char** argv) {
     options.sessions = n;
     const auto pid = flags.GetInt("server-pid");
     options.server_pid = server ? getpid() : (pid.ok() ? static_cast<int>(*pid) : 0);
+    options.json_path = flags.Get("json");
     const int rc = democap::bench::RunReplay(sources, options);
     server.reset();
     std::filesystem::remove_all(dir);

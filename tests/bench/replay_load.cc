@@ -169,6 +169,17 @@ void Tracker(const std::shared_ptr<grpc::Channel>& channel, const ReplayOptions&
   r->cv.wait(lock, [&] { return r->last_tick_seen >= r->source->last_tick + r->shift; });
 }
 
+// The tick threads' own figures (TickCapacity.load, issue 17 item 4).
+democap::v1::TickLoad ServerLoad(democap::v1::SessionService::Stub* sessions) {
+  democap::v1::ListSessionsRequest req;
+  req.set_status(democap::v1::SESSION_STATUS_LIVE);
+  req.set_page_size(1);
+  democap::v1::ListSessionsResponse resp;
+  grpc::ClientContext ctx;
+  if (!sessions->ListSessions(&ctx, req, &resp).ok()) return {};
+  return resp.capacity().load();
+}
+
 }  // namespace
 
 double PercentileMs(std::vector<int64_t> us, double p) {
@@ -233,6 +244,7 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
   auto sessions = democap::v1::SessionService::NewStub(channel);
   const ProcessUsage before =
       options.server_pid > 0 ? ReadUsage(options.server_pid) : ProcessUsage{};
+  const democap::v1::TickLoad load_before = ServerLoad(sessions.get());
   std::vector<std::unique_ptr<Replay>> replays;
   for (int i = 0; i < options.sessions; ++i) {
     auto r = std::make_unique<Replay>();
@@ -256,6 +268,7 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
   for (auto& t : trackers) t.join();
   const ProcessUsage during =
       options.server_pid > 0 ? ReadUsage(options.server_pid) : ProcessUsage{};
+  const democap::v1::TickLoad load_during = ServerLoad(sessions.get());
   for (auto& r : replays) {
     democap::v1::Session s;
     grpc::ClientContext c1;
@@ -273,6 +286,7 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
   int64_t ticks = 0, late = 0, rebased = 0;
   double tick_p99 = 0, tick_max = 0;
   std::vector<int64_t> all;
+  std::string json_sessions;
   for (auto& r : replays) {
     std::vector<std::pair<int64_t, std::string>> expected;
     for (const auto& [t, mate] : r->source->assembled) expected.emplace_back(t + r->shift, mate);
@@ -299,7 +313,29 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
         r->stats.tick_duration_p50_ms(), r->stats.tick_duration_p99_ms(),
         r->stats.tick_duration_max_ms(), PercentileMs(r->latencies_us, 0.99),
         static_cast<long long>(r->samples_sent), static_cast<long long>(r->late_sends));
+    char js[512];
+    std::snprintf(js, sizeof js,
+                  "%s{\"id\":\"%s\",\"source\":%lld,\"shift\":%lld,\"same\":%s,\"ticks\":%lld,"
+                  "\"late\":%lld,\"rebased\":%lld,\"tick_p50_ms\":%.4f,\"tick_p99_ms\":%.4f,"
+                  "\"tick_max_ms\":%.4f,\"sample_viewer_p99_ms\":%.3f,\"late_sends\":%lld}",
+                  json_sessions.empty() ? "" : ",", r->id.c_str(),
+                  static_cast<long long>(r->source->id), static_cast<long long>(r->shift),
+                  same ? "true" : "false", static_cast<long long>(r->stats.ticks()),
+                  static_cast<long long>(r->stats.late_ticks()),
+                  static_cast<long long>(r->stats.rebased()), r->stats.tick_duration_p50_ms(),
+                  r->stats.tick_duration_p99_ms(), r->stats.tick_duration_max_ms(),
+                  PercentileMs(r->latencies_us, 0.99), static_cast<long long>(r->late_sends));
+    json_sessions += js;
   }
+  std::vector<double> p50s, p99s;
+  for (auto& r : replays) {
+    p50s.push_back(r->stats.tick_duration_p50_ms());
+    p99s.push_back(r->stats.tick_duration_p99_ms());
+  }
+  std::sort(p50s.begin(), p50s.end());
+  std::sort(p99s.begin(), p99s.end());
+  const double median_p50 = p50s.empty() ? 0 : p50s[p50s.size() / 2];
+  const double median_p99 = p99s.empty() ? 0 : p99s[p99s.size() / 2];
   std::printf(
       "replay: %d sessions, %d same as their original, %d differ, %d failed; ticks %lld, late "
       "%lld (%.3f %%), rebased %lld; worst tick compute p99 %.3f ms, max %.3f ms; "
@@ -318,6 +354,41 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
         static_cast<double>(before.rss_bytes) / 1e6, static_cast<double>(during.rss_bytes) / 1e6,
         static_cast<double>(during.rss_bytes - before.rss_bytes) / 1e6 /
             static_cast<double>(options.sessions));
+  const int64_t load_ticks = load_during.ticks() - load_before.ticks();
+  const double tick_cpu_ms =
+      load_ticks > 0
+          ? (load_during.tick_cpu_ms_total() - load_before.tick_cpu_ms_total()) / load_ticks
+          : 0;
+  if (load_ticks > 0)
+    std::printf("tick threads: CPU %.3f ms per tick (%lld ticks, the server's TickLoad)\n",
+                tick_cpu_ms, static_cast<long long>(load_ticks));
+  if (!options.json_path.empty()) {
+    const double cpu_per_tick =
+        options.server_pid > 0 && ticks > 0
+            ? 1000.0 * (during.cpu_s - before.cpu_s) / static_cast<double>(ticks)
+            : 0;
+    FILE* out = std::fopen(options.json_path.c_str(), "w");
+    if (!out) {
+      std::fprintf(stderr, "%s: cannot write\n", options.json_path.c_str());
+      return 1;
+    }
+    std::fprintf(
+        out,
+        "{\"sessions\":%d,\"same\":%d,\"differ\":%d,\"failed\":%d,\"ticks\":%lld,"
+        "\"late\":%lld,\"rebased\":%lld,\"worst_tick_p99_ms\":%.4f,\"worst_tick_max_ms\":%.4f,"
+        "\"median_tick_p50_ms\":%.4f,\"median_tick_p99_ms\":%.4f,"
+        "\"sample_viewer_p50_ms\":%.3f,\"sample_viewer_p99_ms\":%.3f,"
+        "\"sample_viewer_max_ms\":%.3f,\"server_cpu_ms_per_tick\":%.4f,"
+        "\"tick_thread_cpu_ms_per_tick\":%.4f,\"rss_before_bytes\":%lld,"
+        "\"rss_during_bytes\":%lld,\"per_session\":[%s]}\n",
+        options.sessions, options.sessions - differed, differed, failed,
+        static_cast<long long>(ticks), static_cast<long long>(late),
+        static_cast<long long>(rebased), tick_p99, tick_max, median_p50, median_p99,
+        PercentileMs(all, 0.5), PercentileMs(all, 0.99), PercentileMs(all, 1.0), cpu_per_tick,
+        tick_cpu_ms, static_cast<long long>(before.rss_bytes),
+        static_cast<long long>(during.rss_bytes), json_sessions.c_str());
+    std::fclose(out);
+  }
   if (failed) return 1;
   return differed ? 3 : 0;
 }

@@ -45,6 +45,9 @@ struct ReplayOptions {
   // the original (half a tick: as far from both neighbours as possible).
   int64_t lead_us = 10'000;
   int server_pid = 0;  // > 0: read this process's CPU time and RSS from /proc
+  // Non-empty: also write the figures as one JSON object to this file (the
+  // curves' scripts read it: tests/bench/sessions_curve.py).
+  std::string json_path;
 };
 
 // Replays, prints a line per session and a summary; returns the process exit

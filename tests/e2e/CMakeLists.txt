@@ -23,3 +23,5 @@ democap_test(hand_mapping_e2e_test SOURCES hand_mapping_e2e_test.cc DEPS ${e2e_d
 democap_test(archive_sync_test SOURCES archive_sync_test.cc
   DEPS ${e2e_deps} democap_pg_test_server LABELS e2e TIMEOUT 600)
 add_dependencies(archive_sync_test democap democap-server)
+democap_test(health_test SOURCES health_test.cc DEPS ${e2e_deps} LABELS e2e)
+add_dependencies(health_test democap)
