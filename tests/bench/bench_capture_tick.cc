@@ -5,7 +5,10 @@
 // every 285 ticks, so it measures parts that have just been spawned; a
 // capture has them at rest most of the time, as the live server does.
 //
-//   bench_capture_tick DB SESSION [--catalog DIR] [--repeat N]
+//   bench_capture_tick DB SESSION [--catalog DIR] [--repeat N] [--top K]
+//
+// --top K lists the K ticks of the first run that cost the most CPU, with
+// the events of each (what made them dear: grasps, snaps, screw steps).
 //
 // The database is copied first (the original is not opened). Every timed
 // PhysicsScene::Step goes through TimedStep, so that instructions per tick
@@ -20,6 +23,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -60,11 +64,12 @@ double Percentile(std::vector<double> v, double p) {
 int Usage(const char* why) {
   std::fprintf(stderr,
                "bench_capture_tick: %s\n"
-               "usage: bench_capture_tick DB SESSION [--catalog DIR] [--repeat N]\n"
+               "usage: bench_capture_tick DB SESSION [--catalog DIR] [--repeat N] [--top K]\n"
                "  Replays stored session SESSION of the SQLite file DB (copied first) through a\n"
                "  fresh scene of its assembly from DIR (default server/catalog) and prints the\n"
                "  CPU and wall time per tick (p50, p99, max, mean) and whether the stored state\n"
-               "  hashes were reproduced. --repeat runs the whole replay N times (default 1).\n",
+               "  hashes were reproduced. --repeat runs the whole replay N times (default 1).\n"
+               "  --top K lists the first run's K dearest ticks with their events.\n",
                why);
   return 2;
 }
@@ -74,7 +79,7 @@ int Usage(const char* why) {
 int main(int argc, char** argv) {
   std::vector<std::string> positional;
   std::string catalog_dir = "server/catalog";
-  int repeat = 1;
+  int repeat = 1, top = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") return Usage("replays a stored capture's ticks"), 0;
@@ -83,6 +88,9 @@ int main(int argc, char** argv) {
     } else if (a == "--repeat" && i + 1 < argc) {
       repeat = std::atoi(argv[++i]);
       if (repeat < 1) return Usage("--repeat: want a positive integer");
+    } else if (a == "--top" && i + 1 < argc) {
+      top = std::atoi(argv[++i]);
+      if (top < 1) return Usage("--top: want a positive integer");
     } else if (!a.empty() && a[0] == '-') {
       return Usage(("unknown flag " + a).c_str());
     } else {
@@ -160,6 +168,7 @@ int main(int argc, char** argv) {
 
   int stored_assembled = 0;
   for (const Tick& t : ticks) stored_assembled += t.assembled;
+  std::vector<std::pair<double, std::string>> dear;  // (CPU ms, tick and its events), --top
   for (int r = 0; r < repeat; ++r) {
     auto scene = (*model)->NewScene();
     std::vector<double> cpu_ms, wall_ms;
@@ -180,6 +189,20 @@ int main(int argc, char** argv) {
         first_differing = frame.tick();
       for (const auto& e : frame.events())
         assembled += e.kind() == democap::v1::EVENT_KIND_ASSEMBLED;
+      if (top > 0 && r == 0) {
+        std::string kinds;
+        for (const auto& e : frame.events())
+          kinds += " " + democap::v1::EventKind_Name(e.kind()).substr(11) +
+                   (e.mate().empty() ? "" : "(" + e.mate() + ")");
+        dear.emplace_back(cpu_ms.back(), "tick " + std::to_string(frame.tick()) +
+                                             (kinds.empty() ? ": no events" : ":" + kinds));
+      }
+    }
+    if (!dear.empty()) {
+      std::sort(dear.begin(), dear.end(), std::greater<>());
+      for (size_t k = 0; k < dear.size() && k < static_cast<size_t>(top); ++k)
+        std::printf("  %.3f ms  %s\n", dear[k].first, dear[k].second.c_str());
+      dear.clear();
     }
     double cpu_sum = 0;
     for (double c : cpu_ms) cpu_sum += c;

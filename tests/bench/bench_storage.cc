@@ -213,6 +213,70 @@ void BM_ReadSession30kPg(benchmark::State& state) { ReadSession30k(state, Stored
 BENCHMARK(BM_ReadSession30kPg)->UseRealTime()->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReadSession30k)->UseRealTime()->Unit(benchmark::kMillisecond);
 
+// Read time against session length (issue 17 item 3): one stored session of N frames (2 KB
+// each), recorded interleaved with one other session of the same length, read back whole.
+// One database at a time (the previous argument's is removed): at 100k frames it is ~400 MB.
+//   bench_storage --benchmark_filter='BM_ReadSession(Pg)?/' --benchmark_out=read.json
+//       --benchmark_out_format=json   (stdout has the storage log lines)
+//   /usr/bin/python3 docs/tools/plot_read_vs_frames.py read.json docs/img/read-vs-frames.png
+struct StoredOfLength {
+  StoredOfLength(bool pg, int n) : frames(n), db(OpenOrDie(pg ? PgUrl() : dir.File("len.db"))) {
+    std::vector<int64_t> sessions;
+    for (int i = 0; i < 2; ++i) sessions.push_back(*db->CreateSession({.name = "len"}));
+    std::vector<int64_t> next_tick(sessions.size(), 0);
+    EnqueueFrames(*db, sessions, next_tick, 2 * frames);
+    if (!db->Flush().ok()) abort();
+    id = sessions[0];
+  }
+  int frames;
+  BenchDir dir;
+  std::unique_ptr<Database> db;
+  int64_t id = 0;
+};
+
+void ReadSessionOfLength(benchmark::State& state, bool pg) {
+  static std::unique_ptr<StoredOfLength> stored;
+  static std::pair<bool, int> key{false, -1};
+  const int n = static_cast<int>(state.range(0));
+  if (!stored || key != std::pair{pg, n}) {
+    stored.reset();  // the previous length's files go first
+    stored = std::make_unique<StoredOfLength>(pg, n);
+    key = {pg, n};
+  }
+  int64_t frames = 0, bytes = 0;
+  for (auto _ : state) {
+    frames = bytes = 0;
+    Status status = stored->db->ReadFrames(stored->id, 0, -1, [&](const FrameRecord& f) {
+      ++frames;
+      bytes += static_cast<int64_t>(f.data.size());
+      return true;
+    });
+    if (!status.ok() || frames != n) state.SkipWithError("bad read");
+    benchmark::DoNotOptimize(bytes);
+  }
+  state.counters["frames"] = static_cast<double>(n);
+  state.SetItemsProcessed(state.iterations() * frames);
+  state.SetBytesProcessed(state.iterations() * bytes);
+}
+void BM_ReadSession(benchmark::State& state) { ReadSessionOfLength(state, false); }
+void BM_ReadSessionPg(benchmark::State& state) { ReadSessionOfLength(state, true); }
+BENCHMARK(BM_ReadSession)
+    ->Arg(1'000)
+    ->Arg(3'000)
+    ->Arg(10'000)
+    ->Arg(30'000)
+    ->Arg(100'000)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ReadSessionPg)
+    ->Arg(1'000)
+    ->Arg(3'000)
+    ->Arg(10'000)
+    ->Arg(30'000)
+    ->Arg(100'000)
+    ->UseRealTime()
+    ->Unit(benchmark::kMillisecond);
+
 // frame_count/last_tick as the writer maintains them (one row read) ...
 void BM_SessionCountsMaintained(benchmark::State& state) {
   StoredSession& s = Stored();
