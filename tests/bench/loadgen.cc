@@ -65,6 +65,8 @@ int main(int argc, char** argv) {
             "with --server: read that process's CPU time and RSS from /proc (in-process: this "
             "process, client threads included)");
   flags.Add("json", "FILE", "", "with --replay: also write the figures as JSON to FILE");
+  flags.Add("stagger-ms", "MS", "0",
+            "with --replay: pause between creating two sessions (0: all at once)");
   if (auto s = flags.Parse(argc, argv); !s.ok() || flags.help_requested()) {
     std::fputs(s.ok() ? flags.Help().c_str() : (s.message() + "\n").c_str(),
                s.ok() ? stdout : stderr);
@@ -75,6 +77,11 @@ int main(int argc, char** argv) {
       std::min(120.0, flags.GetDouble("seconds").ok() ? *flags.GetDouble("seconds") : 10);
   if (n < 1 || n > 256) {
     std::fprintf(stderr, "--sessions: %d is not in [1, 256]\n", n);
+    return 2;
+  }
+  const auto stagger = flags.GetDouble("stagger-ms");
+  if (!stagger.ok() || *stagger < 0 || *stagger > 60'000) {
+    std::fprintf(stderr, "--stagger-ms: want a number of ms in [0, 60000]\n");
     return 2;
   }
   const bool replay = flags.IsSet("replay");
@@ -139,6 +146,7 @@ int main(int argc, char** argv) {
     const auto pid = flags.GetInt("server-pid");
     options.server_pid = server ? getpid() : (pid.ok() ? static_cast<int>(*pid) : 0);
     options.json_path = flags.Get("json");
+    options.stagger_us = static_cast<int64_t>(*stagger * 1000);
     const int rc = democap::bench::RunReplay(sources, options);
     server.reset();
     std::filesystem::remove_all(dir);

@@ -247,6 +247,8 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
   const democap::v1::TickLoad load_before = ServerLoad(sessions.get());
   std::vector<std::unique_ptr<Replay>> replays;
   for (int i = 0; i < options.sessions; ++i) {
+    if (i > 0 && options.stagger_us > 0)
+      std::this_thread::sleep_for(std::chrono::microseconds(options.stagger_us));
     auto r = std::make_unique<Replay>();
     r->source = &sources[static_cast<size_t>(i) % sources.size()];
     democap::v1::CreateSessionRequest req;

@@ -45,6 +45,9 @@ struct ReplayOptions {
   // the original (half a tick: as far from both neighbours as possible).
   int64_t lead_us = 10'000;
   int server_pid = 0;  // > 0: read this process's CPU time and RSS from /proc
+  // Pause between two CreateSession calls: 0 starts every session at once (their first
+  // ticks, the dearest of a capture, then coincide); > 0 as stations would start.
+  int64_t stagger_us = 0;
   // Non-empty: also write the figures as one JSON object to this file (the
   // curves' scripts read it: tests/bench/sessions_curve.py).
   std::string json_path;

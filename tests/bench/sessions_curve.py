@@ -165,7 +165,8 @@ def run_point(args, work, db, sid, n):
     t0 = time.time()
     r = subprocess.run([os.path.join(args.build, "tests/bench/democap-loadgen"), "--replay", db,
                         "--ids", str(sid), "--sessions", str(n), "--server", server.address,
-                        "--server-pid", str(server.proc.pid), "--json", out],
+                        "--server-pid", str(server.proc.pid), "--json", out,
+                        "--stagger-ms", str(args.stagger_ms)],
                        capture_output=True, text=True)
     wall = time.time() - t0
     status = server.status()
@@ -217,6 +218,8 @@ def main():
     ap.add_argument("--rss-png", help="RSS plot (docs/img/rss-vs-sessions.png)")
     ap.add_argument("--server-cpus", default="", help="taskset -c LIST for the server")
     ap.add_argument("--tick-threads", type=int, default=2)
+    ap.add_argument("--stagger-ms", type=float, default=0,
+                    help="democap-loadgen --stagger-ms: pause between creating two sessions")
     ap.add_argument("--keep", action="store_true", help="keep the work folder (logs, databases)")
     ap.add_argument("--callgrind", action="store_true",
                     help="also count the bare Bullet step's share of the tick's instructions "
@@ -231,7 +234,7 @@ def main():
         result = {"capture": {"db": db if args.db else "(made by this run)", "session": sid},
                   "started_utc": time.strftime("%Y-%m-%d %H:%M:%S", time.gmtime()),
                   "loadavg_before": os.getloadavg()[0], "server_cpus": args.server_cpus,
-                  "tick_threads": args.tick_threads,
+                  "tick_threads": args.tick_threads, "stagger_ms": args.stagger_ms,
                   "denominator": denominator(args, db, sid), "points": []}
         if args.callgrind:
             result["bullet"] = bullet_share(args, work, db, sid)
