@@ -25,3 +25,5 @@ democap_test(archive_sync_test SOURCES archive_sync_test.cc
 add_dependencies(archive_sync_test democap democap-server)
 democap_test(read_only_test SOURCES read_only_test.cc DEPS ${e2e_deps} democap_pg_test_server LABELS e2e)
 add_dependencies(read_only_test democap-server)
+democap_test(health_test SOURCES health_test.cc DEPS ${e2e_deps} LABELS e2e)
+add_dependencies(health_test democap)
