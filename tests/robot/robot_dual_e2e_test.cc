@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <memory>
 #include <set>
@@ -120,6 +121,9 @@ class RobotDualE2e : public ServerFixture {
     o.speed = 2;
     o.tremor_m = 0.0005;
     o.seed = 7;
+    // Another capture by hand: DEMOCAP_SYNTHETIC_SEED=N (as robot_run_e2e_test).
+    if (const char* env = std::getenv("DEMOCAP_SYNTHETIC_SEED")) o.seed = std::atoi(env);
+    std::printf("capture seed %d\n", static_cast<int>(o.seed));
     o.step_timeout_s = 10;
     o.hands = synthetic::HandChoice::kBoth;
     o.skip = skip;
