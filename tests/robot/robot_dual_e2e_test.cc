@@ -358,8 +358,9 @@ TEST_F(RobotDualE2e, DISABLED_TwoHandedCassetteRunsOnBothRobots) {
 }
 
 // The whole airplane with both hands (the bolt by the right hand, driven by
-// the spindle). Exploratory (run with --gtest_also_run_disabled_tests).
-TEST_F(RobotDualE2e, DISABLED_TwoHandedWholeAirplaneRunsOnBothRobots) {
+// the spindle). Enabled after five captures in a row passed (seeds 7, 11,
+// 23, 42, 99; docs/robot-run.md "Two robots").
+TEST_F(RobotDualE2e, TwoHandedWholeAirplaneRunsOnBothRobots) {
   synthetic::DemoReport demo;
   const std::string session = Capture("airplane", {}, &demo);
   ASSERT_FALSE(HasFailure());
