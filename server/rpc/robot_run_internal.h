@@ -18,6 +18,7 @@
 #include "server/rpc/robot_run.h"
 #include "server/scene/physics_scene.h"
 #include "server/scene/scene_robots.h"
+#include "server/scene/scene_robots_contact.h"
 
 namespace democap::rpc {
 
@@ -85,6 +86,12 @@ class RunObserver {
       segment_steps_;  // per robot: first sample, step
   std::vector<democap::v1::RunCollision> collisions_;
   std::map<std::tuple<int, int, int>, int> touching_;  // (robot, link, part) last tick -> collision
+  // Robot–robot: the two robots' bodies checked each control cycle;
+  // (robot, body, other, other body) last tick -> collision.
+  void ObserveRobotPairs(const scene::SceneState& state, const scene::SceneRobots& robots,
+                         const std::vector<int>& active, int64_t tick);
+  std::unique_ptr<scene::RobotPairContacts> pairs_;
+  std::map<std::tuple<int, int, int, int>, int> robots_touching_;
   std::vector<double> compute_ms_;
   std::vector<scene::InsertionCorrection> corrections_;  // the stage's, as last seen
   std::atomic<int64_t> ticks_ = 0;

@@ -133,6 +133,48 @@ RunObserver::RunObserver(const RunModel& run, const v1::AssemblyPlan& plan)
         }
     steps_.push_back(w);
   }
+  if (robots.size() >= 2) pairs_ = std::make_unique<scene::RobotPairContacts>(*run_.robots);
+}
+
+// The robots against each other at every control cycle of this tick: one
+// collision per episode of a pair of bodies touching. Its robot is the one
+// executing a step (the first when both or neither do).
+void RunObserver::ObserveRobotPairs(const scene::SceneState& state,
+                                    const scene::SceneRobots& robots,
+                                    const std::vector<int>& active, int64_t tick) {
+  if (!pairs_) return;
+  std::map<std::tuple<int, int, int, int>, int> now;
+  for (scene::RobotRobotContact c : pairs_->CheckTick(robots)) {
+    if (active[static_cast<size_t>(c.robot)] < 0 && active[static_cast<size_t>(c.other)] >= 0) {
+      std::swap(c.robot, c.other);
+      std::swap(c.body, c.other_body);
+    }
+    const auto key = std::make_tuple(c.robot, c.body, c.other, c.other_body);
+    auto it = robots_touching_.find(key);
+    int index;
+    if (it == robots_touching_.end()) {
+      v1::RunCollision col;
+      col.set_tick(tick);
+      col.set_robot(run_.robots->robots[static_cast<size_t>(c.robot)].name);
+      col.set_link(pairs_->BodyName(c.robot, c.body));
+      col.set_other_robot(run_.robots->robots[static_cast<size_t>(c.other)].name);
+      col.set_other_link(pairs_->BodyName(c.other, c.other_body));
+      col.set_step(active[static_cast<size_t>(c.robot)]);
+      if (const v1::ProgramSegment* seg =
+              SegmentAt(c.robot, state.robots[static_cast<size_t>(c.robot)].sample)) {
+        col.set_segment(seg->kind());
+        col.set_collision_checked(seg->collision_checked());
+      }
+      index = static_cast<int>(collisions_.size());
+      collisions_.push_back(col);
+    } else {
+      index = it->second;
+    }
+    auto& col = collisions_[static_cast<size_t>(index)];
+    col.set_depth_m(std::max(col.depth_m(), c.depth_m));
+    now[key] = index;
+  }
+  robots_touching_ = std::move(now);
 }
 
 const v1::ProgramSegment* RunObserver::SegmentAt(int robot, int64_t sample) const {
@@ -188,6 +230,7 @@ void RunObserver::Observe(const v1::Frame& frame, const scene::PhysicsScene& sce
     now[key] = index;
   }
   touching_ = std::move(now);
+  ObserveRobotPairs(state, robots, active, frame.tick());
   ++ticks_;
 
   for (size_t i = 0; i < steps_.size(); ++i) {
@@ -228,6 +271,9 @@ void RunObserver::Observe(const v1::Frame& frame, const scene::PhysicsScene& sce
     if (w.first_collision < 0)
       for (const auto& [key, index] : touching_)
         if (std::get<0>(key) == w.robot && std::get<2>(key) >= 0) w.first_collision = index;
+    if (w.first_collision < 0)
+      for (const auto& [key, index] : robots_touching_)
+        if (std::get<0>(key) == w.robot || std::get<2>(key) == w.robot) w.first_collision = index;
     const scene::MateModel& m = model.mates[static_cast<size_t>(w.mate)];
     Eigen::Isometry3d desired = m.T_a_b;
     if (m.threaded && w.inserted < 0)
@@ -321,8 +367,11 @@ v1::RobotRunReport RunObserver::Report() const {
       const auto& c = collisions_[static_cast<size_t>(w.first_collision)];
       s->set_outcome(v1::RUN_STEP_OUTCOME_COLLIDED);
       s->set_tick(c.tick());
-      s->set_detail("link " + c.link() + " hit part " + c.part() + " at tick " +
-                    std::to_string(c.tick()) + "; " + missed);
+      const std::string what = c.other_robot().empty()
+                                   ? "link " + c.link() + " hit part " + c.part()
+                                   : "robot " + c.robot() + " link " + c.link() + " hit robot " +
+                                         c.other_robot() + " link " + c.other_link();
+      s->set_detail(what + " at tick " + std::to_string(c.tick()) + "; " + missed);
     } else {
       s->set_outcome(v1::RUN_STEP_OUTCOME_MISSED);
       s->set_tick(miss.tick);
@@ -332,6 +381,7 @@ v1::RobotRunReport RunObserver::Report() const {
   for (const auto& c : collisions_) *out.add_collisions() = c;
   out.set_all_assembled(all && !steps_.empty());
   out.set_ticks(ticks_);
+  if (pairs_) out.set_robot_contact_cycles(pairs_->cycles_checked());
   std::vector<double> sorted = compute_ms_;
   std::sort(sorted.begin(), sorted.end());
   if (!sorted.empty()) {

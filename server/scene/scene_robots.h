@@ -171,6 +171,11 @@ class SceneRobots {
   const std::vector<LinkContact>& contacts() const { return contacts_; }
   // Every robot at its track's last sample, gripper and spindle idle.
   bool done(const SceneState& state) const;
+  // Robot r's link poses (world, LinkPoses' order) at each control cycle
+  // of this tick, as the link bodies took them (scene_robots_contact.h).
+  const std::vector<std::vector<Eigen::Isometry3d>>& cycle_poses(int r) const {
+    return cycle_poses_[static_cast<size_t>(r)];
+  }
   // The insertions measured so far, in the order measured.
   const std::vector<InsertionCorrection>& corrections() const { return corrections_; }
 

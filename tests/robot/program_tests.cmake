@@ -28,3 +28,6 @@ target_link_libraries(robot_reach_study PRIVATE democap_rpc democap_synthetic de
   democap_workcell_spec democap_robot)
 target_compile_definitions(robot_reach_study PRIVATE DEMOCAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 democap_warnings(robot_reach_study)
+# Robot–robot contact found by the run's engine: hand-made kr5-dual programs (issue 13).
+democap_test(robot_contact_test SOURCES robot/robot_contact_test.cc
+  DEPS democap_rpc democap_workcells fcl LABELS robot TIMEOUT 300)
