@@ -10,18 +10,23 @@
 // threaded steps, and the compile's wall and CPU time. Not a ctest test: a
 // tool for choosing the placement.
 //
-//   robot_reach_study record DIR ASSEMBLY SEED...
-//       DIR/ASSEMBLY-SEED.plan.pb and .frames.pb (length-delimited Frames)
-//   robot_reach_study run DIR ASSEMBLY SEED...
-//       the same, and each program run in kr5-cell: its report, and its
+//   robot_reach_study record DIR ASSEMBLY SEED... [--both]
+//       DIR/ASSEMBLY-SEED.plan.pb and .frames.pb (length-delimited Frames);
+//       --both: captured with both hands (as robot_dual_e2e_test)
+//   robot_reach_study run DIR ASSEMBLY SEED... [--both] [--cell NAME]
+//       the same, and each program run in kr5-cell (or NAME, a shipped
+//       workcell or DIR/workcells/NAME): its report, and its
 //       frames in DIR/ASSEMBLY-SEED.run.frames.pb (the server's database
 //       kept in DIR/server)
 //   robot_reach_study rerun DIR SESSION STEM
 //       session SESSION of that database run again (DIR/STEM.run.frames.pb)
-//   robot_reach_study margin DIR [--base x,y,z] [--yaw deg] [--home q1,..,q6]
-//                           [--compile] [--no-threaded] [--ik] [--worst N] [--quiet]
-//       the shipped kr5-cell, its base_pose / yaw about y / home_rad
-//       replaced when given; one line per capture, then the minimum.
+//   robot_reach_study margin DIR [--cell NAME] [--robot I] [--base x,y,z] [--yaw deg]
+//                           [--home q1,..,q6] [--compile] [--no-threaded] [--ik] [--worst N]
+//                           [--quiet]
+//       the shipped kr5-cell (or NAME), robot I's (0) base_pose / yaw about
+//       y / home_rad replaced when given; one line per capture, then the
+//       minimum. With two robots each set point's margin is its hand's
+//       robot's (kr5-dual: left hand, robot 0).
 #include <google/protobuf/util/delimited_message_util.h>
 
 #include <algorithm>
@@ -83,10 +88,10 @@ int SaveFrames(v1::ArchiveService::Stub* archive, const std::string& session,
 // The stored session's program run in kr5-cell: its report printed, the
 // run's frames kept as STEM.run.frames.pb.
 void RunProgram(v1::WorkcellService::Stub* workcells, v1::ArchiveService::Stub* archive,
-                const std::string& session, const fs::path& stem) {
+                const std::string& session, const fs::path& stem, const std::string& cell) {
   v1::RunRobotProgramRequest req;
   req.set_session_id(session);
-  req.set_workcell("kr5-cell");
+  req.set_workcell(cell);
   v1::RobotRunReport r;
   grpc::ClientContext ctx;
   const auto st = workcells->RunRobotProgram(&ctx, req, &r);
@@ -98,13 +103,14 @@ void RunProgram(v1::WorkcellService::Stub* workcells, v1::ArchiveService::Stub* 
               r.session_id().c_str(), static_cast<long long>(r.ticks()), r.compile_wall_s(),
               r.run_wall_s(), r.all_assembled());
   for (const auto& rs : r.steps())
-    std::printf("  step %d %s: %s (tick %lld) %s\n", rs.step(), rs.mate().c_str(),
-                v1::RunStepOutcome_Name(rs.outcome()).c_str(), static_cast<long long>(rs.tick()),
-                rs.detail().c_str());
+    std::printf("  step %d %s (%s): %s (tick %lld) %s\n", rs.step(), rs.mate().c_str(),
+                rs.robot().c_str(), v1::RunStepOutcome_Name(rs.outcome()).c_str(),
+                static_cast<long long>(rs.tick()), rs.detail().c_str());
   for (const auto& c : r.collisions())
-    std::printf("  collision tick %lld link %s part %s step %d %.2f mm\n",
-                static_cast<long long>(c.tick()), c.link().c_str(), c.part().c_str(), c.step(),
-                c.depth_m() * 1e3);
+    std::printf("  collision tick %lld robot %s link %s part %s%s%s step %d %.2f mm\n",
+                static_cast<long long>(c.tick()), c.robot().c_str(), c.link().c_str(),
+                c.part().c_str(), c.other_robot().empty() ? "" : " other ",
+                (c.other_robot() + " " + c.other_link()).c_str(), c.step(), c.depth_m() * 1e3);
   SaveFrames(archive, r.session_id(), fs::path(stem.string() + ".run.frames.pb"));
   std::fflush(stdout);
 }
@@ -113,7 +119,7 @@ void RunProgram(v1::WorkcellService::Stub* workcells, v1::ArchiveService::Stub* 
 // (RunRobotProgram), its report printed and its frames kept as
 // DIR/STEM.run.frames.pb.
 int Record(const fs::path& dir, const std::string& assembly, const std::vector<uint64_t>& seeds,
-           bool run_program) {
+           bool run_program, bool both, const std::string& run_cell) {
   fs::create_directories(dir);
   const fs::path tmp = dir / "server";
   fs::create_directories(tmp);
@@ -121,7 +127,9 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
   config.listen = "127.0.0.1:0";
   config.db_path = (tmp / "democap.db").string();
   config.catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
-  config.workcells_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells";
+  config.workcells_dir = fs::exists(dir / "workcells" / run_cell)
+                             ? (dir / "workcells").string()
+                             : std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells";
   auto server = rpc::CaptureServer::Start(config);
   if (!server.ok()) {
     std::fprintf(stderr, "server: %s\n", server.status().ToString().c_str());
@@ -150,6 +158,7 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
     o.tremor_m = 0.0005;
     o.seed = seed;
     o.step_timeout_s = 10;
+    if (both) o.hands = synthetic::HandChoice::kBoth;
     auto run = synthetic::RunDemonstration(channel, o);
     {
       v1::EndSessionRequest req;
@@ -184,7 +193,7 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
     std::printf("%s: %d steps, %d frames, %.1f s\n", stem.c_str(), plan.steps_size(), frames,
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     std::fflush(stdout);
-    if (run_program) RunProgram(workcells.get(), archive.get(), s.id(), dir / stem);
+    if (run_program) RunProgram(workcells.get(), archive.get(), s.id(), dir / stem, run_cell);
   }
   server->reset();
   if (!run_program) fs::remove_all(tmp);  // `rerun` runs its sessions again
@@ -193,12 +202,15 @@ int Record(const fs::path& dir, const std::string& assembly, const std::vector<u
 
 // `rerun DIR SESSION STEM`: a session `run` recorded (its server's database
 // kept in DIR/server) run again, e.g. after a change to the compile.
-int Rerun(const fs::path& dir, const std::string& session, const std::string& stem) {
+int Rerun(const fs::path& dir, const std::string& session, const std::string& stem,
+          const std::string& run_cell) {
   rpc::ServerConfig config;
   config.listen = "127.0.0.1:0";
   config.db_path = (dir / "server" / "democap.db").string();
   config.catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
-  config.workcells_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells";
+  config.workcells_dir = fs::exists(dir / "workcells" / run_cell)
+                             ? (dir / "workcells").string()
+                             : std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells";
   auto server = rpc::CaptureServer::Start(config);
   if (!server.ok()) {
     std::fprintf(stderr, "server: %s\n", server.status().ToString().c_str());
@@ -210,7 +222,7 @@ int Rerun(const fs::path& dir, const std::string& session, const std::string& st
       grpc::CreateCustomChannel((*server)->address(), grpc::InsecureChannelCredentials(), args);
   auto archive = v1::ArchiveService::NewStub(channel);
   auto workcells = v1::WorkcellService::NewStub(channel);
-  RunProgram(workcells.get(), archive.get(), session, dir / stem);
+  RunProgram(workcells.get(), archive.get(), session, dir / stem, run_cell);
   server->reset();
   return 0;
 }
@@ -341,8 +353,8 @@ std::vector<double> Numbers(const std::string& s) {
 
 // Every link mesh vertex at home against the table's box (as
 // ShippedWorkcells.Kr5ClearsTheTableAtHome measures it).
-double TableClearanceAtHome(const WorkcellModel& cell) {
-  const RobotKinematics& k = cell.robots[0];
+double TableClearanceAtHome(const WorkcellModel& cell, int robot) {
+  const RobotKinematics& k = cell.robots[static_cast<size_t>(robot)];
   const auto poses = k.LinkPoses(k.home());
   const auto& h = cell.spec.table_half_extents_m();
   const Eigen::Vector3d lo(-h.x(), -2 * h.y(), -h.z()), hi(h.x(), 0, h.z());
@@ -390,12 +402,27 @@ int Branches(const WorkcellModel& cell, const Eigen::Isometry3d& T) {
 }
 
 int Margin(const fs::path& dir, int argc, char** argv) {
-  auto spec = ReadWorkcellSpec(std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells/kr5-cell");
+  std::string cell_name = "kr5-cell";
+  int robot = 0;
+  for (int i = 0; i + 1 < argc; ++i) {
+    if (std::string(argv[i]) == "--cell") cell_name = argv[i + 1];
+    if (std::string(argv[i]) == "--robot") robot = std::stoi(argv[i + 1]);
+  }
+  const std::string folder =
+      fs::exists(dir / "workcells" / cell_name)
+          ? (dir / "workcells" / cell_name).string()
+          : std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells/" + cell_name;
+  auto spec = ReadWorkcellSpec(folder);
   if (!spec.ok()) {
     std::fprintf(stderr, "%s\n", spec.status().ToString().c_str());
     return 1;
   }
-  v1::RobotSpec& r = *spec->mutable_robots(0);
+  if (robot < 0 || robot >= spec->robots_size()) {
+    std::fprintf(stderr, "--robot %d: %s has %d robots\n", robot, cell_name.c_str(),
+                 spec->robots_size());
+    return 2;
+  }
+  v1::RobotSpec& r = *spec->mutable_robots(robot);
   bool compile = false, ik = false, quiet = false, no_threaded = false;
   std::vector<double> pose;  // x, y, z m, rpy deg: print its IK branches instead
   int worst = 3;
@@ -437,9 +464,7 @@ int Margin(const fs::path& dir, int argc, char** argv) {
       ++i;
     }
   }
-  auto cell =
-      BuildWorkcellModel(*spec, std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells/kr5-cell",
-                         "kr5-cell/workcell.textproto");
+  auto cell = BuildWorkcellModel(*spec, folder, cell_name + "/workcell.textproto");
   if (!cell.ok()) {
     std::fprintf(stderr, "%s\n", cell.status().ToString().c_str());
     return 1;
@@ -454,13 +479,26 @@ int Margin(const fs::path& dir, int argc, char** argv) {
                      .toRotationMatrix();
     return Branches(**cell, T);
   }
-  const testing::ArmReach arm = testing::ArmReachOf((*cell)->robots[0]);
+  const testing::ArmReach arm = testing::ArmReachOf((*cell)->robots[static_cast<size_t>(robot)]);
+  // Each robot's arm; a step's set points are its hand's robot's (the one
+  // robot of a one-robot cell).
+  std::vector<testing::ArmReach> arms;
+  for (const RobotKinematics& k : (*cell)->robots) arms.push_back(testing::ArmReachOf(k));
+  const auto robot_of = [&](const v1::AssemblyPlan& plan, int step) {
+    if (arms.size() < 2) return 0;
+    const v1::HandRole want =
+        plan.steps(step).hand() == v1::HAND_SIDE_LEFT ? v1::HAND_ROLE_LEFT : v1::HAND_ROLE_RIGHT;
+    for (int i = 0; i < spec->robots_size(); ++i)
+      if (spec->robots(i).hand() == want) return i;
+    return 0;
+  };
   std::printf(
       "arm: upper %.4f + forearm %.4f = %.4f m; shoulder %.4f out, %.4f up; W at (%.4f, %.4f, "
       "%.4f) of the TCP\n",
       arm.upper_arm_m, arm.forearm_m, arm.max_m(), arm.shoulder_radial_m, arm.shoulder_height_m,
       arm.wrist_in_tcp.x(), arm.wrist_in_tcp.y(), arm.wrist_in_tcp.z());
-  std::printf("home: %.1f mm from the table\n", 1e3 * TableClearanceAtHome(**cell));
+  std::printf("robot %d (%s) home: %.1f mm from the table\n", robot, r.name().c_str(),
+              1e3 * TableClearanceAtHome(**cell, robot));
   double min_all = 1e9;
   int compiled = 0, tried = 0;
   for (Capture& c : LoadCaptures(dir)) {
@@ -479,7 +517,10 @@ int Margin(const fs::path& dir, int argc, char** argv) {
       continue;
     }
     std::vector<std::pair<double, const Target*>> m;
-    for (const Target& t : *targets) m.push_back({testing::ReachMargin(arm, t.T_cell_tcp), &t});
+    for (const Target& t : *targets)
+      m.push_back(
+          {testing::ReachMargin(arms[static_cast<size_t>(robot_of(c.plan, t.step))], t.T_cell_tcp),
+           &t});
     std::sort(m.begin(), m.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     if (m.empty()) m.push_back({1e9, nullptr});  // only threaded steps
     min_all = std::min(min_all, m.front().first);
@@ -505,43 +546,54 @@ int Margin(const fs::path& dir, int argc, char** argv) {
         ++compiled;
         // The study's set points are the compile's: FK at each key sample.
         double worst_gap = 0;
-        const RobotKinematics& k = (*cell)->robots[0];
-        const auto& track = p->robots(0);
-        for (const auto& seg : track.segments()) {
-          if (seg.fine_motion() < 0) continue;
-          const std::string prefix = "key ";
-          for (int key = 0; key < seg.key_samples_size(); ++key) {
-            if (seg.key_samples(key) < 0) continue;
-            const auto& smp = track.samples(static_cast<int>(seg.key_samples(key)));
-            Eigen::VectorXd q(smp.position_size());
-            for (int j = 0; j < q.size(); ++j) q[j] = smp.position(j);
-            const std::string what =
-                prefix + std::to_string(key) + " of " + std::to_string(seg.key_samples_size());
-            for (const Target& t : *targets)
-              if (t.step == seg.step() && t.fine == seg.fine_motion() && t.what == what)
-                worst_gap = std::max(
-                    worst_gap, (k.Fk(q).translation() - Corrected(t.T_cell_tcp, seg, key)).norm());
+        double threaded = 1e9;
+        int samples = 0;
+        for (int ti = 0; ti < p->robots_size(); ++ti) {
+          const auto& track = p->robots(ti);
+          int ri = 0;
+          while (ri + 1 < spec->robots_size() && spec->robots(ri).name() != track.robot()) ++ri;
+          const RobotKinematics& k = (*cell)->robots[static_cast<size_t>(ri)];
+          samples = std::max(samples, track.samples_size());
+          for (const auto& seg : track.segments()) {
+            if (seg.fine_motion() < 0) continue;
+            const std::string prefix = "key ";
+            for (int key = 0; key < seg.key_samples_size(); ++key) {
+              if (seg.key_samples(key) < 0) continue;
+              const auto& smp = track.samples(static_cast<int>(seg.key_samples(key)));
+              Eigen::VectorXd q(smp.position_size());
+              for (int j = 0; j < q.size(); ++j) q[j] = smp.position(j);
+              const std::string what =
+                  prefix + std::to_string(key) + " of " + std::to_string(seg.key_samples_size());
+              for (const Target& t : *targets)
+                if (t.step == seg.step() && t.fine == seg.fine_motion() && t.what == what)
+                  worst_gap =
+                      std::max(worst_gap,
+                               (k.Fk(q).translation() - Corrected(t.T_cell_tcp, seg, key)).norm());
+            }
           }
+          // A threaded step's samples (its motion is the robot's own).
+          for (const auto& seg : track.segments()) {
+            if (seg.step() < 0 || seg.kind() == v1::SEGMENT_KIND_WAIT ||
+                c.plan.steps(seg.step()).screws_size() == 0)
+              continue;
+            for (int64_t i = seg.first_sample(); i <= seg.last_sample(); ++i) {
+              const auto& smp = track.samples(static_cast<int>(i));
+              Eigen::VectorXd q(smp.position_size());
+              for (int j = 0; j < q.size(); ++j) q[j] = smp.position(j);
+              threaded =
+                  std::min(threaded, testing::ReachMargin(arms[static_cast<size_t>(ri)], k.Fk(q)));
+            }
+          }
+          for (const auto& seg : track.segments())
+            if (seg.kind() == v1::SEGMENT_KIND_APPROACH && seg.step() >= 0 &&
+                c.plan.steps(seg.step()).screws_size() > 0)
+              grips += "  step " + std::to_string(seg.step()) + " (" +
+                       c.plan.steps(seg.step()).mate() + ", " + track.robot() + "): " + seg.note() +
+                       "\n";
         }
         std::snprintf(line, sizeof line, "; set points vs FK at key samples within %.3f mm",
                       1e3 * worst_gap);
         out += line;
-        // A threaded step's samples (its motion is the robot's own).
-        double threaded = 1e9;
-        for (const auto& seg : track.segments()) {
-          if (seg.step() < 0 || c.plan.steps(seg.step()).screws_size() == 0) continue;
-          for (int64_t i = seg.first_sample(); i <= seg.last_sample(); ++i) {
-            const auto& smp = track.samples(static_cast<int>(i));
-            Eigen::VectorXd q(smp.position_size());
-            for (int j = 0; j < q.size(); ++j) q[j] = smp.position(j);
-            threaded = std::min(threaded, testing::ReachMargin(arm, k.Fk(q)));
-          }
-        }
-        for (const auto& seg : track.segments())
-          if (seg.kind() == v1::SEGMENT_KIND_APPROACH && seg.step() >= 0 &&
-              c.plan.steps(seg.step()).screws_size() > 0)
-            grips += "  step " + std::to_string(seg.step()) + " (" +
-                     c.plan.steps(seg.step()).mate() + "): " + seg.note() + "\n";
         if (threaded < 1e9) {
           std::snprintf(line, sizeof line, "; threaded steps' samples margin min %.1f mm",
                         1e3 * threaded);
@@ -551,7 +603,7 @@ int Margin(const fs::path& dir, int argc, char** argv) {
         std::snprintf(line, sizeof line,
                       "; compiled in %.2f s wall, %.2f s CPU, %d samples, tracking max %.4f mm "
                       "%.4f deg",
-                      s, cpu, track.samples_size(), 1e3 * p->tracking().max_position_error_m(),
+                      s, cpu, samples, 1e3 * p->tracking().max_position_error_m(),
                       p->tracking().max_orientation_error_deg());
         out += line;
       } else {
@@ -564,13 +616,14 @@ int Margin(const fs::path& dir, int argc, char** argv) {
     if (quiet) continue;
     for (int i = 0; i < worst && i < static_cast<int>(m.size()) && m[i].second; ++i) {
       const Target& t = *m[i].second;
-      const Eigen::Vector3d w = testing::WristCentre(arm, t.T_cell_tcp);
+      const int tr = robot_of(c.plan, t.step);
+      const Eigen::Vector3d w = testing::WristCentre(arms[static_cast<size_t>(tr)], t.T_cell_tcp);
       std::printf("  %6.1f mm  step %d (%s) fine %d %s: TCP %s, W (%.3f, %.3f, %.3f)",
                   1e3 * m[i].first, t.step, c.plan.steps(t.step).mate().c_str(), t.fine,
                   t.what.c_str(), DescribePose(t.T_cell_tcp).c_str(), w.x(), w.y(), w.z());
       if (ik) {
         // Does IK with 50 times the compile's budget find it?
-        const RobotKinematics& k = (*cell)->robots[0];
+        const RobotKinematics& k = (*cell)->robots[static_cast<size_t>(tr)];
         IkOptions io;
         io.time_budget_s = 1.0;
         io.max_restarts = 100000;
@@ -703,7 +756,8 @@ int Grid(const fs::path& dir, int argc, char** argv) {
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   const std::string usage =
-      "usage: robot_reach_study record|run DIR ASSEMBLY SEED... | margin DIR [--base x,y,z] "
+      "usage: robot_reach_study record|run DIR ASSEMBLY SEED... [--both] [--cell NAME] | rerun DIR "
+      "SESSION STEM [--cell NAME] | margin DIR [--cell NAME] [--robot I] [--base x,y,z] "
       "[--yaw deg] [--home q1,..] [--compile] [--no-threaded] [--ik] [--worst N] [--quiet] [--pose "
       "x,y,z,r,p,y] | "
       "grid DIR [--x "
@@ -713,13 +767,25 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string cmd = argv[1];
-  if ((cmd == "record" || cmd == "run") && argc >= 5) {
-    std::vector<uint64_t> seeds;
-    for (int i = 4; i < argc; ++i) seeds.push_back(std::stoull(argv[i]));
-    return democap::robot::Record(fs::path(argv[2]), argv[3], seeds, cmd == "run");
+  bool both = false;
+  std::string cell = "kr5-cell";
+  std::vector<std::string> rest;  // the arguments after DIR but --both and --cell NAME
+  for (int i = 3; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--both")
+      both = true;
+    else if (a == "--cell" && i + 1 < argc && cmd != "margin")
+      cell = argv[++i];
+    else
+      rest.push_back(a);
   }
-  if (cmd == "rerun" && argc == 5)
-    return democap::robot::Rerun(fs::path(argv[2]), argv[3], argv[4]);
+  if ((cmd == "record" || cmd == "run") && rest.size() >= 2) {
+    std::vector<uint64_t> seeds;
+    for (size_t i = 1; i < rest.size(); ++i) seeds.push_back(std::stoull(rest[i]));
+    return democap::robot::Record(fs::path(argv[2]), rest[0], seeds, cmd == "run", both, cell);
+  }
+  if (cmd == "rerun" && rest.size() == 2)
+    return democap::robot::Rerun(fs::path(argv[2]), rest[0], rest[1], cell);
   if (cmd == "grid") return democap::robot::Grid(fs::path(argv[2]), argc - 3, argv + 3);
   if (cmd == "margin") return democap::robot::Margin(fs::path(argv[2]), argc - 3, argv + 3);
   std::fputs(usage.c_str(), stderr);

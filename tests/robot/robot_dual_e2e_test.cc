@@ -10,7 +10,6 @@
 // the table, every frame carries both robots' joints equal to their
 // programs' samples, and at every frame the two robots' links and gripper
 // bodies are apart (the test's own FCL check).
-#include <fcl/fcl.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -27,6 +26,7 @@
 #include "server/robot/workcell_loader.h"
 #include "tests/e2e/e2e_util.h"
 #include "tests/robot/corrected_ranges.h"
+#include "tests/robot/robot_bodies.h"
 #include "tests/robot/workcell_copy.h"
 
 namespace democap::e2e {
@@ -55,40 +55,6 @@ std::vector<std::pair<int, int64_t>> SyncsOf(const v1::RobotTrack& track) {
   for (const auto& in : track.instructions())
     if (in.kind() == v1::INSTRUCTION_KIND_SYNC) s.push_back({in.sync_id(), in.sample()});
   return s;
-}
-
-// The test's own FCL bodies of robot r of `cell`: one BVH per link mesh
-// (in its link's frame) and the gripper body, a box from the flange to the
-// fingers' base along the TCP's approach; `link` gets each body's index
-// into LinkPoses, `T_link_body` its offset.
-std::vector<std::unique_ptr<fcl::CollisionObjectd>> RobotBodies(
-    const robot::WorkcellModel& cell, int r, std::vector<int>* link,
-    std::vector<Eigen::Isometry3d>* T_link_body) {
-  std::vector<std::unique_ptr<fcl::CollisionObjectd>> out;
-  const robot::RobotKinematics& k = cell.robots[static_cast<size_t>(r)];
-  for (const robot::LinkMesh& lm : k.link_meshes()) {
-    auto bvh = std::make_shared<fcl::BVHModel<fcl::OBBRSSd>>();
-    std::vector<fcl::Vector3d> v(lm.mesh.vertices_m.begin(), lm.mesh.vertices_m.end());
-    std::vector<fcl::Triangle> t;
-    for (const auto& f : lm.mesh.triangles) t.emplace_back(f[0], f[1], f[2]);
-    bvh->beginModel();
-    bvh->addSubModel(v, t);
-    bvh->endModel();
-    out.push_back(std::make_unique<fcl::CollisionObjectd>(bvh));
-    link->push_back(static_cast<int>(
-        std::find(k.link_names().begin(), k.link_names().end(), lm.link) - k.link_names().begin()));
-    T_link_body->push_back(Eigen::Isometry3d::Identity());
-  }
-  const auto& g = cell.spec.robots(r).gripper();
-  const double depth = k.T_flange_tcp().translation().norm() - g.finger_length_m();
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = k.T_flange_tcp().linear();
-  T.translate(Eigen::Vector3d(0, 0, depth / 2));
-  out.push_back(std::make_unique<fcl::CollisionObjectd>(std::make_shared<fcl::Boxd>(
-      std::max(2 * g.finger_width_m(), 0.02), g.stroke_m() + 2 * g.finger_width_m(), depth)));
-  link->push_back(static_cast<int>(k.link_names().size()) - 1);  // the flange
-  T_link_body->push_back(T);
-  return out;
 }
 
 class RobotDualE2e : public ServerFixture {
@@ -141,9 +107,11 @@ class RobotDualE2e : public ServerFixture {
            "): " + st.detail() + "\n";
     for (const auto& c : r.collisions())
       s += "collision tick " + std::to_string(c.tick()) + " robot " + c.robot() + " link " +
-           c.link() + " part '" + c.part() + "' step " + std::to_string(c.step()) + " " +
-           v1::SegmentKind_Name(c.segment()) + " depth " + std::to_string(c.depth_m() * 1000) +
-           " mm\n";
+           c.link() +
+           (c.other_robot().empty() ? " part '" + c.part() + "'"
+                                    : " robot " + c.other_robot() + " link " + c.other_link()) +
+           " step " + std::to_string(c.step()) + " " + v1::SegmentKind_Name(c.segment()) +
+           " depth " + std::to_string(c.depth_m() * 1000) + " mm\n";
     return s;
   }
 
@@ -282,52 +250,38 @@ class RobotDualE2e : public ServerFixture {
       EXPECT_GT(configurations[r].size(), 100u) << program.robots(r).robot() << " hardly moved";
     }
 
-    // The robots never touch each other in the run (the engine's links do
-    // not collide with each other): at every frame's joints, the test's own
-    // FCL bodies of kr5-left and of kr5-right are apart.
+    // The robots never touch each other in the run: the engine reported no
+    // robot–robot collision (above), and at every frame's joints the test's
+    // own FCL bodies of kr5-left and of kr5-right are apart.
     auto cell =
         robot::LoadWorkcellFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells/" + kCell);
     ASSERT_TRUE(cell.ok()) << cell.status().ToString();
-    std::vector<int> la, lb;
-    std::vector<Eigen::Isometry3d> Ta, Tb;
-    auto a = RobotBodies(**cell, 0, &la, &Ta);
-    auto b = RobotBodies(**cell, 1, &lb, &Tb);
-    auto place = [](std::vector<std::unique_ptr<fcl::CollisionObjectd>>& bodies,
-                    const std::vector<int>& link, const std::vector<Eigen::Isometry3d>& T,
-                    const std::vector<Eigen::Isometry3d>& poses) {
-      for (size_t i = 0; i < bodies.size(); ++i) {
-        const Eigen::Isometry3d P = poses[static_cast<size_t>(link[i])] * T[i];
-        bodies[i]->setTransform(P.linear(), P.translation());
-        bodies[i]->computeAABB();
-      }
-    };
+    TestRobotBodies a = MakeTestRobotBodies(**cell, 0);
+    TestRobotBodies b = MakeTestRobotBodies(**cell, 1);
     auto q = [](const v1::RobotJointState& j) {
       Eigen::VectorXd v(j.position_size());
       for (int k = 0; k < v.size(); ++k) v[k] = j.position(k);
       return v;
     };
-    ASSERT_GT(a.size(), 2u) << "no link meshes";
+    ASSERT_GT(a.bodies.size(), 2u) << "no link meshes";
     // The check finds a touch: kr5-right's bodies where kr5-left's are.
     {
       const auto poses = (*cell)->robots[0].LinkPoses(q(frames[0].robots(0)));
-      place(a, la, Ta, poses);
-      place(b, lb, Tb, poses);
-      fcl::CollisionRequestd req;
-      fcl::CollisionResultd res;
-      EXPECT_GT(fcl::collide(a[0].get(), b[0].get(), req, res), 0u);
+      a.Place(poses);
+      b.Place(poses);
+      EXPECT_FALSE(TouchingBodies(a, b).empty());
     }
     for (const auto& f : frames) {
-      place(a, la, Ta, (*cell)->robots[0].LinkPoses(q(f.robots(0))));
-      place(b, lb, Tb, (*cell)->robots[1].LinkPoses(q(f.robots(1))));
-      for (size_t i = 0; i < a.size(); ++i) {
-        for (size_t j = 0; j < b.size(); ++j) {
-          fcl::CollisionRequestd req;
-          fcl::CollisionResultd res;
-          ASSERT_EQ(fcl::collide(a[i].get(), b[j].get(), req, res), 0u)
-              << "tick " << f.tick() << ": kr5-left body " << i << " touches kr5-right body " << j;
-        }
-      }
+      a.Place((*cell)->robots[0].LinkPoses(q(f.robots(0))));
+      b.Place((*cell)->robots[1].LinkPoses(q(f.robots(1))));
+      const auto touching = TouchingBodies(a, b);
+      ASSERT_TRUE(touching.empty())
+          << "tick " << f.tick() << ": kr5-left " << touching.begin()->first
+          << " touches kr5-right " << touching.begin()->second;
     }
+    // The run's engine checked them against each other at every control
+    // cycle (and found nothing, as the collisions above say).
+    EXPECT_EQ(report.robot_contact_cycles(), report.ticks() * 5);
   }
 
   std::shared_ptr<grpc::Channel> big_;
