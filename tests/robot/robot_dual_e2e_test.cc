@@ -35,6 +35,8 @@ namespace {
 namespace v1 = democap::v1;
 
 constexpr char kCell[] = "kr5-dual";
+// kr5-dual with kr5-left placed for the cassette's screws.
+constexpr char kCassetteCell[] = "kr5-dual-cassette";
 
 // The robot that stands for `hand` in kr5-dual.
 std::string RobotOf(v1::HandSide hand) {
@@ -62,6 +64,7 @@ class RobotDualE2e : public ServerFixture {
   void ConfigHook(rpc::ServerConfig* c) override {
     c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
     CopyShippedWorkcell(kCell, dir_ / "workcells");
+    CopyShippedWorkcell(kCassetteCell, dir_ / "workcells");
     c->workcells_dir = (dir_ / "workcells").string();
   }
 
@@ -119,8 +122,8 @@ class RobotDualE2e : public ServerFixture {
   // kr5-dual: `left_parts` are carried by the left hand; `label` names it
   // in the printed figures.
   void ExpectTwoRobotsAssembleIt(const std::string& session, int steps,
-                                 const std::set<std::string>& left_parts,
-                                 const std::string& label) {
+                                 const std::set<std::string>& left_parts, const std::string& label,
+                                 const std::string& cell_name = kCell) {
     // The plan: steps by the left hand and by the right.
     v1::AssemblyPlan plan;
     {
@@ -153,7 +156,7 @@ class RobotDualE2e : public ServerFixture {
     {
       v1::CompileRobotProgramRequest req;
       req.set_session_id(session);
-      req.set_workcell(kCell);
+      req.set_workcell(cell_name);
       grpc::ClientContext ctx;
       auto st = workcells_->CompileRobotProgram(&ctx, req, &program);
       ASSERT_TRUE(st.ok()) << st.error_message();
@@ -185,7 +188,7 @@ class RobotDualE2e : public ServerFixture {
     {
       v1::RunRobotProgramRequest req;
       req.set_session_id(session);
-      req.set_workcell(kCell);
+      req.set_workcell(cell_name);
       grpc::ClientContext ctx;
       auto st = workcells_->RunRobotProgram(&ctx, req, &report);
       ASSERT_TRUE(st.ok()) << grpc::StatusCode(st.error_code()) << ": " << st.error_message();
@@ -198,14 +201,15 @@ class RobotDualE2e : public ServerFixture {
     }
     EXPECT_EQ(report.collisions_size(), 0) << Describe(report);
     EXPECT_TRUE(report.all_assembled()) << Describe(report);
-    EXPECT_EQ(report.workcell(), kCell);
+    EXPECT_EQ(report.workcell(), cell_name);
     EXPECT_EQ(report.program_samples(), left.samples_size());
     std::printf(
-        "kr5-dual %s: %zu left / %zu right steps, %zu syncs, compile %.3f s, run %.3f s, "
+        "%s %s: %zu left / %zu right steps, %zu syncs, compile %.3f s, run %.3f s, "
         "%lld samples, %lld ticks, tick p99 %.3f ms max %.3f ms\n",
-        label.c_str(), left_steps.size(), right_steps.size(), syncs.size(), report.compile_wall_s(),
-        report.run_wall_s(), static_cast<long long>(report.program_samples()),
-        static_cast<long long>(report.ticks()), report.tick_p99_ms(), report.tick_max_ms());
+        cell_name.c_str(), label.c_str(), left_steps.size(), right_steps.size(), syncs.size(),
+        report.compile_wall_s(), report.run_wall_s(),
+        static_cast<long long>(report.program_samples()), static_cast<long long>(report.ticks()),
+        report.tick_p99_ms(), report.tick_max_ms());
 
     // The run's frames: both robots' joints are their programs' samples, the
     // samples never go back, the last frame is at the tracks' end, and each
@@ -253,8 +257,8 @@ class RobotDualE2e : public ServerFixture {
     // The robots never touch each other in the run: the engine reported no
     // robot–robot collision (above), and at every frame's joints the test's
     // own FCL bodies of kr5-left and of kr5-right are apart.
-    auto cell =
-        robot::LoadWorkcellFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells/" + kCell);
+    auto cell = robot::LoadWorkcellFolder(std::string(DEMOCAP_SOURCE_DIR) + "/server/workcells/" +
+                                          cell_name);
     ASSERT_TRUE(cell.ok()) << cell.status().ToString();
     TestRobotBodies a = MakeTestRobotBodies(**cell, 0);
     TestRobotBodies b = MakeTestRobotBodies(**cell, 1);
@@ -301,14 +305,24 @@ TEST_F(RobotDualE2e, TwoHandedAirplaneRunsOnBothRobotsEveryStepAssembled) {
 }
 
 // The cassette with both hands: its screws lie at x < 0 (the left hand's),
-// the locks, the release and the top shell at x >= 0 (the right's).
-// Exploratory (run with --gtest_also_run_disabled_tests).
+// the locks, the release and the top shell at x >= 0 (the right's). On
+// kr5-dual-cassette (on kr5-dual kr5-left reaches no grip of screw_1's
+// head). Exploratory (run with --gtest_also_run_disabled_tests).
 TEST_F(RobotDualE2e, DISABLED_TwoHandedCassetteRunsOnBothRobots) {
   synthetic::DemoReport demo;
   const std::string session = Capture("cassette", {}, &demo);
   ASSERT_FALSE(HasFailure());
   ExpectTwoRobotsAssembleIt(session, static_cast<int>(demo.assembled.size()),
-                            {"screw_1", "screw_2", "screw_3"}, "cassette");
+                            {"screw_1", "screw_2", "screw_3"}, "cassette", kCassetteCell);
+}
+
+// The whole airplane on kr5-dual-cassette: whether one placement serves
+// both assemblies. Exploratory (run with --gtest_also_run_disabled_tests).
+TEST_F(RobotDualE2e, DISABLED_TwoHandedWholeAirplaneOnTheCassettePlacement) {
+  synthetic::DemoReport demo;
+  const std::string session = Capture("airplane", {}, &demo);
+  ASSERT_FALSE(HasFailure());
+  ExpectTwoRobotsAssembleIt(session, 4, {"wing_top"}, "whole airplane", kCassetteCell);
 }
 
 // The whole airplane with both hands (the bolt by the right hand, driven by
