@@ -169,8 +169,11 @@ int RunProgram(int argc, char** argv) {
     for (const auto& c : report.collisions())
       std::printf("  collision at tick %lld: %s link %s with %s, %.2f mm deep (step %d, %s%s)\n",
                   static_cast<long long>(c.tick()), c.robot().c_str(), c.link().c_str(),
-                  c.part().empty() ? "the table" : c.part().c_str(), c.depth_m() * 1000, c.step(),
-                  v1::SegmentKind_Name(c.segment()).c_str(),
+                  !c.other_robot().empty()
+                      ? ("robot " + c.other_robot() + " link " + c.other_link()).c_str()
+                  : c.part().empty() ? "the table"
+                                     : c.part().c_str(),
+                  c.depth_m() * 1000, c.step(), v1::SegmentKind_Name(c.segment()).c_str(),
                   c.collision_checked() ? "" : ", not collision-checked");
   }
   if (report.all_assembled()) return kExitOk;
