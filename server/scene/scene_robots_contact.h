@@ -34,8 +34,8 @@ struct RobotRobotContact {
 
 class RobotPairContacts {
  public:
-  // Bodies of `model`'s robots (kept: their geometry is built here). With
-  // fewer than two robots it checks nothing.
+  // Builds its own bodies of `model`'s robots (no reference to `model` is
+  // kept). With fewer than two robots it checks nothing.
   explicit RobotPairContacts(const RobotSceneModel& model);
   ~RobotPairContacts();
   RobotPairContacts(const RobotPairContacts&) = delete;
