@@ -286,7 +286,7 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
 
   int differed = 0, failed = 0;
   int64_t ticks = 0, late = 0, rebased = 0;
-  double tick_p99 = 0, tick_max = 0;
+  double tick_p99 = 0, tick_max = 0, cpu_p99 = 0;
   std::vector<int64_t> all;
   std::string json_sessions;
   for (auto& r : replays) {
@@ -300,33 +300,36 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
     rebased += r->stats.rebased();
     tick_p99 = std::max(tick_p99, r->stats.tick_duration_p99_ms());
     tick_max = std::max(tick_max, r->stats.tick_duration_max_ms());
+    cpu_p99 = std::max(cpu_p99, r->stats.tick_cpu_p99_ms());
     all.insert(all.end(), r->latencies_us.begin(), r->latencies_us.end());
     std::string got;
     for (const auto& [t, mate] : r->assembled) got += " " + mate + "@" + std::to_string(t);
     std::printf(
         "session %s (replay of %lld, shift %lld): %s; assembled%s; ticks %lld, late %lld, "
-        "rebased %lld, tick compute p50 %.3f p99 %.3f max %.3f ms, sample->viewer p99 %.2f ms, "
-        "samples %lld "
-        "(%lld sent late)\n",
+        "rebased %lld, tick compute p50 %.3f p99 %.3f max %.3f ms (CPU p50 %.3f p99 %.3f), "
+        "sample->viewer p99 %.2f ms, samples %lld (%lld sent late)\n",
         r->id.c_str(), static_cast<long long>(r->source->id), static_cast<long long>(r->shift),
         same ? "same ASSEMBLED ticks as the original" : "DIFFERS from the original",
         got.empty() ? " nothing" : got.c_str(), static_cast<long long>(r->stats.ticks()),
         static_cast<long long>(r->stats.late_ticks()), static_cast<long long>(r->stats.rebased()),
         r->stats.tick_duration_p50_ms(), r->stats.tick_duration_p99_ms(),
-        r->stats.tick_duration_max_ms(), PercentileMs(r->latencies_us, 0.99),
-        static_cast<long long>(r->samples_sent), static_cast<long long>(r->late_sends));
+        r->stats.tick_duration_max_ms(), r->stats.tick_cpu_p50_ms(), r->stats.tick_cpu_p99_ms(),
+        PercentileMs(r->latencies_us, 0.99), static_cast<long long>(r->samples_sent),
+        static_cast<long long>(r->late_sends));
     char js[512];
     std::snprintf(js, sizeof js,
                   "%s{\"id\":\"%s\",\"source\":%lld,\"shift\":%lld,\"same\":%s,\"ticks\":%lld,"
                   "\"late\":%lld,\"rebased\":%lld,\"tick_p50_ms\":%.4f,\"tick_p99_ms\":%.4f,"
-                  "\"tick_max_ms\":%.4f,\"sample_viewer_p99_ms\":%.3f,\"late_sends\":%lld}",
+                  "\"tick_max_ms\":%.4f,\"tick_cpu_p99_ms\":%.4f,\"sample_viewer_p99_ms\":%.3f,"
+                  "\"late_sends\":%lld}",
                   json_sessions.empty() ? "" : ",", r->id.c_str(),
                   static_cast<long long>(r->source->id), static_cast<long long>(r->shift),
                   same ? "true" : "false", static_cast<long long>(r->stats.ticks()),
                   static_cast<long long>(r->stats.late_ticks()),
                   static_cast<long long>(r->stats.rebased()), r->stats.tick_duration_p50_ms(),
                   r->stats.tick_duration_p99_ms(), r->stats.tick_duration_max_ms(),
-                  PercentileMs(r->latencies_us, 0.99), static_cast<long long>(r->late_sends));
+                  r->stats.tick_cpu_p99_ms(), PercentileMs(r->latencies_us, 0.99),
+                  static_cast<long long>(r->late_sends));
     json_sessions += js;
   }
   std::vector<double> p50s, p99s;
@@ -340,13 +343,14 @@ int RunReplay(const std::vector<ReplaySource>& sources, const ReplayOptions& opt
   const double median_p99 = p99s.empty() ? 0 : p99s[p99s.size() / 2];
   std::printf(
       "replay: %d sessions, %d same as their original, %d differ, %d failed; ticks %lld, late "
-      "%lld (%.3f %%), rebased %lld; worst tick compute p99 %.3f ms, max %.3f ms; "
+      "%lld (%.3f %%), rebased %lld; worst tick compute p99 %.3f ms, max %.3f ms, CPU p99 %.3f "
+      "ms; "
       "sample->viewer p50 %.2f "
       "p99 %.2f max %.2f ms\n",
       options.sessions, options.sessions - differed, differed, failed,
       static_cast<long long>(ticks), static_cast<long long>(late),
       ticks ? 100.0 * static_cast<double>(late) / static_cast<double>(ticks) : 0.0,
-      static_cast<long long>(rebased), tick_p99, tick_max, PercentileMs(all, 0.5),
+      static_cast<long long>(rebased), tick_p99, tick_max, cpu_p99, PercentileMs(all, 0.5),
       PercentileMs(all, 0.99), PercentileMs(all, 1.0));
   if (options.server_pid > 0 && ticks > 0)
     std::printf(
