@@ -309,8 +309,11 @@ TEST_F(RobotDualE2e, TwoHandedAirplaneRunsOnBothRobotsEveryStepAssembled) {
 // The cassette with both hands: its screws lie at x < 0 (the left hand's),
 // the locks, the release and the top shell at x >= 0 (the right's). On
 // kr5-dual-cassette (on kr5-dual kr5-left reaches no grip of screw_1's
-// head). Exploratory (run with --gtest_also_run_disabled_tests).
-TEST_F(RobotDualE2e, DISABLED_TwoHandedCassetteRunsOnBothRobots) {
+// head). Every step ASSEMBLED by its hand's robot, no collision: 3 captures
+// in a row (seeds 7, 11, 23) once a lying screw no longer crept on the table
+// (scene_world.cc ContactIslands: before, it stayed awake in one island with
+// whatever part moved, crept 2.3 mm and was gripped off its grip).
+TEST_F(RobotDualE2e, TwoHandedCassetteRunsOnBothRobots) {
   synthetic::DemoReport demo;
   const std::string session = Capture("cassette", {}, &demo);
   ASSERT_FALSE(HasFailure());
