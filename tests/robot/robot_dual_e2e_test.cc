@@ -35,8 +35,6 @@ namespace {
 namespace v1 = democap::v1;
 
 constexpr char kCell[] = "kr5-dual";
-// kr5-dual with kr5-left placed for the cassette's screws.
-constexpr char kCassetteCell[] = "kr5-dual-cassette";
 
 // The robot that stands for `hand` in kr5-dual.
 std::string RobotOf(v1::HandSide hand) {
@@ -64,7 +62,6 @@ class RobotDualE2e : public ServerFixture {
   void ConfigHook(rpc::ServerConfig* c) override {
     c->catalog_dir = std::string(DEMOCAP_SOURCE_DIR) + "/server/catalog";
     CopyShippedWorkcell(kCell, dir_ / "workcells");
-    CopyShippedWorkcell(kCassetteCell, dir_ / "workcells");
     c->workcells_dir = (dir_ / "workcells").string();
   }
 
@@ -233,7 +230,7 @@ class RobotDualE2e : public ServerFixture {
         ASSERT_EQ(j.position_size(), sample.position_size());
         // Exactly the program's, except inside the insertions the run's
         // controller corrects (closed loop: within 0.05 rad there; near the
-        // reach boundary a few mm take more than elsewhere: kr5-dual-cassette's
+        // reach boundary a few mm take more than elsewhere: kr5-dual's
         // screw_3, 10 mm of reach margin, took 0.0217 rad for 2.96 mm).
         const bool inside = std::any_of(ranges[r].begin(), ranges[r].end(), [&](const auto& x) {
           return j.program_sample() >= x.first && j.program_sample() <= x.second;
@@ -307,9 +304,9 @@ TEST_F(RobotDualE2e, TwoHandedAirplaneRunsOnBothRobotsEveryStepAssembled) {
 }
 
 // The cassette with both hands: its screws lie at x < 0 (the left hand's),
-// the locks, the release and the top shell at x >= 0 (the right's). On
-// kr5-dual-cassette (on kr5-dual kr5-left reaches no grip of screw_1's
-// head). Every step ASSEMBLED by its hand's robot, no collision: 3 captures
+// the locks, the release and the top shell at x >= 0 (the right's). (With
+// kr5-left at x = -0.38, kr5-dual's first placement, it reached no grip of
+// screw_1's head.) Every step ASSEMBLED by its hand's robot, no collision: 3 captures
 // in a row (seeds 7, 11, 23) once a lying screw no longer crept on the table
 // (scene_world.cc ContactIslands: before, it stayed awake in one island with
 // whatever part moved, crept 2.3 mm and was gripped off its grip).
@@ -318,16 +315,7 @@ TEST_F(RobotDualE2e, TwoHandedCassetteRunsOnBothRobots) {
   const std::string session = Capture("cassette", {}, &demo);
   ASSERT_FALSE(HasFailure());
   ExpectTwoRobotsAssembleIt(session, static_cast<int>(demo.assembled.size()),
-                            {"screw_1", "screw_2", "screw_3"}, "cassette", kCassetteCell);
-}
-
-// The whole airplane on kr5-dual-cassette: whether one placement serves
-// both assemblies. Exploratory (run with --gtest_also_run_disabled_tests).
-TEST_F(RobotDualE2e, DISABLED_TwoHandedWholeAirplaneOnTheCassettePlacement) {
-  synthetic::DemoReport demo;
-  const std::string session = Capture("airplane", {}, &demo);
-  ASSERT_FALSE(HasFailure());
-  ExpectTwoRobotsAssembleIt(session, 4, {"wing_top"}, "whole airplane", kCassetteCell);
+                            {"screw_1", "screw_2", "screw_3"}, "cassette");
 }
 
 // The whole airplane with both hands (the bolt by the right hand, driven by
