@@ -481,10 +481,12 @@ TEST_F(GrossCompile, FixtureCoveredEntirelyFailsNamingTheStepAndCause) {
   EXPECT_EQ(p.status().code(), Code::kFailedPrecondition);
   const std::string& msg = p.status().message();
   std::cout << msg << "\n";
-  EXPECT_NE(msg.find("step 0 (mate " + step.mate() +
-                     ") PLAN_STEP_APPROACH_A_TO_B: gross motion: "
-                     "goal in collision: "),
-            std::string::npos)
+  // The cover (20 cm about the approach point) reaches the carried part's
+  // start as well as its goal in some captures: either end names it.
+  const std::string at =
+      "step 0 (mate " + step.mate() + ") PLAN_STEP_APPROACH_A_TO_B: gross motion: ";
+  EXPECT_TRUE(msg.find(at + "goal in collision: ") != std::string::npos ||
+              msg.find(at + "start in collision: ") != std::string::npos)
       << msg;
   EXPECT_NE(msg.find("touches obstacle \"cover\""), std::string::npos) << msg;
 }
